@@ -1,0 +1,392 @@
+//! Oracles for the controller and observers: SPEC golden values, the closed form of the
+//! integral term, Remark 5 (the delay-free law), the baseline preset, funnel exits, and
+//! observer convergence on a held robot.
+
+use super::*;
+use ppc_dynamics::{Model, TwoLinkParams};
+use std::f64::consts::{FRAC_PI_2, PI};
+
+const POS: Funnel = Funnel {
+    start: 2.0,
+    end: 0.05,
+    rate: 3.0,
+};
+const VEL: Funnel = Funnel {
+    start: 4.0,
+    end: 2.0,
+    rate: 2.0,
+};
+
+fn paper_config(taubar_u: f64, max_state_delay: f64) -> PpcConfig {
+    let mut c = PpcConfig::proposed(
+        vec![2.0, 0.25],
+        vec![25.0, 10.0],
+        vec![POS; 2],
+        vec![VEL; 2],
+        taubar_u,
+    );
+    c.max_state_delay = max_state_delay;
+    c
+}
+
+fn paper_reference(t: f64) -> [f64; 2] {
+    let (a, w) = (PI / 12.0, 0.2 * PI);
+    [a * (w * t).sin(), a * (w * t + FRAC_PI_2).sin()]
+}
+
+fn input<'a>(t: f64, stamp: f64, q: &'a [f64], qd: &'a [f64], r: &'a [f64]) -> ControlInput<'a> {
+    ControlInput {
+        t,
+        stamp,
+        q,
+        qd,
+        q_ref: r,
+        qd_ref: &[0.0; 2],
+        qdd_ref: &[0.0; 2],
+    }
+}
+
+#[test]
+fn spec_golden_values_at_t0_delay1() {
+    let mut ppc = Ppc::new(paper_config(0.015, 0.008)).unwrap();
+    let stamp = 0.0 - 0.008;
+    let r = paper_reference(ppc.reference_time(0.0, stamp));
+    assert!(
+        (r[0] - -0.001315942).abs() < 1e-8 && (r[1] - 0.261796080).abs() < 1e-8,
+        "{r:?}"
+    );
+    let mut u = [0.0; 2];
+    let st = ppc.step(&input(0.0, stamp, &[0.0; 2], &[0.0; 2], &r), &mut u);
+    assert_eq!(st, StepStatus::Ok);
+    let d = ppc.diagnostics();
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-8;
+    assert!(close(d.position_bound[0], 2.047366120) && close(d.velocity_bound[1], 4.032257371));
+    assert!(
+        close(d.z[0], 0.000642749) && close(d.z[1], -0.127869695),
+        "z {:?}",
+        d.z
+    );
+    assert!(
+        close(d.mu[0], -0.002570995) && close(d.mu[1], 0.064286765),
+        "mu {:?}",
+        d.mu
+    );
+    assert!(
+        close(d.sigma[0], 0.000637607) && close(d.sigma[1], -0.015943121),
+        "sigma {:?}",
+        d.sigma
+    );
+    assert!(
+        close(u[0], -0.015812660) && close(u[1], 0.158209399),
+        "u {u:?}"
+    );
+}
+
+/// The delay-free low-complexity law written out directly (Remark 5), for comparison.
+fn delay_free_law(t: f64, q: &[f64], qd: &[f64], r: &[f64], k1: &[f64], k2: &[f64]) -> Vec<f64> {
+    (0..q.len())
+        .map(|i| {
+            let z = (q[i] - r[i]) / POS.value(t);
+            let mu = -k1[i] * ((1.0 + z) / (1.0 - z)).ln();
+            let l2 = VEL.value(t);
+            let s = (qd[i] - mu) / l2;
+            -2.0 * k2[i] * ((1.0 + s) / (1.0 - s)).ln() / (l2 * (1.0 - s * s))
+        })
+        .collect()
+}
+
+#[test]
+fn zero_delay_reduces_to_the_delay_free_law_and_equals_bechlioulis_b1() {
+    let mut proposed = Ppc::new(paper_config(0.0, 0.0)).unwrap();
+    let mut b1 = Ppc::new(paper_config(0.0, 0.0).bechlioulis(VelocityLaw::Scaled)).unwrap();
+    let mut u = [0.0; 2];
+    let mut ub = [0.0; 2];
+    for k in 0..2000usize {
+        let t = k as f64 * 1e-3;
+        let r = paper_reference(t);
+        let (l1, l2) = (POS.value(t), VEL.value(t));
+        let q = [
+            r[0] + 0.2 * l1 * (3.0 * t).sin(),
+            r[1] - 0.15 * l1 * t.cos(),
+        ];
+        let qd = [0.3 * l2 * (3.0 * t).cos(), 0.2 * l2 * t.sin()];
+        assert_eq!(
+            proposed.step(&input(t, t, &q, &qd, &r), &mut u),
+            StepStatus::Ok
+        );
+        assert_eq!(b1.step(&input(t, t, &q, &qd, &r), &mut ub), StepStatus::Ok);
+        let want = delay_free_law(t, &q, &qd, &r, &[2.0, 0.25], &[25.0, 10.0]);
+        for i in 0..2 {
+            assert!(
+                (u[i] - want[i]).abs() <= 1e-12 * (1.0 + want[i].abs()),
+                "k {k}: {u:?} {want:?}"
+            );
+            assert_eq!(u[i], ub[i], "B1 must equal the proposed law at zero delay");
+        }
+        assert!(proposed.diagnostics().integral.iter().all(|&x| x == 0.0));
+    }
+}
+
+#[test]
+fn the_integral_term_enters_sigma_as_its_closed_form() {
+    // Drive the controller for 0.1 s on a state that keeps its output constant? The output
+    // varies, so compare the integral to a direct sum of its own recorded outputs instead:
+    // I(t) = sum over held outputs of u_j * |[t_j, t_j+1) cap [theta_s - taubar_u, t]|.
+    let (dt, tau_s, taubar) = (1e-3, 0.0037, 0.015);
+    let mut ppc = Ppc::new(paper_config(taubar, tau_s)).unwrap();
+    let mut u = [0.0; 2];
+    let mut past: Vec<(f64, [f64; 2])> = Vec::new();
+    for k in 0..300usize {
+        let t = k as f64 * dt;
+        let stamp = t - tau_s;
+        let q = [0.05 * (2.0 * t).sin(), 0.1 * t];
+        let qd = [0.1 * (2.0 * t).cos(), 0.1];
+        let r = paper_reference(stamp);
+        assert_eq!(
+            ppc.step(&input(t, stamp, &q, &qd, &r), &mut u),
+            StepStatus::Ok
+        );
+        let a = stamp - taubar;
+        let mut want = [0.0; 2];
+        for (j, (tj, uj)) in past.iter().enumerate() {
+            let tn = past.get(j + 1).map(|p| p.0).unwrap_or(t);
+            let overlap = (tn.min(t) - tj.max(a)).max(0.0);
+            for i in 0..2 {
+                want[i] += uj[i] * overlap;
+            }
+        }
+        let got = &ppc.diagnostics().integral;
+        for i in 0..2 {
+            assert!(
+                (got[i] - want[i]).abs() < 1e-12,
+                "k {k} joint {i}: {} vs {}",
+                got[i],
+                want[i]
+            );
+        }
+        past.push((t, u));
+    }
+    assert!(
+        ppc.diagnostics().integral[1].abs() > 1e-4,
+        "the test must exercise a non-zero integral"
+    );
+}
+
+#[test]
+fn constant_past_output_gives_sigma_shift_of_c_times_window() {
+    // Plain law with the position stage at zero error: u = -k2 T(sigma). Feed qd such that
+    // the controller output is held at a known constant? Instead check sigma directly: with
+    // z = 0 (mu = 0) sigma = (qd + I) / lambda_2 and I = integral of the recorded outputs.
+    // After a single step at t0 producing u0, a step at t1 = t0 + h sees I = u0 h.
+    let mut ppc = Ppc::new(paper_config(0.015, 0.01)).unwrap();
+    let mut u = [0.0; 2];
+    let (q, qd) = ([0.0; 2], [0.5, -0.25]);
+    ppc.step(&input(0.0, -0.01, &q, &qd, &[0.0; 2]), &mut u);
+    let u0 = u;
+    ppc.step(&input(0.004, -0.006, &q, &qd, &[0.0; 2]), &mut u);
+    let d = ppc.diagnostics();
+    for i in 0..2 {
+        assert!((d.integral[i] - u0[i] * 0.004).abs() < 1e-15);
+        let want = (qd[i] + u0[i] * 0.004) / d.velocity_bound[i];
+        assert!((d.sigma[i] - want).abs() < 1e-15);
+    }
+}
+
+#[test]
+fn leaving_the_funnel_is_a_status_with_joint_stage_and_value() {
+    let mut ppc = Ppc::new(paper_config(0.015, 0.0)).unwrap();
+    let mut u = [7.0; 2];
+    // Joint 2 position error 2.5 rad > lambda_21(0) = 2.
+    let st = ppc.step(&input(0.0, 0.0, &[0.0, 2.5], &[0.0; 2], &[0.0; 2]), &mut u);
+    match st {
+        StepStatus::FunnelLeft(v) => {
+            assert_eq!((v.joint, v.stage), (1, Stage::Position));
+            assert!((v.value - 1.25).abs() < 1e-12);
+        }
+        other => panic!("expected FunnelLeft, got {other:?}"),
+    }
+    assert_eq!(u, [7.0; 2], "the output must not be written on a violation");
+    // Velocity stage: qd far outside lambda_2.
+    let st = ppc.step(
+        &input(0.001, 0.001, &[0.0; 2], &[9.0, 0.0], &[0.0; 2]),
+        &mut u,
+    );
+    assert!(
+        matches!(
+            st,
+            StepStatus::FunnelLeft(Violation {
+                joint: 0,
+                stage: Stage::Velocity,
+                ..
+            })
+        ),
+        "{st:?}"
+    );
+    // NaN input is reported as such, not as a funnel exit.
+    let st = ppc.step(
+        &input(0.002, 0.002, &[f64::NAN, 0.0], &[0.0; 2], &[0.0; 2]),
+        &mut u,
+    );
+    assert_eq!(st, StepStatus::NonFiniteInput);
+    assert_eq!(
+        ppc.step(&input(0.003, 0.003, &[0.0], &[0.0; 2], &[0.0; 2]), &mut u),
+        StepStatus::BadInput
+    );
+}
+
+#[test]
+fn clamp_policy_computes_a_finite_output_and_flags_it() {
+    let mut c = paper_config(0.0, 0.0);
+    c.on_violation = OnViolation::Clamp;
+    let mut ppc = Ppc::new(c).unwrap();
+    let mut u = [0.0; 2];
+    let st = ppc.step(&input(0.0, 0.0, &[3.0, 0.0], &[0.0; 2], &[0.0; 2]), &mut u);
+    assert!(matches!(
+        st,
+        StepStatus::Clamped(Violation {
+            joint: 0,
+            stage: Stage::Position,
+            ..
+        })
+    ));
+    assert!(u.iter().all(|x| x.is_finite()));
+    assert!((ppc.diagnostics().z[0] - (1.0 - ppc::CLAMP_MARGIN)).abs() < 1e-15);
+}
+
+#[test]
+fn plain_velocity_law_is_minus_k_t_sigma() {
+    let mut c = paper_config(0.0, 0.0);
+    c.velocity_law = VelocityLaw::Plain;
+    let mut ppc = Ppc::new(c).unwrap();
+    let mut u = [0.0; 2];
+    ppc.step(&input(0.0, 0.0, &[0.0; 2], &[0.8, -0.4], &[0.0; 2]), &mut u);
+    let s = ppc.diagnostics().sigma.clone();
+    assert!((s[0] - 0.2).abs() < 1e-15 && (s[1] + 0.1).abs() < 1e-15);
+    assert!((u[0] - -25.0 * (1.2f64 / 0.8).ln()).abs() < 1e-12);
+    assert!((u[1] - -10.0 * (0.9f64 / 1.1).ln()).abs() < 1e-12);
+}
+
+#[test]
+fn bad_parameters_are_refused_naming_the_field() {
+    let mut c = paper_config(0.015, 0.0);
+    c.k_velocity[1] = 0.0;
+    let e = Ppc::new(c).unwrap_err();
+    assert_eq!((e.field, e.joint), ("k_velocity", Some(1)));
+    let mut c = paper_config(0.015, 0.0);
+    c.position_funnel.pop();
+    assert_eq!(Ppc::new(c).unwrap_err().field, "position_funnel");
+    let mut c = paper_config(-0.1, 0.0);
+    c.sign = 1.0;
+    assert_eq!(Ppc::new(c).unwrap_err().field, "input_delay_bound");
+}
+
+/// Holds the two-link arm at `q0` (qd = 0) with a stiff PD + gravity loop and a constant
+/// disturbance; returns the observer error after `t_end` seconds and the configuration's M.
+fn held_arm_observer_run(
+    mut obs: Observer,
+    d: [f64; 2],
+    t_end: f64,
+    dt: f64,
+) -> (Vec<[f64; 2]>, [f64; 4]) {
+    let model = Model::two_link(TwoLinkParams::PAPER).unwrap();
+    let mut data = model.new_data();
+    let q0 = [0.3, -0.4];
+    let (mut q, mut qd) = (q0, [0.0, 0.0]);
+    obs.reset(&q, &qd);
+    let mut errors = Vec::new();
+    let steps = (t_end / dt).round() as usize;
+    for _ in 0..steps {
+        let d_hat = obs.estimate(&q, &qd);
+        errors.push([d[0] - d_hat[0], d[1] - d_hat[1]]);
+        model.compute_gravity(&mut data, &q);
+        // A stiff PD + gravity loop that does not use d_hat: the arm stays near q0.
+        let f = [
+            data.gravity[0] - 400.0 * (q[0] - q0[0]) - 40.0 * qd[0],
+            data.gravity[1] - 400.0 * (q[1] - q0[1]) - 40.0 * qd[1],
+        ];
+        assert_eq!(obs.advance(dt, &q, &qd, &f), ObserverStatus::Ok);
+        let a = model
+            .forward_dynamics(&mut data, &q, &qd, &[f[0] + d[0], f[1] + d[1]])
+            .to_vec();
+        for i in 0..2 {
+            qd[i] += dt * a[i];
+            q[i] += dt * qd[i];
+        }
+    }
+    model.compute_mass_matrix(&mut data, &q0);
+    (
+        errors,
+        [data.mass[0], data.mass[1], data.mass[2], data.mass[3]],
+    )
+}
+
+#[test]
+fn super_twisting_observer_converges_to_a_constant_disturbance() {
+    let model = Model::two_link(TwoLinkParams::PAPER).unwrap();
+    let obs = Observer::SuperTwisting(SuperTwistingObserver::new(model, StaGains::PAPER).unwrap());
+    let d = [0.5, 0.2];
+    let (err, _) = held_arm_observer_run(obs, d, 40.0, 1e-4);
+    let tail = &err[err.len() - 10_000..];
+    let worst = tail
+        .iter()
+        .flat_map(|e| e.iter())
+        .fold(0.0f64, |m, e| m.max(e.abs()));
+    assert!(
+        worst < 0.02,
+        "STA observer error over the last second: {worst}"
+    );
+    assert!(err[0][0].abs() > 0.4, "starts from d_hat = 0");
+}
+
+#[test]
+fn chen_observer_converges_at_the_rate_its_gain_predicts() {
+    // Arm held at q0, qd ~ 0: d_hat' = c M^-1 (d - d_hat), so e(t) = exp(-c M^-1 t) e(0).
+    let c = 5.0;
+    let model = Model::two_link(TwoLinkParams::PAPER).unwrap();
+    let obs = Observer::Chen(ChenObserver::new(model, ChenGain::Identity(c)).unwrap());
+    let (d, dt, t_end) = ([0.5, 0.2], 1e-4, 1.0);
+    let (err, m) = held_arm_observer_run(obs, d, t_end, dt);
+    // exp(-c M^-1 t) for a 2x2 SPD M via the eigen-decomposition of A = c M^-1.
+    let det = m[0] * m[3] - m[1] * m[2];
+    let a = [
+        c * m[3] / det,
+        -c * m[1] / det,
+        -c * m[2] / det,
+        c * m[0] / det,
+    ];
+    let tr = a[0] + a[3];
+    let disc = ((a[0] - a[3]).powi(2) + 4.0 * a[1] * a[2]).sqrt();
+    let (l1, l2) = ((tr + disc) / 2.0, (tr - disc) / 2.0);
+    let expm = |t: f64| {
+        // Sylvester: exp(-A t) = (e1 (A - l2 I) - e2 (A - l1 I)) / (l1 - l2), e_k = exp(-l_k t)
+        let (e1, e2) = ((-l1 * t).exp(), (-l2 * t).exp());
+        let f = |x: f64, y: f64| (e1 * x - e2 * y) / (l1 - l2);
+        [
+            f(a[0] - l2, a[0] - l1),
+            f(a[1], a[1]),
+            f(a[2], a[2]),
+            f(a[3] - l2, a[3] - l1),
+        ]
+    };
+    for &t in &[0.1, 0.3, 0.6] {
+        let k = (t / dt).round() as usize;
+        let e = expm(t);
+        let want = [e[0] * d[0] + e[1] * d[1], e[2] * d[0] + e[3] * d[1]];
+        for i in 0..2 {
+            assert!(
+                (err[k][i] - want[i]).abs() < 2e-3 * d[0],
+                "t {t} joint {i}: {} vs {}",
+                err[k][i],
+                want[i]
+            );
+        }
+    }
+    assert!(l2 > 0.0 && (err[(0.6 / dt) as usize][0]).abs() < 0.5 * d[0]);
+}
+
+#[test]
+fn observer_sign_of_zero_is_zero() {
+    assert_eq!(observer::sgn(0.0), 0.0);
+    assert_eq!(observer::sgn(-0.0), 0.0);
+    assert_eq!(observer::sgn(-2.0), -1.0);
+}
