@@ -179,10 +179,10 @@ impl DelayLine {
         if !t.is_finite() || x.iter().any(|v| !v.is_finite()) {
             return Err(DelayLineError::NonFinite);
         }
-        if let Some(last) = self.newest_time() {
-            if t <= last {
-                return Err(DelayLineError::NotIncreasing { t, last });
-            }
+        if let Some(last) = self.newest_time()
+            && t <= last
+        {
+            return Err(DelayLineError::NotIncreasing { t, last });
         }
         let slot = if self.len == self.capacity {
             let s = self.first;

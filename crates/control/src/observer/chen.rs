@@ -106,8 +106,14 @@ impl ChenObserver {
         }
         self.estimate(qd);
         self.model.compute_nle(&mut self.data, q, qd);
-        for i in 0..n {
-            self.w[i] = self.data.nle[i] - f[i] - self.d_hat[i];
+        for (((w, nle), f), d) in self
+            .w
+            .iter_mut()
+            .zip(&self.data.nle)
+            .zip(f)
+            .zip(&self.d_hat)
+        {
+            *w = nle - f - d;
         }
         self.model
             .mass_solve(&mut self.data, q, &self.w, &mut self.v);
