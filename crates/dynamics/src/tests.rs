@@ -75,7 +75,10 @@ fn mdot_minus_two_c_is_skew_symmetric() {
 fn literal_inertia_breaks_skew_symmetry() {
     // The switch must change something observable: with the literal reading the printed C is
     // no longer the Christoffel matrix of M.
-    let p = TwoLinkParams { inertia: InertiaConvention::Literal, ..TwoLinkParams::PAPER };
+    let p = TwoLinkParams {
+        inertia: InertiaConvention::Literal,
+        ..TwoLinkParams::PAPER
+    };
     let m = Model::two_link(p).unwrap();
     let mut d = m.new_data();
     let (q, qd, h) = ([0.4, 0.9], [1.0, 2.0], 1e-6);
@@ -118,7 +121,11 @@ fn gravity_is_the_gradient_of_potential_energy() {
         qp[k] += h;
         qm[k] -= h;
         let fd = (m.potential_energy(&qp) - m.potential_energy(&qm)) / (2.0 * h);
-        assert!((fd - d.gravity[k]).abs() < 1e-8, "joint {k}: {fd} vs {}", d.gravity[k]);
+        assert!(
+            (fd - d.gravity[k]).abs() < 1e-8,
+            "joint {k}: {fd} vs {}",
+            d.gravity[k]
+        );
     }
 }
 
@@ -175,7 +182,11 @@ fn energy_is_conserved_in_free_motion() {
     // (1e-9 relative over 20 s at dt = 1e-3) is the RK4 truncation error, O(dt^4); a wrong
     // Coriolis term drifts by orders of magnitude more.
     for g in [0.0, 9.81] {
-        let m = Model::two_link(TwoLinkParams { g, ..TwoLinkParams::PAPER }).unwrap();
+        let m = Model::two_link(TwoLinkParams {
+            g,
+            ..TwoLinkParams::PAPER
+        })
+        .unwrap();
         let mut d = m.new_data();
         let (mut q, mut qd) = ([0.3, -0.8], [2.0, -3.0]);
         let e0 = m.kinetic_energy(&mut d, &q, &qd) + m.potential_energy(&q);
@@ -191,7 +202,10 @@ fn energy_is_conserved_in_free_motion() {
 
 #[test]
 fn bad_parameters_are_refused_with_their_name() {
-    let p = TwoLinkParams { m2: -0.5, ..TwoLinkParams::PAPER };
+    let p = TwoLinkParams {
+        m2: -0.5,
+        ..TwoLinkParams::PAPER
+    };
     let err = Model::two_link(p).unwrap_err();
     assert!(err.to_string().contains("m2"), "{err}");
 }

@@ -125,6 +125,7 @@ impl TwoLinkParams {
     pub fn potential_energy(&self, q: [f64; 2]) -> f64 {
         let s1 = q[0].sin();
         let s12 = (q[0] + q[1]).sin();
-        0.5 * self.m1 * self.g * self.l1 * s1 + self.m2 * self.g * (self.l1 * s1 + 0.5 * self.l2 * s12)
+        0.5 * self.m1 * self.g * self.l1 * s1
+            + self.m2 * self.g * (self.l1 * s1 + 0.5 * self.l2 * s12)
     }
 }
