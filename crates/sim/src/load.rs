@@ -1,0 +1,340 @@
+//! From text to a [`Scenario`]: TOML parsing (syntax errors with line and column), `--set`
+//! overrides on dotted key paths, and deserialisation with the key path of any error and a
+//! suggestion for a misspelt key.
+
+use crate::error::{Problem, ScenarioError};
+use crate::scenario::Scenario;
+
+/// The paper's Delay-1 scenario, the built-in default (`scenarios/paper/delay1.toml`).
+pub const PAPER_DELAY1: &str = include_str!("../../../scenarios/paper/delay1.toml");
+
+/// A scenario's text and where it came from.
+#[derive(Debug, Clone)]
+pub struct Source {
+    /// The file path as given, or a description for built-in text.
+    pub name: String,
+    /// The TOML text.
+    pub text: String,
+    /// `--set KEY=VALUE` overrides, applied in order on top of the text.
+    pub overrides: Vec<String>,
+}
+
+impl Source {
+    /// Reads a scenario file.
+    pub fn from_file(path: &std::path::Path) -> Result<Source, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Read {
+            file: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Ok(Source {
+            name: path.display().to_string(),
+            text,
+            overrides: Vec::new(),
+        })
+    }
+
+    /// The built-in paper scenario (Delay 1).
+    pub fn builtin() -> Source {
+        Source {
+            name: "<built-in: scenarios/paper/delay1.toml>".to_string(),
+            text: PAPER_DELAY1.to_string(),
+            overrides: Vec::new(),
+        }
+    }
+
+    /// Adds `--set` overrides.
+    pub fn with_overrides(mut self, overrides: &[String]) -> Source {
+        self.overrides.extend_from_slice(overrides);
+        self
+    }
+
+    /// Where `key` (a dotted path, indices stripped) is set: `--set` if an override names it,
+    /// else the line of the file that assigns it.
+    pub fn locate(&self, key: &str) -> Option<String> {
+        let key = strip_indices(key);
+        let overridden = self.overrides.iter().any(|o| {
+            let k = o.split('=').next().unwrap_or("").trim();
+            k == key || key.starts_with(&format!("{k}."))
+        });
+        if overridden {
+            return Some("set by --set".to_string());
+        }
+        // The line assigning `key`, or failing that the one assigning its longest prefix (an
+        // inline table such as `position_funnel = { start = 2.0, ... }`).
+        let mut table = String::new();
+        let mut best: Option<(usize, usize)> = None;
+        for (i, raw) in self.text.lines().enumerate() {
+            let line = raw.split('#').next().unwrap_or("").trim();
+            if line.starts_with('[') {
+                table = line
+                    .trim_matches(|c| c == '[' || c == ']')
+                    .trim()
+                    .to_string();
+                continue;
+            }
+            if let Some((k, _)) = line.split_once('=') {
+                let k = k.trim().trim_matches('"');
+                let full = if table.is_empty() {
+                    k.to_string()
+                } else {
+                    format!("{table}.{k}")
+                };
+                if full == key {
+                    return Some(format!("line {}", i + 1));
+                }
+                if key.starts_with(&format!("{full}."))
+                    && best.is_none_or(|(len, _)| full.len() > len)
+                {
+                    best = Some((full.len(), i + 1));
+                }
+            }
+        }
+        best.map(|(_, line)| format!("line {line}"))
+    }
+
+    /// Parses, applies the overrides and deserialises.
+    pub fn parse(&self) -> Result<Scenario, ScenarioError> {
+        let mut table: toml::Table = self.text.parse().map_err(|e: toml::de::Error| {
+            let (line, column) = e
+                .span()
+                .map(|s| line_col(&self.text, s.start))
+                .unwrap_or((1, 1));
+            ScenarioError::Syntax {
+                file: self.name.clone(),
+                line,
+                column,
+                message: e.message().trim().to_string(),
+            }
+        })?;
+        for arg in &self.overrides {
+            apply_override(&mut table, arg)?;
+        }
+        serde_path_to_error::deserialize::<_, Scenario>(table).map_err(|e| {
+            let key = e.path().to_string();
+            let inner = e.inner().message().trim().to_string();
+            let mut p = Problem::new(display_path(&key), "", inner.clone());
+            if let Some(fix) = suggestion(&inner) {
+                p = p.fix(fix);
+            }
+            p.location = self.locate(&key);
+            ScenarioError::Invalid {
+                file: self.name.clone(),
+                problems: vec![p],
+            }
+        })
+    }
+}
+
+/// 1-based line and column of byte offset `at`.
+fn line_col(text: &str, at: usize) -> (usize, usize) {
+    let before = &text[..at.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before
+        .rsplit('\n')
+        .next()
+        .map(|l| l.chars().count())
+        .unwrap_or(0)
+        + 1;
+    (line, column)
+}
+
+/// `a.b[0].c` -> `a.b.c`.
+fn strip_indices(key: &str) -> String {
+    let mut out = String::new();
+    let mut depth = 0;
+    for c in key.chars() {
+        match c {
+            '[' => depth += 1,
+            ']' => depth -= 1,
+            _ if depth == 0 => out.push(c),
+            _ => {}
+        }
+    }
+    out
+}
+
+/// serde_path_to_error prints `.` for the root; show the 1-based joint in list indices.
+fn display_path(key: &str) -> String {
+    if key == "." {
+        return "(top level)".to_string();
+    }
+    let mut out = String::new();
+    let mut num = String::new();
+    let mut in_index = false;
+    for c in key.chars() {
+        match c {
+            '[' => {
+                in_index = true;
+                num.clear();
+            }
+            ']' if in_index => {
+                in_index = false;
+                let i: usize = num.parse().unwrap_or(0);
+                out.push_str(&format!("[{}]", i + 1));
+            }
+            _ if in_index => num.push(c),
+            _ => out.push(c),
+        }
+    }
+    out
+}
+
+/// For serde's "unknown field `x`, expected one of `a`, `b`" (and "unknown variant"), the
+/// closest valid name.
+fn suggestion(message: &str) -> Option<String> {
+    let unknown = message.split('`').nth(1)?;
+    let (_, expected) = message.split_once("expected")?;
+    let options: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
+    if options.is_empty() {
+        return None;
+    }
+    let best = options
+        .iter()
+        .map(|o| (strsim::jaro_winkler(unknown, o), *o))
+        .fold((0.0, ""), |a, b| if b.0 > a.0 { b } else { a });
+    if message.starts_with("unknown field") || message.starts_with("unknown variant") {
+        if best.0 > 0.7 {
+            Some(format!(
+                "did you mean `{}`? valid: {}",
+                best.1,
+                options.join(", ")
+            ))
+        } else {
+            Some(format!("valid: {}", options.join(", ")))
+        }
+    } else {
+        None
+    }
+}
+
+/// Applies `a.b.c=VALUE`: VALUE is a TOML value (`5`, `[3, 0.25]`, `"sine"`, `true`); a bare
+/// word that is not valid TOML is taken as a string (`--set observer.kind=none`).
+fn apply_override(table: &mut toml::Table, arg: &str) -> Result<(), ScenarioError> {
+    let bad = |message: &str| ScenarioError::Override {
+        arg: arg.to_string(),
+        message: message.to_string(),
+    };
+    let (key, raw) = arg
+        .split_once('=')
+        .ok_or_else(|| bad("expected KEY=VALUE, e.g. sim.t_end=5"))?;
+    let path: Vec<&str> = key.trim().split('.').map(str::trim).collect();
+    if path.iter().any(|s| s.is_empty()) {
+        return Err(bad(
+            "the key must be a dotted path such as controller.k_position",
+        ));
+    }
+    let raw = raw.trim();
+    let value = match format!("v = {raw}").parse::<toml::Table>() {
+        Ok(mut t) => t.remove("v").ok_or_else(|| bad("no value"))?,
+        Err(_) if !raw.is_empty() && !raw.contains(['[', '{', '"', '\'']) => {
+            toml::Value::String(raw.to_string())
+        }
+        Err(e) => {
+            return Err(bad(&format!(
+                "the value is not valid TOML: {}",
+                e.message().trim()
+            )));
+        }
+    };
+    let (last, parents) = path.split_last().ok_or_else(|| bad("empty key"))?;
+    let mut cur = table;
+    for (depth, seg) in parents.iter().enumerate() {
+        let entry = cur
+            .entry(seg.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = entry.as_table_mut().ok_or_else(|| {
+            bad(&format!(
+                "`{}` is a value, not a table",
+                path[..=depth].join(".")
+            ))
+        })?;
+    }
+    cur.insert(last.to_string(), value);
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn src(text: &str, sets: &[&str]) -> Source {
+        Source {
+            name: "test.toml".into(),
+            text: text.into(),
+            overrides: sets.iter().map(|s| s.to_string()).collect(),
+        }
+    }
+
+    #[test]
+    fn builtin_parses() {
+        let s = Source::builtin().parse().unwrap();
+        assert_eq!(s.controller.k_position, vec![2.0, 0.25]);
+    }
+
+    #[test]
+    fn syntax_error_has_line_and_column() {
+        let e = src("[sim]\nt_end = = 3\n", &[]).parse().unwrap_err();
+        match e {
+            ScenarioError::Syntax { line, column, .. } => assert_eq!((line, column), (2, 9)),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn unknown_key_is_named_with_a_suggestion_and_its_line() {
+        let e = src("[controller]\nk_postion = [1, 2]\n", &[])
+            .parse()
+            .unwrap_err();
+        let p = &e.problems()[0];
+        assert_eq!(p.key, "controller.k_postion");
+        assert!(
+            p.fix
+                .as_deref()
+                .unwrap()
+                .contains("did you mean `k_position`"),
+            "{p}"
+        );
+        assert_eq!(p.location.as_deref(), Some("line 2"));
+    }
+
+    #[test]
+    fn wrong_type_names_the_key() {
+        let e = src("[sim]\ndt = \"fast\"\n", &[]).parse().unwrap_err();
+        let p = &e.problems()[0];
+        assert_eq!(p.key, "sim.dt");
+        assert!(p.message.contains("invalid type"), "{p}");
+    }
+
+    #[test]
+    fn overrides_apply_on_dotted_paths() {
+        let s = src(
+            "",
+            &[
+                "sim.t_end=5",
+                "controller.k_position=[3,0.25]",
+                "observer.kind=none",
+            ],
+        )
+        .parse()
+        .unwrap();
+        assert_eq!(s.sim.t_end, 5.0);
+        assert_eq!(s.controller.k_position, vec![3.0, 0.25]);
+        assert_eq!(s.observer.kind, crate::scenario::ObserverKind::None);
+        let e = src("", &["sim.t_end"]).parse().unwrap_err();
+        assert!(matches!(e, ScenarioError::Override { .. }));
+        let e = src("[sim]\ndt = 1e-4\n", &["sim.dt.x=1"])
+            .parse()
+            .unwrap_err();
+        assert!(e.to_string().contains("`sim.dt` is a value"), "{e}");
+        let e = src("", &["sim.dtt=1"]).parse().unwrap_err();
+        assert_eq!(e.problems()[0].location.as_deref(), Some("set by --set"));
+    }
+
+    #[test]
+    fn list_index_errors_are_one_based() {
+        let e = src("[controller]\nk_position = [1, \"x\"]\n", &[])
+            .parse()
+            .unwrap_err();
+        assert_eq!(e.problems()[0].key, "controller.k_position[2]");
+    }
+}

@@ -1,0 +1,614 @@
+//! The scenario file: raw serde types, exactly the TOML a user writes.
+//!
+//! Every table rejects unknown keys. Omitted keys take the defaults of the paper's experiment
+//! (SPEC section 3 and 6), so `[robot]` alone is the paper's arm. Per-joint quantities are
+//! lists with one entry per joint; funnel parameters may also be a single number applied to
+//! every joint. A scenario becomes typed, checked values through [`crate::Config::from_scenario`];
+//! after validation every optional key is filled in, so serialising the scenario gives the
+//! resolved file that reruns it exactly.
+
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use std::f64::consts::{FRAC_PI_2, PI};
+
+/// A whole scenario file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name; default output directory `runs/<name>`.
+    #[serde(default = "default_name")]
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// The true robot.
+    #[serde(default)]
+    pub robot: RobotSpec,
+    /// The observer's nominal model; omitted keys copy the robot's.
+    #[serde(default)]
+    pub nominal: NominalSpec,
+    /// Initial state `q(0), qd(0)`, held as the pre-history `t < 0`.
+    #[serde(default)]
+    pub initial: InitialSpec,
+    /// The desired trajectory.
+    #[serde(default = "default_reference")]
+    pub reference: SinusoidSpec,
+    /// The external disturbance `d(t)`.
+    #[serde(default = "default_disturbance")]
+    pub disturbance: SinusoidSpec,
+    /// The two delays.
+    #[serde(default)]
+    pub delay: DelaysSpec,
+    /// The controller.
+    #[serde(default)]
+    pub controller: ControllerSpec,
+    /// The robot-side disturbance observer.
+    #[serde(default)]
+    pub observer: ObserverSpec,
+    /// Time grid, recording and interpolation.
+    #[serde(default)]
+    pub sim: SimSpec,
+}
+
+fn default_name() -> String {
+    "scenario".to_string()
+}
+
+/// `[robot]`: the built-in planar two-link arm and its parameters (SPEC section 6).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSpec {
+    /// `"two_link"` (the paper's arm, closed form).
+    #[serde(default = "default_robot_kind")]
+    pub kind: String,
+    /// Gravitational acceleration \[m/s^2\]; 0 switches gravity off (SPEC 8, item 5).
+    #[serde(default = "default_g")]
+    pub g: f64,
+    /// `"standard"` or `"literal"` inertia cross terms (SPEC 8, item 3).
+    #[serde(default)]
+    pub inertia: InertiaSpec,
+    /// Link masses \[kg\].
+    #[serde(default = "default_masses")]
+    pub mass: Vec<f64>,
+    /// Link lengths \[m\].
+    #[serde(default = "default_lengths")]
+    pub length: Vec<f64>,
+    /// Link inertias about their centres of mass \[kg m^2\].
+    #[serde(default = "default_inertias")]
+    pub link_inertia: Vec<f64>,
+}
+
+fn default_robot_kind() -> String {
+    "two_link".to_string()
+}
+fn default_g() -> f64 {
+    9.81
+}
+fn default_masses() -> Vec<f64> {
+    vec![0.8, 0.5]
+}
+fn default_lengths() -> Vec<f64> {
+    vec![0.4, 0.2]
+}
+fn default_inertias() -> Vec<f64> {
+    vec![0.6, 0.4]
+}
+
+impl Default for RobotSpec {
+    fn default() -> Self {
+        RobotSpec {
+            kind: default_robot_kind(),
+            g: default_g(),
+            inertia: InertiaSpec::default(),
+            mass: default_masses(),
+            length: default_lengths(),
+            link_inertia: default_inertias(),
+        }
+    }
+}
+
+/// Reading of the two-link inertia cross terms.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InertiaSpec {
+    /// With `m2` on the `cos q2` terms (physically consistent).
+    #[default]
+    Standard,
+    /// As printed (no `m2` on the `cos q2` terms).
+    Literal,
+}
+
+/// `[nominal]`: the observer's model of the robot. Omitted keys copy `[robot]`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NominalSpec {
+    /// Gravitational acceleration of the nominal model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub g: Option<f64>,
+    /// Inertia reading of the nominal model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inertia: Option<InertiaSpec>,
+    /// Link masses of the nominal model \[kg\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass: Option<Vec<f64>>,
+    /// Link lengths of the nominal model \[m\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub length: Option<Vec<f64>>,
+    /// Link inertias of the nominal model \[kg m^2\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link_inertia: Option<Vec<f64>>,
+}
+
+/// `[initial]`: `q(0)`, `qd(0)`, also the pre-history for `t < 0` (SPEC: `q = qd = 0` on
+/// `[-0.03, 0)`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialSpec {
+    /// Joint positions \[rad\].
+    #[serde(default = "zeros2")]
+    pub q: Vec<f64>,
+    /// Joint velocities \[rad/s\].
+    #[serde(default = "zeros2")]
+    pub qd: Vec<f64>,
+}
+
+fn zeros2() -> Vec<f64> {
+    vec![0.0, 0.0]
+}
+
+impl Default for InitialSpec {
+    fn default() -> Self {
+        InitialSpec {
+            q: zeros2(),
+            qd: zeros2(),
+        }
+    }
+}
+
+/// A per-joint sinusoid `x_i(t) = offset_i + amplitude_i sin(2 pi frequency_hz_i t + phase_i)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SinusoidSpec {
+    /// Amplitudes.
+    pub amplitude: Vec<f64>,
+    /// Frequencies \[Hz\].
+    pub frequency_hz: Vec<f64>,
+    /// Phases \[rad\].
+    pub phase: Vec<f64>,
+    /// Offsets.
+    pub offset: Vec<f64>,
+}
+
+/// The paper's reference: `q_d1 = (pi/12) sin(0.2 pi t)`, `q_d2 = (pi/12) sin(0.2 pi t + pi/2)`.
+fn default_reference() -> SinusoidSpec {
+    SinusoidSpec {
+        amplitude: vec![PI / 12.0, PI / 12.0],
+        frequency_hz: vec![0.1, 0.1],
+        phase: vec![0.0, FRAC_PI_2],
+        offset: vec![0.0, 0.0],
+    }
+}
+
+/// The paper's disturbance: `d1 = (pi/6) sin(0.2 pi t)`, `d2 = 0.2` \[N m\].
+fn default_disturbance() -> SinusoidSpec {
+    SinusoidSpec {
+        amplitude: vec![PI / 6.0, 0.0],
+        frequency_hz: vec![0.1, 0.0],
+        phase: vec![0.0, 0.0],
+        offset: vec![0.0, 0.2],
+    }
+}
+
+/// `[delay]`: `delay.state` (`tau_s`, robot to controller) and `delay.input` (`tau_u`,
+/// controller to robot).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DelaysSpec {
+    /// `tau_s(t)`, known to the controller.
+    #[serde(default)]
+    pub state: DelaySpec,
+    /// `tau_u(t)`, unknown to the controller, bounded by `bound`.
+    #[serde(default)]
+    pub input: DelaySpec,
+}
+
+/// One delay: `kind = "none"`, `"constant"` (value `offset`), or `"sine"`:
+/// `tau(t) = offset + amplitude sin(2 pi frequency_hz t + phase)`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DelaySpec {
+    /// The delay model.
+    #[serde(default)]
+    pub kind: DelayKind,
+    /// Constant part \[s\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset: Option<f64>,
+    /// Sine amplitude \[s\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub amplitude: Option<f64>,
+    /// Sine frequency \[Hz\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frequency_hz: Option<f64>,
+    /// Sine phase \[rad\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phase: Option<f64>,
+    /// `delay.input.bound`: `taubar_u`, known to the controller \[s\] (input delay only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bound: Option<f64>,
+}
+
+/// Delay models.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DelayKind {
+    /// No delay.
+    #[default]
+    None,
+    /// `tau = offset`.
+    Constant,
+    /// `tau(t) = offset + amplitude sin(2 pi frequency_hz t + phase)`.
+    Sine,
+}
+
+/// `[controller]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// `"ppc"` (the proposed delay-compensating law) or `"bechlioulis"` (the delay-unaware
+    /// baseline, SPEC 5.1).
+    #[serde(default)]
+    pub kind: ControllerKind,
+    /// Position-stage gains `k_i1`.
+    #[serde(default = "default_k_position")]
+    pub k_position: Vec<f64>,
+    /// Velocity-stage gains `k_i2`.
+    #[serde(default = "default_k_velocity")]
+    pub k_velocity: Vec<f64>,
+    /// `lambda_i1`.
+    #[serde(default = "default_position_funnel")]
+    pub position_funnel: FunnelSpec,
+    /// `lambda_i2`.
+    #[serde(default = "default_velocity_funnel")]
+    pub velocity_funnel: FunnelSpec,
+    /// `s = sgn((M^-1)*)`: +1 for any robot.
+    #[serde(default = "one")]
+    pub sign: f64,
+    /// Reference in `z_i1`: `"stamp"` (x_d(theta_s), as printed) or `"current"` (x_d(t)).
+    #[serde(default)]
+    pub reference_time: TimeBaseSpec,
+    /// `"scaled"` (eq. 13 as printed) or `"plain"` (`u = -k T(sigma)`).
+    #[serde(default)]
+    pub velocity_law: VelocityLawSpec,
+    /// Whether the integral of past outputs enters `sigma` (the delay compensation).
+    #[serde(default = "yes")]
+    pub integral: bool,
+    /// `"stop"` the run when a normalised error reaches +-1, or `"clamp"` it and continue.
+    #[serde(default)]
+    pub on_violation: OnViolationSpec,
+}
+
+fn default_k_position() -> Vec<f64> {
+    vec![2.0, 0.25]
+}
+fn default_k_velocity() -> Vec<f64> {
+    vec![25.0, 10.0]
+}
+fn default_position_funnel() -> FunnelSpec {
+    FunnelSpec {
+        start: PerJoint::Scalar(2.0),
+        end: PerJoint::Scalar(0.05),
+        rate: PerJoint::Scalar(3.0),
+    }
+}
+fn default_velocity_funnel() -> FunnelSpec {
+    FunnelSpec {
+        start: PerJoint::Scalar(4.0),
+        end: PerJoint::Scalar(2.0),
+        rate: PerJoint::Scalar(2.0),
+    }
+}
+fn one() -> f64 {
+    1.0
+}
+fn yes() -> bool {
+    true
+}
+
+impl Default for ControllerSpec {
+    fn default() -> Self {
+        ControllerSpec {
+            kind: ControllerKind::default(),
+            k_position: default_k_position(),
+            k_velocity: default_k_velocity(),
+            position_funnel: default_position_funnel(),
+            velocity_funnel: default_velocity_funnel(),
+            sign: 1.0,
+            reference_time: TimeBaseSpec::default(),
+            velocity_law: VelocityLawSpec::default(),
+            integral: true,
+            on_violation: OnViolationSpec::default(),
+        }
+    }
+}
+
+/// Controllers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    /// The proposed delay-compensating PPC.
+    #[default]
+    Ppc,
+    /// Bechlioulis's delay-unaware PPC (reference and funnels at `t`, no integral).
+    Bechlioulis,
+}
+
+/// Where the reference is evaluated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeBaseSpec {
+    /// At the measurement's stamp `theta_s`.
+    #[default]
+    Stamp,
+    /// At the current time `t`.
+    Current,
+}
+
+/// The velocity-stage law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VelocityLawSpec {
+    /// `u = -s 2 k T(sigma) / (lambda_2 (1 - sigma^2))`.
+    #[default]
+    Scaled,
+    /// `u = -s k T(sigma)`.
+    Plain,
+}
+
+/// Behaviour at the funnel boundary.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OnViolationSpec {
+    /// Stop the run and report the violation.
+    #[default]
+    Stop,
+    /// Clamp to `+-(1 - 1e-9)`, flag the run and continue.
+    Clamp,
+}
+
+/// A funnel `lambda(t) = (start - end) exp(-rate t) + end`, each parameter one number or one
+/// per joint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FunnelSpec {
+    /// `lambda_0`.
+    pub start: PerJoint,
+    /// `lambda_inf`.
+    pub end: PerJoint,
+    /// `phi` \[1/s\].
+    pub rate: PerJoint,
+}
+
+/// One number for every joint, or one per joint.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PerJoint {
+    /// The same value for every joint.
+    Scalar(f64),
+    /// One value per joint.
+    Vector(Vec<f64>),
+}
+
+impl PerJoint {
+    /// The value for joint `i` (`None` past the end of a vector).
+    pub fn get(&self, i: usize) -> Option<f64> {
+        match self {
+            PerJoint::Scalar(x) => Some(*x),
+            PerJoint::Vector(v) => v.get(i).copied(),
+        }
+    }
+}
+
+impl Serialize for PerJoint {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            PerJoint::Scalar(x) => s.serialize_f64(*x),
+            PerJoint::Vector(v) => v.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for PerJoint {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = PerJoint;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or a list of numbers (one per joint)")
+            }
+            fn visit_f64<E>(self, x: f64) -> Result<PerJoint, E> {
+                Ok(PerJoint::Scalar(x))
+            }
+            fn visit_i64<E>(self, x: i64) -> Result<PerJoint, E> {
+                Ok(PerJoint::Scalar(x as f64))
+            }
+            fn visit_u64<E>(self, x: u64) -> Result<PerJoint, E> {
+                Ok(PerJoint::Scalar(x as f64))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut a: A,
+            ) -> Result<PerJoint, A::Error> {
+                let mut v = Vec::new();
+                while let Some(x) = a.next_element::<f64>()? {
+                    v.push(x);
+                }
+                Ok(PerJoint::Vector(v))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// `[observer]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObserverSpec {
+    /// `"super_twisting"` (the paper's), `"chen"` (SPEC 5.2) or `"none"`.
+    #[serde(default)]
+    pub kind: ObserverKind,
+    /// Super-twisting `alpha_1` (square-root injection).
+    #[serde(default = "three")]
+    pub alpha1: f64,
+    /// Super-twisting `alpha_2` (linear injection).
+    #[serde(default = "one")]
+    pub alpha2: f64,
+    /// Super-twisting `alpha_3` (discontinuous integral).
+    #[serde(default = "one")]
+    pub alpha3: f64,
+    /// Super-twisting `alpha_4` (linear integral).
+    #[serde(default = "one")]
+    pub alpha4: f64,
+    /// Super-twisting `alpha_5` (leakage).
+    #[serde(default = "default_alpha5")]
+    pub alpha5: f64,
+    /// Super-twisting `beta`.
+    #[serde(default = "default_beta")]
+    pub beta: f64,
+    /// Chen's gain `c` in `Y` \[1/s per unit inertia\].
+    #[serde(default = "default_chen_c")]
+    pub c: f64,
+    /// Chen's `Y`: `"identity"` (`c I`) or `"lower_triangular"` (`c [[1, 0], [1, 1]]`).
+    #[serde(default)]
+    pub y: ChenYSpec,
+}
+
+fn three() -> f64 {
+    3.0
+}
+fn default_alpha5() -> f64 {
+    0.15
+}
+fn default_beta() -> f64 {
+    1.1
+}
+/// Chen's gain default: the paper does not give it (SPEC 5.2). `c = 5` puts the observer's
+/// slowest pole, `c / lambda_max(M)`, near 3.5 rad/s on the paper's arm: faster than the
+/// 0.1 Hz disturbance, comparable to the STA observer's linear gains.
+fn default_chen_c() -> f64 {
+    5.0
+}
+
+impl Default for ObserverSpec {
+    fn default() -> Self {
+        ObserverSpec {
+            kind: ObserverKind::default(),
+            alpha1: 3.0,
+            alpha2: 1.0,
+            alpha3: 1.0,
+            alpha4: 1.0,
+            alpha5: 0.15,
+            beta: 1.1,
+            c: default_chen_c(),
+            y: ChenYSpec::default(),
+        }
+    }
+}
+
+/// Observers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObserverKind {
+    /// The paper's super-twisting observer.
+    #[default]
+    SuperTwisting,
+    /// Chen's nonlinear disturbance observer.
+    Chen,
+    /// No observer (`d_hat = 0`).
+    None,
+}
+
+/// Chen's `Y` structure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ChenYSpec {
+    /// `Y = c I`.
+    #[default]
+    Identity,
+    /// `Y = c [[1, 0], [1, 1]]`.
+    LowerTriangular,
+}
+
+/// `[sim]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimSpec {
+    /// Final time \[s\], a whole number of steps.
+    #[serde(default = "default_t_end")]
+    pub t_end: f64,
+    /// Plant step \[s\].
+    #[serde(default = "default_dt")]
+    pub dt: f64,
+    /// Controller period \[s\]: a whole multiple of `dt`; omitted = every plant step. With a
+    /// longer period the controller output is held (zero-order hold).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub control_period: Option<f64>,
+    /// Record every this many steps in `trajectory.csv` (the last step always).
+    #[serde(default = "default_record_every")]
+    pub record_every: u64,
+    /// How the controller reads delayed measurements: `"linear"` or `"zoh"`.
+    #[serde(default)]
+    pub state_interpolation: InterpolationSpec,
+    /// How the robot reads delayed commands: `"linear"` or `"zoh"`.
+    #[serde(default)]
+    pub command_interpolation: InterpolationSpec,
+}
+
+fn default_t_end() -> f64 {
+    10.0
+}
+fn default_dt() -> f64 {
+    1e-4
+}
+fn default_record_every() -> u64 {
+    10
+}
+
+impl Default for SimSpec {
+    fn default() -> Self {
+        SimSpec {
+            t_end: default_t_end(),
+            dt: default_dt(),
+            control_period: None,
+            record_every: default_record_every(),
+            state_interpolation: InterpolationSpec::default(),
+            command_interpolation: InterpolationSpec::default(),
+        }
+    }
+}
+
+/// Delay-line interpolation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InterpolationSpec {
+    /// Linear between the neighbouring samples.
+    #[default]
+    Linear,
+    /// Zero-order hold: the latest sample at or before the query.
+    Zoh,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Scenario {
+            name: default_name(),
+            description: String::new(),
+            robot: RobotSpec::default(),
+            nominal: NominalSpec::default(),
+            initial: InitialSpec::default(),
+            reference: default_reference(),
+            disturbance: default_disturbance(),
+            delay: DelaysSpec::default(),
+            controller: ControllerSpec::default(),
+            observer: ObserverSpec::default(),
+            sim: SimSpec::default(),
+        }
+    }
+}

@@ -1,0 +1,208 @@
+//! Time signals of a scenario: delays `tau(t)` and per-joint sinusoids (reference,
+//! disturbance).
+
+use std::f64::consts::TAU;
+
+/// A delay model `tau(t) >= 0` \[s\].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Delay {
+    /// `tau = 0`.
+    None,
+    /// `tau = value`.
+    Constant(f64),
+    /// `tau(t) = offset + amplitude sin(2 pi frequency_hz t + phase)`.
+    Sine {
+        /// Constant part \[s\].
+        offset: f64,
+        /// Amplitude \[s\].
+        amplitude: f64,
+        /// Frequency \[Hz\].
+        frequency_hz: f64,
+        /// Phase \[rad\].
+        phase: f64,
+    },
+}
+
+impl Delay {
+    /// `tau(t)`.
+    #[inline]
+    pub fn at(&self, t: f64) -> f64 {
+        match *self {
+            Delay::None => 0.0,
+            Delay::Constant(v) => v,
+            Delay::Sine {
+                offset,
+                amplitude,
+                frequency_hz,
+                phase,
+            } => offset + amplitude * (TAU * frequency_hz * t + phase).sin(),
+        }
+    }
+
+    /// `sup |tau'(t)| = 2 pi f |amplitude|` (0 for the constant models). Causality needs < 1.
+    pub fn max_rate(&self) -> f64 {
+        match *self {
+            Delay::Sine {
+                amplitude,
+                frequency_hz,
+                ..
+            } => TAU * frequency_hz * amplitude.abs(),
+            _ => 0.0,
+        }
+    }
+
+    /// `inf tau(t)` over all `t`.
+    pub fn min_value(&self) -> f64 {
+        match *self {
+            Delay::None => 0.0,
+            Delay::Constant(v) => v,
+            Delay::Sine {
+                offset,
+                amplitude,
+                frequency_hz,
+                ..
+            } => {
+                if frequency_hz == 0.0 {
+                    self.at(0.0)
+                } else {
+                    offset - amplitude.abs()
+                }
+            }
+        }
+    }
+
+    /// `max tau(t)` over `t` in `[t0, t1]`, exactly: the larger endpoint value or, where the
+    /// interval contains a crest of the sine, `offset + |amplitude|`.
+    pub fn max_over(&self, t0: f64, t1: f64) -> f64 {
+        match *self {
+            Delay::None => 0.0,
+            Delay::Constant(v) => v,
+            Delay::Sine {
+                offset,
+                amplitude,
+                frequency_hz,
+                phase,
+            } => {
+                let ends = self.at(t0).max(self.at(t1));
+                if frequency_hz == 0.0 || amplitude == 0.0 {
+                    return ends;
+                }
+                // Crests where 2 pi f t + phase = pi/2 + 2 pi k (amplitude > 0) or
+                // -pi/2 + 2 pi k (amplitude < 0).
+                let crest = if amplitude > 0.0 { 0.25 } else { -0.25 };
+                let cycles0 = (frequency_hz * t0 + phase / TAU - crest).ceil();
+                let t_crest = (cycles0 + crest - phase / TAU) / frequency_hz;
+                if t_crest <= t1 {
+                    offset + amplitude.abs()
+                } else {
+                    ends
+                }
+            }
+        }
+    }
+}
+
+/// Per-joint sinusoids `x_i(t) = offset_i + amplitude_i sin(2 pi f_i t + phase_i)` with their
+/// first two derivatives.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sinusoids {
+    /// Amplitudes.
+    pub amplitude: Vec<f64>,
+    /// Angular frequencies `2 pi f_i` \[rad/s\].
+    pub omega: Vec<f64>,
+    /// Phases \[rad\].
+    pub phase: Vec<f64>,
+    /// Offsets.
+    pub offset: Vec<f64>,
+}
+
+impl Sinusoids {
+    /// Number of joints.
+    pub fn len(&self) -> usize {
+        self.amplitude.len()
+    }
+
+    /// Whether there are no joints.
+    pub fn is_empty(&self) -> bool {
+        self.amplitude.is_empty()
+    }
+
+    /// `x(t)` into `out`.
+    #[inline]
+    pub fn value(&self, t: f64, out: &mut [f64]) {
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = self.offset[i] + self.amplitude[i] * (self.omega[i] * t + self.phase[i]).sin();
+        }
+    }
+
+    /// `x(t)`, `x'(t)`, `x''(t)` into the three slices.
+    #[inline]
+    pub fn derivatives(&self, t: f64, x: &mut [f64], xd: &mut [f64], xdd: &mut [f64]) {
+        for i in 0..x.len() {
+            let (s, c) = (self.omega[i] * t + self.phase[i]).sin_cos();
+            let (a, w) = (self.amplitude[i], self.omega[i]);
+            x[i] = self.offset[i] + a * s;
+            xd[i] = a * w * c;
+            xdd[i] = -a * w * w * s;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn max_over_matches_dense_sampling() {
+        let cases = [
+            Delay::Sine {
+                offset: 0.006,
+                amplitude: 0.006,
+                frequency_hz: 1.0,
+                phase: 0.0,
+            },
+            Delay::Sine {
+                offset: 0.01,
+                amplitude: -0.004,
+                frequency_hz: 0.3,
+                phase: 1.0,
+            },
+            Delay::Sine {
+                offset: 0.01,
+                amplitude: 0.004,
+                frequency_hz: 0.05,
+                phase: 2.5,
+            },
+        ];
+        for d in cases {
+            for &(t0, t1) in &[(0.0, 10.0), (0.0, 0.2), (0.3, 0.6), (0.0, 1.1)] {
+                let dense = (0..=100_000)
+                    .map(|k| d.at(t0 + (t1 - t0) * k as f64 / 100_000.0))
+                    .fold(f64::MIN, f64::max);
+                let exact = d.max_over(t0, t1);
+                assert!(
+                    exact >= dense - 1e-15 && exact - dense < 1e-9,
+                    "{d:?} [{t0}, {t1}]: {exact} vs {dense}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn sinusoid_derivatives_match_finite_differences() {
+        let s = Sinusoids {
+            amplitude: vec![0.3],
+            omega: vec![2.0],
+            phase: vec![0.4],
+            offset: vec![0.1],
+        };
+        let (mut x, mut xd, mut xdd) = ([0.0], [0.0], [0.0]);
+        let (mut p, mut m) = ([0.0], [0.0]);
+        let h = 1e-5;
+        s.derivatives(0.7, &mut x, &mut xd, &mut xdd);
+        s.value(0.7 + h, &mut p);
+        s.value(0.7 - h, &mut m);
+        assert!(((p[0] - m[0]) / (2.0 * h) - xd[0]).abs() < 1e-8);
+        assert!(((p[0] - 2.0 * x[0] + m[0]) / (h * h) - xdd[0]).abs() < 1e-4);
+    }
+}
