@@ -112,7 +112,14 @@ impl Source {
         serde_path_to_error::deserialize::<_, Scenario>(table).map_err(|e| {
             let key = e.path().to_string();
             let inner = e.inner().message().trim().to_string();
-            let mut p = Problem::new(display_path(&key), "", inner.clone());
+            let message = match inner.split('`').nth(1) {
+                Some(name) if inner.starts_with("unknown field") => format!("unknown key `{name}`"),
+                Some(name) if inner.starts_with("unknown variant") => {
+                    format!("unknown value `{name}`")
+                }
+                _ => inner.clone(),
+            };
+            let mut p = Problem::new(display_path(&key), "", message);
             if let Some(fix) = suggestion(&inner) {
                 p = p.fix(fix);
             }

@@ -1,0 +1,142 @@
+//! Simulator benchmarks: the 10 s Delay-1 scenario (100k steps) with and without recording,
+//! the controller step alone, and one plant step against a tight hand-written loop of the
+//! same math (the baseline for the plant's overhead).
+//!
+//! `cargo bench -p ppc-sim`
+
+use divan::{Bencher, black_box};
+use ppc_control::{ControlInput, Ppc};
+use ppc_sim::{Config, MetricsProbe, Plant, Recorder, Simulator, Source};
+
+fn main() {
+    divan::main();
+}
+
+fn delay1() -> Config {
+    Config::load(&Source::builtin()).unwrap()
+}
+
+/// The whole 10 s run, metrics only (recording off).
+#[divan::bench(sample_count = 10)]
+fn run_delay1_no_recording(b: Bencher) {
+    let cfg = delay1();
+    b.bench(|| {
+        let mut sim = Simulator::new(&cfg).unwrap();
+        let mut m = MetricsProbe::new(2);
+        black_box(sim.run(&mut [&mut m]))
+    });
+}
+
+/// The whole 10 s run with the default recording (every 10th step) and metrics.
+#[divan::bench(sample_count = 10)]
+fn run_delay1_default_recording(b: Bencher) {
+    let cfg = delay1();
+    b.bench(|| black_box(ppc_sim::simulate(&cfg).unwrap()));
+}
+
+/// One controller step (the paper's PPC, Delay 3: time-varying delays).
+#[divan::bench]
+fn controller_step(b: Bencher) {
+    let cfg = Config::load(
+        &Source::from_file(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../scenarios/paper/delay3.toml"
+        )))
+        .unwrap(),
+    )
+    .unwrap();
+    let mut ppc = Ppc::new(cfg.controller.clone()).unwrap();
+    let mut u = [0.0; 2];
+    let mut k = 0u64;
+    b.bench_local(|| {
+        let t = k as f64 * 1e-4;
+        k += 1;
+        let stamp = t - 0.004 * (1.0 + (std::f64::consts::PI * t).sin());
+        let q_ref = [0.01, 0.2];
+        let input = ControlInput {
+            t,
+            stamp,
+            q: &[0.0, 0.19],
+            qd: &[0.0, 0.0],
+            q_ref: &q_ref,
+            qd_ref: &[0.0; 2],
+            qdd_ref: &[0.0; 2],
+        };
+        black_box(ppc.step(black_box(&input), &mut u))
+    });
+}
+
+/// One RK4 step of the 2-link plant through `Plant` and `Model`.
+#[divan::bench]
+fn plant_step(b: Bencher) {
+    let cfg = delay1();
+    let mut plant = Plant::new(cfg.robot.clone(), &[0.1, 0.2], &[0.0, 0.0]);
+    b.bench_local(|| black_box(plant.step(1e-4, black_box(&[4.0, 0.5]))));
+}
+
+/// The same RK4 step written out by hand on arrays: the closed-form 2x2 solve inline.
+#[divan::bench]
+fn plant_step_hand_written_baseline(b: Bencher) {
+    let (m1, m2, l1, l2, i1, i2, g) = (0.8, 0.5, 0.4, 0.2, 0.6, 0.4, 9.81);
+    let f = move |q: [f64; 2], v: [f64; 2], tau: [f64; 2]| -> [f64; 2] {
+        let (s2, c2) = q[1].sin_cos();
+        let m22 = i2 + m2 * l2 * l2 / 4.0;
+        let m12 = m22 + 0.5 * m2 * l1 * l2 * c2;
+        let m11 = i1 + m22 + l1 * l1 * (m1 / 4.0 + m2) + m2 * l1 * l2 * c2;
+        let h = 0.5 * m2 * l1 * l2 * s2;
+        let c1 = q[0].cos();
+        let c12 = (q[0] + q[1]).cos();
+        let g2 = 0.5 * m2 * g * l2 * c12;
+        let g1 = 0.5 * m1 * g * l1 * c1 + m2 * g * l1 * c1 + g2;
+        let n1 = -h * v[1] * v[0] - h * (v[0] + v[1]) * v[1] + g1;
+        let n2 = h * v[0] * v[0] + g2;
+        let (b1, b2) = (tau[0] - n1, tau[1] - n2);
+        let det = m11 * m22 - m12 * m12;
+        [(m22 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det]
+    };
+    let mut q = [0.1, 0.2];
+    let mut v = [0.0, 0.0];
+    let dt = 1e-4;
+    b.bench_local(|| {
+        let tau = black_box([4.0, 0.5]);
+        let a1 = f(q, v, tau);
+        let (q2, v2) = (
+            [q[0] + 0.5 * dt * v[0], q[1] + 0.5 * dt * v[1]],
+            [v[0] + 0.5 * dt * a1[0], v[1] + 0.5 * dt * a1[1]],
+        );
+        let a2 = f(q2, v2, tau);
+        let (q3, v3) = (
+            [q[0] + 0.5 * dt * v2[0], q[1] + 0.5 * dt * v2[1]],
+            [v[0] + 0.5 * dt * a2[0], v[1] + 0.5 * dt * a2[1]],
+        );
+        let a3 = f(q3, v3, tau);
+        let (q4, v4) = (
+            [q[0] + dt * v3[0], q[1] + dt * v3[1]],
+            [v[0] + dt * a3[0], v[1] + dt * a3[1]],
+        );
+        let a4 = f(q4, v4, tau);
+        for i in 0..2 {
+            q[i] += dt / 6.0 * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
+            v[i] += dt / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
+        }
+        black_box((q, v))
+    });
+}
+
+/// One whole simulator tick (Delay 1) with the recorder and metrics attached.
+#[divan::bench]
+fn tick_with_probes(b: Bencher) {
+    let mut cfg = delay1();
+    cfg.steps = 100_000_000;
+    let mut sim = Simulator::new(&cfg).unwrap();
+    let mut m = MetricsProbe::new(2);
+    let mut rec = Recorder::new(2, 1_000_000, cfg.steps);
+    use ppc_sim::Probe;
+    b.bench_local(|| {
+        let end = sim.tick();
+        let v = sim.view();
+        rec.observe(&v);
+        m.observe(&v);
+        black_box(end)
+    });
+}
