@@ -111,7 +111,7 @@ impl TwoLinkParams {
         let n = self.nle(q, qd);
         let b = [tau[0] - n[0], tau[1] - n[1]];
         let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
-        if !(det.abs() > 0.0) {
+        if det == 0.0 || det.is_nan() {
             return None;
         }
         Some([

@@ -16,6 +16,7 @@ use super::{Axis, Chain, ChainData};
 use nalgebra::Vector3;
 
 /// Writes `qdd` (length `n`).
+#[allow(clippy::needless_range_loop)] // the recursions index several per-body arrays
 pub(crate) fn aba(
     chain: &Chain,
     ws: &mut ChainData,

@@ -27,12 +27,13 @@
 //! C_ij = oS_i^T (IC_m oSdot_j + BC_m oS_j),   m = max(i, j)
 //! ```
 
-use super::crba::world_pass;
+use super::kinematics::world_pass;
 use super::spatial::{Force, Motion, skew};
 use super::{Chain, ChainData};
 use nalgebra::{Matrix3, Vector3};
 
 /// Writes `C(q, qd)` (row-major `n x n`) into `out`.
+#[allow(clippy::needless_range_loop)] // the recursions index several per-body arrays
 pub(crate) fn coriolis(chain: &Chain, ws: &mut ChainData, q: &[f64], qd: &[f64], out: &mut [f64]) {
     let n = chain.bodies.len();
     world_pass(chain, ws, q);

@@ -6,7 +6,7 @@
 //! V(q) = - sum_i m_i g . oc_i   (oc_i the world centre of mass of body i)
 //! ```
 
-use super::Chain;
+use super::{Chain, ChainData};
 use nalgebra::{Matrix3, Vector3};
 
 /// World placement of the next body, given its parent's world placement and its local one.
@@ -32,4 +32,24 @@ pub(crate) fn potential_energy(chain: &Chain, q: &[f64]) -> f64 {
         moment += or * b.inertia.h + b.inertia.m * op;
     }
     -chain.gravity.dot(&moment)
+}
+
+/// World placements `(orot, opos)`, world inertias `oi` and world motion subspaces `os` of
+/// every body (the forward pass of the Coriolis algorithm).
+#[inline(always)]
+pub(crate) fn world_pass(chain: &Chain, ws: &mut ChainData, q: &[f64]) {
+    let mut or = Matrix3::identity();
+    let mut op = Vector3::zeros();
+    for (i, b) in chain.bodies.iter().enumerate() {
+        let (r, p) = b.placement(q[i]);
+        (or, op) = if i == 0 {
+            (r, p)
+        } else {
+            compose(&or, &op, &r, &p)
+        };
+        ws.orot[i] = or;
+        ws.opos[i] = op;
+        ws.oi[i] = b.inertia.to_parent(&or, &op);
+        ws.os[i] = b.world_s(&or, &op);
+    }
 }

@@ -14,6 +14,41 @@ pub(crate) fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
 }
 
+/// `R S R^T` for a symmetric `S`, computed on the upper triangle.
+#[inline(always)]
+pub(crate) fn rotate_symmetric(r: &Matrix3<f64>, s: &Matrix3<f64>) -> Matrix3<f64> {
+    let t = r * s;
+    let mut out = Matrix3::zeros();
+    for i in 0..3 {
+        for j in i..3 {
+            let x = t[(i, 0)] * r[(j, 0)] + t[(i, 1)] * r[(j, 1)] + t[(i, 2)] * r[(j, 2)];
+            out[(i, j)] = x;
+            out[(j, i)] = x;
+        }
+    }
+    out
+}
+
+/// `[p]x X`: each column of `X` crossed with `p` from the left.
+#[inline(always)]
+pub(crate) fn skew_mul(p: &Vector3<f64>, x: &Matrix3<f64>) -> Matrix3<f64> {
+    Matrix3::from_columns(&[
+        p.cross(&x.column(0).into_owned()),
+        p.cross(&x.column(1).into_owned()),
+        p.cross(&x.column(2).into_owned()),
+    ])
+}
+
+/// `X [p]x`: row `i` is `X_i. x p` (as `x^T [p]x = (x x p)^T`).
+#[inline(always)]
+pub(crate) fn mul_skew(x: &Matrix3<f64>, p: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::from_rows(&[
+        x.row(0).transpose().cross(p).transpose(),
+        x.row(1).transpose().cross(p).transpose(),
+        x.row(2).transpose().cross(p).transpose(),
+    ])
+}
+
 /// A spatial motion vector `(w, v)`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub(crate) struct Motion {
@@ -120,16 +155,6 @@ pub(crate) fn force_to_parent(r: &Matrix3<f64>, p: &Vector3<f64>, f: &Force) -> 
     }
 }
 
-/// Motion from the child's coordinates into the parent's: `w_p = R w`, `v_p = R v + p x w_p`.
-#[inline(always)]
-pub(crate) fn motion_to_parent(r: &Matrix3<f64>, p: &Vector3<f64>, m: &Motion) -> Motion {
-    let wp = r * m.w;
-    Motion {
-        w: wp,
-        v: r * m.v + p.cross(&wp),
-    }
-}
-
 /// The spatial inertia of a rigid body about a frame's origin, in that frame's coordinates:
 /// mass `m`, first moment `h = m c` (`c` the centre of mass) and rotational inertia about the
 /// origin `ibar = I_c + m ([c]x)^T [c]x`. As a 6x6 matrix `[[ibar, [h]x], [[h]x^T, m 1]]`.
@@ -169,18 +194,28 @@ impl RigidInertia {
     /// The inertia expressed in the parent's frame, this frame placed at `(r, p)` in it:
     /// `h_p = R h + m p`, `ibar_p = R ibar R^T - [p]x [R h]x - [R h]x [p]x - m [p]x^2`.
     #[inline(always)]
-    pub(crate) fn to_parent(&self, r: &Matrix3<f64>, p: &Vector3<f64>) -> RigidInertia {
+    pub(crate) fn to_parent(self, r: &Matrix3<f64>, p: &Vector3<f64>) -> RigidInertia {
+        let m = self.m;
         let hr = r * self.h;
-        let ir = r * self.ibar * r.transpose();
+        // T = R ibar; (R ibar R^T)_ij = T_i. . R_j. (symmetric: six entries).
+        let t = r * self.ibar;
         // -[p][hr] - [hr][p] = -(p hr^T + hr p^T) + 2 (p . hr) 1; -m [p]^2 = m (|p|^2 1 - p p^T)
-        let pd = p.dot(&hr);
-        let pp = p.dot(p);
-        let ph = p * hr.transpose();
-        let ibar = ir - ph - ph.transpose() - self.m * (p * p.transpose())
-            + Matrix3::identity() * (2.0 * pd + self.m * pp);
+        let diag = 2.0 * p.dot(&hr) + m * p.dot(p);
+        let mut ibar = Matrix3::zeros();
+        for i in 0..3 {
+            for j in i..3 {
+                let rot = t[(i, 0)] * r[(j, 0)] + t[(i, 1)] * r[(j, 1)] + t[(i, 2)] * r[(j, 2)];
+                let mut x = rot - p[i] * hr[j] - hr[i] * p[j] - m * p[i] * p[j];
+                if i == j {
+                    x += diag;
+                }
+                ibar[(i, j)] = x;
+                ibar[(j, i)] = x;
+            }
+        }
         RigidInertia {
-            m: self.m,
-            h: hr + self.m * p,
+            m,
+            h: hr + m * p,
             ibar,
         }
     }
@@ -192,13 +227,6 @@ impl RigidInertia {
             h: s * self.h,
             ibar: s * self.ibar,
         }
-    }
-
-    /// Centre of mass `h / m` and the inertia about it, `ibar - m (|c|^2 1 - c c^T)`.
-    pub(crate) fn com_and_central(&self) -> (Vector3<f64>, Matrix3<f64>) {
-        let c = self.h / self.m;
-        let ic = self.ibar - self.m * (Matrix3::identity() * c.dot(&c) - c * c.transpose());
-        (c, ic)
     }
 }
 
@@ -265,18 +293,25 @@ impl ArticulatedInertia {
     /// `X^T I X`, the inertia in the parent's coordinates, this frame placed at `(r, p)`:
     /// rotate every block (`R a R^T`, ...), then shift the origin by `p`:
     /// `a_p = a + [p]x b^T - b [p]x - [p]x c [p]x`, `b_p = b + [p]x c`, `c_p = c`.
+    /// (`a_p` is assembled as `a + K + K^T - L [p]x` with `K = [p]x b^T`, `L = [p]x c`; the
+    /// symmetric blocks are computed on their upper triangle only.)
     #[inline(always)]
-    pub(crate) fn to_parent(&self, r: &Matrix3<f64>, p: &Vector3<f64>) -> ArticulatedInertia {
-        let rt = r.transpose();
-        let a = r * self.a * rt;
-        let b = r * self.b * rt;
-        let c = r * self.c * rt;
-        let px = skew(p);
-        let pc = px * c;
-        let bp = b + pc;
-        // a + [p] b^T - b [p] - [p] c [p] = a + [p] b^T - (b + [p] c) [p]
-        let ap = a + px * b.transpose() - bp * px;
-        ArticulatedInertia { a: ap, b: bp, c }
+    pub(crate) fn to_parent(self, r: &Matrix3<f64>, p: &Vector3<f64>) -> ArticulatedInertia {
+        let a = rotate_symmetric(r, &self.a);
+        let c = rotate_symmetric(r, &self.c);
+        let b = r * self.b * r.transpose();
+        let l = skew_mul(p, &c);
+        let k = skew_mul(p, &b.transpose());
+        let lp = mul_skew(&l, p);
+        let mut ap = Matrix3::zeros();
+        for i in 0..3 {
+            for j in i..3 {
+                let x = a[(i, j)] + k[(i, j)] + k[(j, i)] - lp[(i, j)];
+                ap[(i, j)] = x;
+                ap[(j, i)] = x;
+            }
+        }
+        ArticulatedInertia { a: ap, b: b + l, c }
     }
 }
 

@@ -90,7 +90,7 @@ fn link_inertia(
     );
     let e = i.symmetric_eigenvalues();
     let (lo, hi) = (e.min(), e.max());
-    if !(lo > 0.0) {
+    if lo.is_nan() || lo <= 0.0 {
         return Err(bad(format!(
             "the tensor (ixx {} ixy {} ixz {} iyy {} iyz {} izz {}) is not positive definite (smallest principal moment {lo:e})",
             t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz
@@ -106,6 +106,10 @@ fn link_inertia(
     let (rr, c) = pose(&inl.origin);
     Ok(Some(RigidInertia::from_com(m, c, rr * i * rr.transpose())))
 }
+
+/// A link to visit: its index, its body (`None`: fixed to the base), and the placement of its
+/// frame in that body's frame.
+type Visit = (usize, Option<usize>, Matrix3<f64>, Vector3<f64>);
 
 /// Parses URDF text into a chain. `source` names the text in error messages.
 pub(crate) fn load(text: &str, source: &str) -> Result<Loaded, ModelError> {
@@ -209,8 +213,7 @@ pub(crate) fn load(text: &str, source: &str) -> Result<Loaded, ModelError> {
     let mut body_link: Vec<usize> = Vec::new();
     let mut parts: Vec<LinkPart> = Vec::new();
     let mut visited = vec![false; robot.links.len()];
-    let mut stack: Vec<(usize, Option<usize>, Matrix3<f64>, Vector3<f64>)> =
-        vec![(root, None, Matrix3::identity(), Vector3::zeros())];
+    let mut stack: Vec<Visit> = vec![(root, None, Matrix3::identity(), Vector3::zeros())];
     while let Some((lk, body, lr, lp)) = stack.pop() {
         visited[lk] = true;
         let link = &robot.links[lk];
@@ -332,7 +335,7 @@ pub(crate) fn load(text: &str, source: &str) -> Result<Loaded, ModelError> {
     };
     chain.rebuild_inertias();
     for (b, body) in chain.bodies.iter().enumerate() {
-        if !(body.inertia.m > 0.0) {
+        if body.inertia.m.is_nan() || body.inertia.m <= 0.0 {
             return Err(ModelError::MissingInertial {
                 source_name: src(),
                 link: robot.links[body_link[b]].name.clone(),
