@@ -27,7 +27,7 @@ fn rnea_inverse_dynamics(b: Bencher, robot: &str) {
     let mut d = m.new_data();
     let (q, qd, qdd) = state(m.dof());
     b.bench_local(|| {
-        rnea(&m, &mut d, black_box(&q), black_box(&qd), black_box(&qdd))[0];
+        black_box(rnea(&m, &mut d, black_box(&q), black_box(&qd), black_box(&qdd))[0]);
     });
 }
 
@@ -48,7 +48,7 @@ fn aba_forward_dynamics(b: Bencher, robot: &str) {
     let mut d = m.new_data();
     let (q, qd, tau) = state(m.dof());
     b.bench_local(|| {
-        aba(&m, &mut d, black_box(&q), black_box(&qd), black_box(&tau))[0];
+        black_box(aba(&m, &mut d, black_box(&q), black_box(&qd), black_box(&tau))[0]);
     });
 }
 
@@ -58,7 +58,9 @@ fn crba_cholesky_forward_dynamics(b: Bencher, robot: &str) {
     let mut d = m.new_data();
     let (q, qd, tau) = state(m.dof());
     b.bench_local(|| {
-        crba_forward_dynamics(&m, &mut d, black_box(&q), black_box(&qd), black_box(&tau))[0];
+        black_box(
+            crba_forward_dynamics(&m, &mut d, black_box(&q), black_box(&qd), black_box(&tau))[0],
+        );
     });
 }
 

@@ -229,14 +229,15 @@ pub(crate) fn load(text: &str, source: &str) -> Result<Loaded, ModelError> {
             inertia: contribution,
             scale: 1.0,
         });
-        // Children in reverse file order so that they are visited in file order.
-        for &jk in children[lk].iter().rev() {
+        // Children in file order; pushed reversed below so that they are also visited in it.
+        let mut next: Vec<Visit> = Vec::new();
+        for &jk in &children[lk] {
             let j = &robot.joints[jk];
             let (or, op) = pose(&j.origin);
             let (jr, jp) = (lr * or, lr * op + lp);
             let child = index[j.child.link.as_str()];
             if j.joint_type == urdf_rs::JointType::Fixed {
-                stack.push((child, body, jr, jp));
+                next.push((child, body, jr, jp));
                 continue;
             }
             let slot = match body {
@@ -314,8 +315,9 @@ pub(crate) fn load(text: &str, source: &str) -> Result<Loaded, ModelError> {
                     j.name
                 )));
             }
-            stack.push((child, Some(b), qa.transpose(), Vector3::zeros()));
+            next.push((child, Some(b), qa.transpose(), Vector3::zeros()));
         }
+        stack.extend(next.into_iter().rev());
     }
     if let Some(k) = visited.iter().position(|v| !v) {
         return Err(topo(format!(

@@ -1,0 +1,59 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use ppc_dynamics::Model;
+
+/// Small deterministic generator for test states (xorshift64*), uniform in `[lo, hi)`.
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let x = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D);
+        lo + (hi - lo) * ((x >> 11) as f64 / (1u64 << 53) as f64)
+    }
+
+    pub fn vec(&mut self, n: usize, lo: f64, hi: f64) -> Vec<f64> {
+        (0..n).map(|_| self.uniform(lo, hi)).collect()
+    }
+}
+
+/// The URDF chains: every shipped robot and the test chain.
+pub fn chains() -> Vec<Model> {
+    let mut v: Vec<Model> = ["two_link_urdf", "planar3", "ur5", "panda"]
+        .iter()
+        .map(|n| Model::builtin(n).unwrap())
+        .collect();
+    v.push(test_chain());
+    v
+}
+
+/// Every model, the closed-form arm included.
+pub fn all_models() -> Vec<Model> {
+    let mut v = vec![Model::builtin("two_link").unwrap()];
+    v.extend(chains());
+    v
+}
+
+/// The test-only chain with unaligned, prismatic and fixed joints.
+pub fn test_chain() -> Model {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/test_chain.urdf"
+    );
+    Model::from_urdf_file(path).unwrap()
+}
+
+/// `|a - b| <= tol * max(1, |b|)` element-wise, with a message naming `what`.
+pub fn assert_close(what: &str, a: &[f64], b: &[f64], tol: f64) {
+    assert_eq!(a.len(), b.len(), "{what}: lengths");
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        assert!(
+            (x - y).abs() <= tol * y.abs().max(1.0),
+            "{what}[{i}]: {x:e} vs {y:e} (diff {:e})",
+            (x - y).abs()
+        );
+    }
+}

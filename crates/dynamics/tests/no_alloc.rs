@@ -1,0 +1,147 @@
+//! After `Model::new_data`, no algorithm allocates: a counting global allocator (per thread,
+//! so that parallel tests do not interfere) sees zero allocations over 10,000 calls of each
+//! algorithm on every model.
+#![allow(unsafe_code)]
+
+mod common;
+
+use ppc_dynamics::{aba, crba_forward_dynamics, rnea};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+// SAFETY: every call is forwarded unchanged to the system allocator; the counter is a
+// const-initialised thread-local `Cell` without destructor, so touching it never allocates.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCS.with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> usize {
+    ALLOCS.with(|c| c.get())
+}
+
+const CALLS: usize = 10_000;
+
+#[test]
+fn the_allocator_counts() {
+    // The oracle for the oracle: a Vec allocation is seen.
+    let before = allocations();
+    let v: Vec<u8> = std::hint::black_box(vec![1, 2, 3]);
+    assert_eq!(v.len(), 3);
+    assert!(allocations() > before);
+}
+
+#[test]
+fn no_algorithm_allocates_after_new_data() {
+    for m in common::all_models() {
+        let n = m.dof();
+        let mut d = m.new_data();
+        let mut rng = common::Rng(21);
+        let (q, qd, x) = (
+            rng.vec(n, -3.0, 3.0),
+            rng.vec(n, -2.0, 2.0),
+            rng.vec(n, -5.0, 5.0),
+        );
+        let mut out = vec![0.0; n];
+        let mut sink = 0.0;
+        type Step<'a> = (
+            &'a str,
+            Box<dyn Fn(&mut ppc_dynamics::Data, &mut [f64]) -> f64 + 'a>,
+        );
+        let steps: Vec<Step> = vec![
+            (
+                "compute_mass_matrix",
+                Box::new(|d, _| {
+                    m.compute_mass_matrix(d, &q);
+                    d.mass[0]
+                }),
+            ),
+            (
+                "compute_coriolis",
+                Box::new(|d, _| {
+                    m.compute_coriolis(d, &q, &qd);
+                    d.coriolis[0]
+                }),
+            ),
+            (
+                "compute_gravity",
+                Box::new(|d, _| {
+                    m.compute_gravity(d, &q);
+                    d.gravity[0]
+                }),
+            ),
+            (
+                "compute_nle",
+                Box::new(|d, _| {
+                    m.compute_nle(d, &q, &qd);
+                    d.nle[0]
+                }),
+            ),
+            (
+                "forward_dynamics",
+                Box::new(|d, _| m.forward_dynamics(d, &q, &qd, &x)[0]),
+            ),
+            ("aba", Box::new(|d, _| aba(&m, d, &q, &qd, &x)[0])),
+            (
+                "crba_forward_dynamics",
+                Box::new(|d, _| crba_forward_dynamics(&m, d, &q, &qd, &x)[0]),
+            ),
+            ("rnea", Box::new(|d, _| rnea(&m, d, &q, &qd, &x)[0])),
+            (
+                "mass_times",
+                Box::new(|d, o| {
+                    m.mass_times(d, &q, &x, o);
+                    o[0]
+                }),
+            ),
+            (
+                "mass_solve",
+                Box::new(|d, o| {
+                    m.mass_solve(d, &q, &x, o);
+                    o[0]
+                }),
+            ),
+            (
+                "kinetic_energy",
+                Box::new(|d, _| m.kinetic_energy(d, &q, &qd)),
+            ),
+            ("potential_energy", Box::new(|_, _| m.potential_energy(&q))),
+        ];
+        for (name, step) in &steps {
+            let before = allocations();
+            for _ in 0..CALLS {
+                sink += step(&mut d, &mut out);
+            }
+            let used = allocations() - before;
+            assert_eq!(
+                used,
+                0,
+                "{}: {name} allocated {used} times in {CALLS} calls",
+                m.name()
+            );
+        }
+        assert!(sink.is_finite());
+    }
+}
