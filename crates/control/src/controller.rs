@@ -1,14 +1,18 @@
 //! The closed set of controllers, behind one step interface.
 
+use crate::baselines::ModelBased;
 use crate::ppc::Ppc;
 use crate::status::StepStatus;
 use crate::{ControlInput, Diagnostics};
 
-/// A controller: the proposed PPC or a baseline. Allocation-free `step`.
+/// A controller: the proposed PPC, Bechlioulis's baseline (a preset of the same law), or a
+/// model-based yardstick. Allocation-free `step`.
 #[derive(Debug, Clone)]
 pub enum Controller {
-    /// The delay-compensating PPC, or Bechlioulis's baseline (a preset of the same law).
+    /// The delay-compensating PPC, or Bechlioulis's baseline.
     Ppc(Ppc),
+    /// PD + gravity or computed torque.
+    ModelBased(ModelBased),
 }
 
 impl Controller {
@@ -16,6 +20,7 @@ impl Controller {
     pub fn dof(&self) -> usize {
         match self {
             Controller::Ppc(c) => c.dof(),
+            Controller::ModelBased(c) => c.dof(),
         }
     }
 
@@ -24,6 +29,7 @@ impl Controller {
     pub fn reference_time(&self, t: f64, stamp: f64) -> f64 {
         match self {
             Controller::Ppc(c) => c.reference_time(t, stamp),
+            Controller::ModelBased(_) => t,
         }
     }
 
@@ -31,6 +37,7 @@ impl Controller {
     pub fn step(&mut self, input: &ControlInput<'_>, u: &mut [f64]) -> StepStatus {
         match self {
             Controller::Ppc(c) => c.step(input, u),
+            Controller::ModelBased(c) => c.step(input, u),
         }
     }
 
@@ -38,6 +45,7 @@ impl Controller {
     pub fn diagnostics(&self) -> &Diagnostics {
         match self {
             Controller::Ppc(c) => c.diagnostics(),
+            Controller::ModelBased(c) => c.diagnostics(),
         }
     }
 }

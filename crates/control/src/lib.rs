@@ -28,6 +28,7 @@
 //! assert!((u[1] - 0.158209399).abs() < 1e-8);
 //! ```
 
+pub mod baselines;
 pub mod controller;
 pub mod delay_line;
 pub mod funnel;
@@ -36,6 +37,7 @@ pub mod observer;
 pub mod ppc;
 pub mod status;
 
+pub use baselines::{ModelBased, ModelBasedLaw};
 pub use controller::Controller;
 pub use delay_line::{DelayLine, DelayLineError, Interpolation};
 pub use funnel::{Funnel, inverse_transform, transform, transform_derivative};

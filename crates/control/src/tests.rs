@@ -390,3 +390,76 @@ fn observer_sign_of_zero_is_zero() {
     assert_eq!(observer::sgn(-0.0), 0.0);
     assert_eq!(observer::sgn(-2.0), -1.0);
 }
+
+#[test]
+fn pd_gravity_matches_a_hand_computed_value() {
+    // q = (0.1, -0.2), qd = (0.3, 0), reference (0, 0), (0.1, 0): kp = (10, 20), kd = (1, 2).
+    let model = Model::two_link(TwoLinkParams::PAPER).unwrap();
+    let mut c = ModelBased::new(
+        ModelBasedLaw::PdGravity,
+        vec![10.0, 20.0],
+        vec![1.0, 2.0],
+        model,
+    )
+    .unwrap();
+    let mut u = [0.0; 2];
+    let input = ControlInput {
+        t: 0.0,
+        stamp: 0.0,
+        q: &[0.1, -0.2],
+        qd: &[0.3, 0.0],
+        q_ref: &[0.0, 0.0],
+        qd_ref: &[0.0, 0.1],
+        qdd_ref: &[0.0; 2],
+    };
+    assert_eq!(c.step(&input, &mut u), StepStatus::Ok);
+    // G by hand: G2 = 0.5 * 0.5 * 9.81 * 0.2 cos(-0.1), G1 = 0.5 * 0.8 * 9.81 * 0.4 cos(0.1) + 0.5 * 9.81 * 0.4 cos(0.1) + G2
+    let g2 = 0.4905 * (-0.1f64).cos();
+    let g1 = (1.5696 + 1.962) * 0.1f64.cos() + g2;
+    assert!((u[0] - (g1 - 1.0 - 0.3)).abs() < 1e-12, "{u:?}");
+    assert!((u[1] - (g2 + 4.0 + 0.2)).abs() < 1e-12, "{u:?}");
+}
+
+#[test]
+fn computed_torque_cancels_the_model_exactly() {
+    // With the plant equal to the nominal model and zero error, u = M qdd_d + C qd + G: the
+    // forward dynamics of u give back qdd_d.
+    let model = Model::two_link(TwoLinkParams::PAPER).unwrap();
+    let mut data = model.new_data();
+    let mut c = ModelBased::new(
+        ModelBasedLaw::ComputedTorque,
+        vec![100.0; 2],
+        vec![20.0; 2],
+        model.clone(),
+    )
+    .unwrap();
+    let (q, qd, qdd) = ([0.4, 0.9], [1.0, -0.5], [2.0, -3.0]);
+    let mut u = [0.0; 2];
+    let input = ControlInput {
+        t: 0.0,
+        stamp: 0.0,
+        q: &q,
+        qd: &qd,
+        q_ref: &q,
+        qd_ref: &qd,
+        qdd_ref: &qdd,
+    };
+    assert_eq!(c.step(&input, &mut u), StepStatus::Ok);
+    let a = model.forward_dynamics(&mut data, &q, &qd, &u);
+    assert!(
+        (a[0] - 2.0).abs() < 1e-12 && (a[1] + 3.0).abs() < 1e-12,
+        "{a:?}"
+    );
+    // An error of 0.01 rad on joint 1 commands qdd = qdd_d - kp e: check via forward dynamics.
+    let q_ref = [0.39, 0.9];
+    let input = ControlInput {
+        q_ref: &q_ref,
+        ..input
+    };
+    c.step(&input, &mut u);
+    let a = model.forward_dynamics(&mut data, &q, &qd, &u);
+    assert!(
+        (a[0] - (2.0 - 100.0 * 0.01)).abs() < 1e-10 && (a[1] + 3.0).abs() < 1e-10,
+        "{a:?}"
+    );
+}

@@ -45,7 +45,7 @@ fn controller_step(b: Bencher) {
         .unwrap(),
     )
     .unwrap();
-    let mut ppc = Ppc::new(cfg.controller.clone()).unwrap();
+    let mut ppc = Ppc::new(cfg.ppc().unwrap().clone()).unwrap();
     let mut u = [0.0; 2];
     let mut k = 0u64;
     b.bench_local(|| {

@@ -2,7 +2,7 @@
 //! [`Problem`]s, each naming the key, the value, why it is wrong and how to fix it.
 
 use ppc_control::{
-    ChenGain, ControlInput, Controller, Funnel, Interpolation, OnViolation, Ppc, PpcConfig,
+    ChenGain, ControlInput, Funnel, Interpolation, ModelBasedLaw, OnViolation, Ppc, PpcConfig,
     StaGains, StepStatus, TimeBase, VelocityLaw,
 };
 use ppc_dynamics::{InertiaConvention, Model, TwoLinkParams};
@@ -11,6 +11,11 @@ use crate::error::{Problem, ScenarioError};
 use crate::load::Source;
 use crate::scenario::*;
 use crate::signals::{Delay, Sinusoids};
+
+/// Default gains of the model-based yardsticks: `kp = 100`, `kd = 20` on every joint, i.e. a
+/// critically damped error of natural frequency 10 rad/s under computed torque.
+const DEFAULT_KP: f64 = 100.0;
+const DEFAULT_KD: f64 = 20.0;
 
 /// Most plant steps a run may take.
 pub const MAX_STEPS: u64 = 1_000_000_000;
@@ -30,6 +35,35 @@ pub enum ObserverConfig {
     SuperTwisting(StaGains),
     /// Chen's observer with this gain.
     Chen(ChenGain),
+}
+
+/// The controller to build.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ControllerConfig {
+    /// The proposed PPC or Bechlioulis's baseline (a preset of the same law).
+    Ppc(PpcConfig),
+    /// PD + gravity or computed torque over the nominal model.
+    ModelBased {
+        /// Which law.
+        law: ModelBasedLaw,
+        /// Proportional gains.
+        kp: Vec<f64>,
+        /// Derivative gains.
+        kd: Vec<f64>,
+    },
+}
+
+/// Noise standard deviations per joint, and the seed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NoiseConfig {
+    /// Seed of every stream.
+    pub seed: u64,
+    /// On the positions the controller receives \[rad\].
+    pub position_std: Vec<f64>,
+    /// On the velocities the controller receives \[rad/s\].
+    pub velocity_std: Vec<f64>,
+    /// Additive on the applied torque \[N m\].
+    pub torque_std: Vec<f64>,
 }
 
 /// A validated scenario: every value typed and checked.
@@ -54,9 +88,16 @@ pub struct Config {
     /// `tau_u(t)`.
     pub tau_u: Delay,
     /// The controller's parameters.
-    pub controller: PpcConfig,
+    pub controller: ControllerConfig,
+    /// The position funnels `lambda_i1`: the prescribed performance, against which the true
+    /// error is measured whatever the controller.
+    pub position_funnel: Vec<Funnel>,
     /// The observer's parameters.
     pub observer: ObserverConfig,
+    /// Whether the observer runs only at control instants (sampled).
+    pub sampled_observer: bool,
+    /// Noise.
+    pub noise: NoiseConfig,
     /// Plant step \[s\].
     pub dt: f64,
     /// Number of plant steps: `t_end = steps dt`.
@@ -87,6 +128,14 @@ impl Config {
         self.q0.len()
     }
 
+    /// The PPC parameters, if the controller is a PPC kind.
+    pub fn ppc(&self) -> Option<&PpcConfig> {
+        match &self.controller {
+            ControllerConfig::Ppc(p) => Some(p),
+            ControllerConfig::ModelBased { .. } => None,
+        }
+    }
+
     /// `t_end` \[s\].
     pub fn t_end(&self) -> f64 {
         self.scenario.sim.t_end
@@ -95,11 +144,6 @@ impl Config {
     /// The controller period \[s\].
     pub fn control_period(&self) -> f64 {
         self.control_every as f64 * self.dt
-    }
-
-    /// The position funnels `lambda_i1`, against which the true error is measured.
-    pub fn position_funnel(&self) -> &[Funnel] {
-        &self.controller.position_funnel
     }
 
     /// Validates `scenario`; `source` locates keys in messages.
@@ -332,10 +376,10 @@ impl Config {
             }
         }
 
-        let controller = PpcConfig {
+        let ppc = PpcConfig {
             k_position: kp,
             k_velocity: kv,
-            position_funnel: pf,
+            position_funnel: pf.clone(),
             velocity_funnel: vf,
             sign: c.sign,
             input_delay_bound: bound,
@@ -345,28 +389,97 @@ impl Config {
             } else {
                 1.0
             },
-            reference_time: match c.reference_time {
+            reference_time: match c.reference_time.unwrap_or_default() {
                 TimeBaseSpec::Stamp => TimeBase::Stamp,
                 TimeBaseSpec::Current => TimeBase::Current,
             },
             funnel_time: TimeBase::Stamp,
-            velocity_law: match c.velocity_law {
+            velocity_law: match c.velocity_law.unwrap_or_default() {
                 VelocityLawSpec::Scaled => VelocityLaw::Scaled,
                 VelocityLawSpec::Plain => VelocityLaw::Plain,
             },
-            integral: c.integral,
+            integral: c.integral.unwrap_or(true),
             on_violation: match c.on_violation {
                 OnViolationSpec::Stop => OnViolation::Stop,
                 OnViolationSpec::Clamp => OnViolation::Clamp,
             },
         };
         let controller = match c.kind {
-            ControllerKind::Ppc => controller,
+            ControllerKind::Ppc => ControllerConfig::Ppc(ppc),
             ControllerKind::Bechlioulis => {
-                let law = controller.velocity_law;
-                controller.bechlioulis(law)
+                ControllerConfig::Ppc(ppc.bechlioulis(match c.variant.unwrap_or_default() {
+                    VariantSpec::B1 => VelocityLaw::Scaled,
+                    VariantSpec::B2 => VelocityLaw::Plain,
+                }))
+            }
+            ControllerKind::PdGravity | ControllerKind::ComputedTorque => {
+                let kp = v.vector(
+                    "controller.kp",
+                    &c.kp.clone().unwrap_or_else(|| vec![DEFAULT_KP; n]),
+                    n,
+                );
+                let kd = v.vector(
+                    "controller.kd",
+                    &c.kd.clone().unwrap_or_else(|| vec![DEFAULT_KD; n]),
+                    n,
+                );
+                for (key, gains) in [("controller.kp", &kp), ("controller.kd", &kd)] {
+                    for (i, &k) in gains.iter().enumerate() {
+                        if !(k > 0.0 && k.is_finite()) {
+                            v.push(Problem::new(
+                                format!("{key}[{}]", i + 1),
+                                k,
+                                "must be finite and > 0",
+                            ));
+                        }
+                    }
+                }
+                let law = if c.kind == ControllerKind::PdGravity {
+                    ModelBasedLaw::PdGravity
+                } else {
+                    ModelBasedLaw::ComputedTorque
+                };
+                ControllerConfig::ModelBased { law, kp, kd }
             }
         };
+
+        // Noise.
+        let ns = &s.noise;
+        let mut noise_std = |key: &str, p: &PerJoint| -> Vec<f64> {
+            let x: Vec<f64> = match p {
+                PerJoint::Scalar(x) => vec![*x; n],
+                PerJoint::Vector(x) => v.vector(key, x, n),
+            };
+            for (i, &xi) in x.iter().enumerate() {
+                if !(xi >= 0.0 && xi.is_finite()) {
+                    v.push(
+                        Problem::new(
+                            format!("{key}[{}]", i + 1),
+                            fmt(xi),
+                            "must be finite and >= 0",
+                        )
+                        .fix("a standard deviation, e.g. 1e-3 (variance 1e-6)"),
+                    );
+                }
+            }
+            x
+        };
+        let noise = NoiseConfig {
+            seed: ns.seed,
+            position_std: noise_std("noise.position_std", &ns.position_std),
+            velocity_std: noise_std("noise.velocity_std", &ns.velocity_std),
+            torque_std: noise_std("noise.torque_std", &ns.torque_std),
+        };
+        if sim.sampled_observer && control_every == 1 && sim.control_period.is_none() {
+            v.push(
+                Problem::new(
+                    "sim.sampled_observer",
+                    "true",
+                    "has no effect without sim.control_period",
+                )
+                .fix("set sim.control_period, e.g. 0.002"),
+            );
+        }
 
         let interp = |i: InterpolationSpec| match i {
             InterpolationSpec::Linear => Interpolation::Linear,
@@ -382,10 +495,34 @@ impl Config {
             (problems.is_empty(), tau_s, robot, nominal)
         {
             // Condition (9): the normalised errors must start inside the funnel.
-            problems.extend(initial_condition(&controller, ts, &q0, &qd0, &reference));
+            if let ControllerConfig::Ppc(ppc) = &controller {
+                problems.extend(initial_condition(ppc, ts, &q0, &qd0, &reference));
+            }
             if problems.is_empty() {
+                let sampled_observer = scenario.sim.sampled_observer;
                 scenario.sim.control_period = Some(control_every as f64 * dt);
                 scenario.delay.input.bound = Some(bound);
+                // Resolve the kind-specific keys: fill those the kind uses, drop the others
+                // (a file written for one kind can be rerun as another with --set).
+                let cs = &mut scenario.controller;
+                let is_ppc = cs.kind == ControllerKind::Ppc;
+                let reference_time = cs.reference_time.unwrap_or_default();
+                let velocity_law = cs.velocity_law.unwrap_or_default();
+                cs.reference_time = is_ppc.then_some(reference_time);
+                cs.velocity_law = is_ppc.then_some(velocity_law);
+                cs.integral = is_ppc.then_some(cs.integral.unwrap_or(true));
+                let variant = cs.variant.unwrap_or_default();
+                cs.variant = (cs.kind == ControllerKind::Bechlioulis).then_some(variant);
+                match &controller {
+                    ControllerConfig::ModelBased { kp, kd, .. } => {
+                        cs.kp = Some(kp.clone());
+                        cs.kd = Some(kd.clone());
+                    }
+                    ControllerConfig::Ppc(_) => {
+                        cs.kp = None;
+                        cs.kd = None;
+                    }
+                }
                 return Ok(Config {
                     scenario,
                     robot,
@@ -397,7 +534,10 @@ impl Config {
                     tau_s: ts,
                     tau_u: tau_u.unwrap_or(Delay::None),
                     controller,
+                    position_funnel: pf,
                     observer,
+                    sampled_observer,
+                    noise,
                     dt,
                     steps,
                     control_every,
@@ -446,7 +586,7 @@ fn initial_condition(
     };
     let n = q0.len();
     let stamp = -tau_s.at(0.0);
-    let tr = Controller::Ppc(ppc.clone()).reference_time(0.0, stamp);
+    let tr = ppc.reference_time(0.0, stamp);
     let (mut r, mut rd, mut rdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     reference.derivatives(tr, &mut r, &mut rd, &mut rdd);
     let mut u = vec![0.0; n];

@@ -44,6 +44,9 @@ pub struct Scenario {
     /// The robot-side disturbance observer.
     #[serde(default)]
     pub observer: ObserverSpec,
+    /// Seeded measurement and torque noise.
+    #[serde(default)]
+    pub noise: NoiseSpec,
     /// Time grid, recording and interpolation.
     #[serde(default)]
     pub sim: SimSpec,
@@ -253,17 +256,18 @@ pub enum DelayKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerSpec {
-    /// `"ppc"` (the proposed delay-compensating law) or `"bechlioulis"` (the delay-unaware
-    /// baseline, SPEC 5.1).
+    /// `"ppc"` (the proposed delay-compensating law), `"bechlioulis"` (the delay-unaware PPC
+    /// baseline, SPEC 5.1), `"pd_gravity"` or `"computed_torque"` (model-based yardsticks).
     #[serde(default)]
     pub kind: ControllerKind,
-    /// Position-stage gains `k_i1`.
+    /// Position-stage gains `k_i1` (PPC kinds).
     #[serde(default = "default_k_position")]
     pub k_position: Vec<f64>,
-    /// Velocity-stage gains `k_i2`.
+    /// Velocity-stage gains `k_i2` (PPC kinds).
     #[serde(default = "default_k_velocity")]
     pub k_velocity: Vec<f64>,
-    /// `lambda_i1`.
+    /// `lambda_i1`: the prescribed performance, also the yardstick of the true error for every
+    /// kind of controller.
     #[serde(default = "default_position_funnel")]
     pub position_funnel: FunnelSpec,
     /// `lambda_i2`.
@@ -272,18 +276,73 @@ pub struct ControllerSpec {
     /// `s = sgn((M^-1)*)`: +1 for any robot.
     #[serde(default = "one")]
     pub sign: f64,
-    /// Reference in `z_i1`: `"stamp"` (x_d(theta_s), as printed) or `"current"` (x_d(t)).
-    #[serde(default)]
-    pub reference_time: TimeBaseSpec,
-    /// `"scaled"` (eq. 13 as printed) or `"plain"` (`u = -k T(sigma)`).
-    #[serde(default)]
-    pub velocity_law: VelocityLawSpec,
-    /// Whether the integral of past outputs enters `sigma` (the delay compensation).
-    #[serde(default = "yes")]
-    pub integral: bool,
+    // Kind-specific keys below are ignored by the other kinds (and dropped from the resolved
+    // scenario), so that one file can be rerun as another kind with `--set controller.kind=...`.
+    /// (`ppc`) Reference in `z_i1`: `"stamp"` (x_d(theta_s), as printed) or `"current"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference_time: Option<TimeBaseSpec>,
+    /// (`ppc`) `"scaled"` (eq. 13 as printed) or `"plain"` (`u = -k T(sigma)`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity_law: Option<VelocityLawSpec>,
+    /// (`ppc`) Whether the integral of past outputs enters `sigma` (the delay compensation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub integral: Option<bool>,
+    /// (`bechlioulis`) `"b1"` (same structure as the proposed law) or `"b2"` (`u = -k T(xi)`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub variant: Option<VariantSpec>,
+    /// (`pd_gravity`, `computed_torque`) Proportional gains.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kp: Option<Vec<f64>>,
+    /// (`pd_gravity`, `computed_torque`) Derivative gains.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kd: Option<Vec<f64>>,
     /// `"stop"` the run when a normalised error reaches +-1, or `"clamp"` it and continue.
     #[serde(default)]
     pub on_violation: OnViolationSpec,
+}
+
+/// Bechlioulis's variants (SPEC 5.1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VariantSpec {
+    /// `u = -2 k T(xi) / (lambda (1 - xi^2))`, the proposed law's structure.
+    #[default]
+    B1,
+    /// `u = -k T(xi)`, the literal Automatica form.
+    B2,
+}
+
+/// `[noise]`: seeded Gaussian noise, one independent stream per source (SPEC 8, item 4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseSpec {
+    /// Seed of every stream.
+    #[serde(default)]
+    pub seed: u64,
+    /// Standard deviation on the positions the controller receives \[rad\].
+    #[serde(default = "zero_per_joint")]
+    pub position_std: PerJoint,
+    /// Standard deviation on the velocities the controller receives \[rad/s\].
+    #[serde(default = "zero_per_joint")]
+    pub velocity_std: PerJoint,
+    /// Standard deviation of additive torque noise at the robot \[N m\].
+    #[serde(default = "zero_per_joint")]
+    pub torque_std: PerJoint,
+}
+
+fn zero_per_joint() -> PerJoint {
+    PerJoint::Scalar(0.0)
+}
+
+impl Default for NoiseSpec {
+    fn default() -> Self {
+        NoiseSpec {
+            seed: 0,
+            position_std: zero_per_joint(),
+            velocity_std: zero_per_joint(),
+            torque_std: zero_per_joint(),
+        }
+    }
 }
 
 fn default_k_position() -> Vec<f64> {
@@ -309,9 +368,6 @@ fn default_velocity_funnel() -> FunnelSpec {
 fn one() -> f64 {
     1.0
 }
-fn yes() -> bool {
-    true
-}
 
 impl Default for ControllerSpec {
     fn default() -> Self {
@@ -322,9 +378,12 @@ impl Default for ControllerSpec {
             position_funnel: default_position_funnel(),
             velocity_funnel: default_velocity_funnel(),
             sign: 1.0,
-            reference_time: TimeBaseSpec::default(),
-            velocity_law: VelocityLawSpec::default(),
-            integral: true,
+            reference_time: None,
+            velocity_law: None,
+            integral: None,
+            variant: None,
+            kp: None,
+            kd: None,
             on_violation: OnViolationSpec::default(),
         }
     }
@@ -339,6 +398,10 @@ pub enum ControllerKind {
     Ppc,
     /// Bechlioulis's delay-unaware PPC (reference and funnels at `t`, no integral).
     Bechlioulis,
+    /// PD + gravity compensation, delay-unaware.
+    PdGravity,
+    /// Computed torque, delay-unaware.
+    ComputedTorque,
 }
 
 /// Where the reference is evaluated.
@@ -553,6 +616,10 @@ pub struct SimSpec {
     /// Record every this many steps in `trajectory.csv` (the last step always).
     #[serde(default = "default_record_every")]
     pub record_every: u64,
+    /// Whether the observer is sampled too (SPEC 8, item 8): it then updates only at control
+    /// instants, over one control period, and its estimate is held in between.
+    #[serde(default)]
+    pub sampled_observer: bool,
     /// How the controller reads delayed measurements: `"linear"` or `"zoh"`.
     #[serde(default)]
     pub state_interpolation: InterpolationSpec,
@@ -578,6 +645,7 @@ impl Default for SimSpec {
             dt: default_dt(),
             control_period: None,
             record_every: default_record_every(),
+            sampled_observer: false,
             state_interpolation: InterpolationSpec::default(),
             command_interpolation: InterpolationSpec::default(),
         }
@@ -608,6 +676,7 @@ impl Default for Scenario {
             delay: DelaysSpec::default(),
             controller: ControllerSpec::default(),
             observer: ObserverSpec::default(),
+            noise: NoiseSpec::default(),
             sim: SimSpec::default(),
         }
     }

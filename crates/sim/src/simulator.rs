@@ -1,11 +1,12 @@
 //! The simulator tick (see the crate docs for its pseudocode) and the run loop.
 
 use ppc_control::{
-    ControlInput, Controller, DelayLine, Diagnostics, Funnel, Observer, ObserverStatus, Ppc, Stage,
-    StepStatus, SuperTwistingObserver,
+    ControlInput, Controller, DelayLine, Diagnostics, Funnel, ModelBased, Observer, ObserverStatus,
+    Ppc, Stage, StepStatus, SuperTwistingObserver,
 };
 
-use crate::config::{Config, ObserverConfig};
+use crate::config::{Config, ControllerConfig, ObserverConfig};
+use crate::noise::{Noise, Stream};
 use crate::plant::Plant;
 use crate::signals::{Delay, Sinusoids};
 
@@ -123,6 +124,10 @@ pub struct Simulator {
     tau_s: Delay,
     tau_u: Delay,
     position_funnel: Vec<Funnel>,
+    sampled_observer: bool,
+    position_noise: Noise,
+    velocity_noise: Noise,
+    torque_noise: Noise,
     /// `x = (q, qd)` stamped at the robot.
     measurements: DelayLine,
     /// `u` stamped at the controller (every plant step, held between control instants).
@@ -168,7 +173,12 @@ impl Simulator {
     pub fn new(cfg: &Config) -> Result<Simulator, BuildError> {
         let n = cfg.dof();
         let err = |e: ppc_control::ConfigError| BuildError(e.to_string());
-        let controller = Controller::Ppc(Ppc::new(cfg.controller.clone()).map_err(err)?);
+        let controller = match &cfg.controller {
+            ControllerConfig::Ppc(p) => Controller::Ppc(Ppc::new(p.clone()).map_err(err)?),
+            ControllerConfig::ModelBased { law, kp, kd } => Controller::ModelBased(
+                ModelBased::new(*law, kp.clone(), kd.clone(), cfg.nominal.clone()).map_err(err)?,
+            ),
+        };
         let mut observer = match &cfg.observer {
             ObserverConfig::None => Observer::none(n),
             ObserverConfig::SuperTwisting(g) => Observer::SuperTwisting(
@@ -199,7 +209,11 @@ impl Simulator {
             disturbance: cfg.disturbance.clone(),
             tau_s: cfg.tau_s,
             tau_u: cfg.tau_u,
-            position_funnel: cfg.position_funnel().to_vec(),
+            position_funnel: cfg.position_funnel.clone(),
+            sampled_observer: cfg.sampled_observer,
+            position_noise: Noise::new(cfg.noise.seed, Stream::Position, &cfg.noise.position_std),
+            velocity_noise: Noise::new(cfg.noise.seed, Stream::Velocity, &cfg.noise.velocity_std),
+            torque_noise: Noise::new(cfg.noise.seed, Stream::Torque, &cfg.noise.torque_std),
             measurements: DelayLine::new(2 * n, cfg.state_history, &x0, cfg.state_interpolation),
             commands: DelayLine::new(n, cfg.command_history, &z, cfg.command_interpolation),
             k: 0,
@@ -317,6 +331,8 @@ impl Simulator {
                     Some(format!("state history at t = {t}: {e}")),
                 ));
             }
+            self.position_noise.add_to(&mut b.y[..n]);
+            self.velocity_noise.add_to(&mut b.y[n..]);
             let tr = self.controller.reference_time(t, stamp);
             self.reference
                 .derivatives(tr, &mut b.r_c, &mut b.rd_c, &mut b.rdd_c);
@@ -379,7 +395,10 @@ impl Simulator {
             ));
         }
         let (q, qd) = b.x.split_at(n);
-        b.d_hat.copy_from_slice(self.observer.estimate(q, qd));
+        let observer_instant = !self.sampled_observer || k % self.control_every == 0;
+        if observer_instant {
+            b.d_hat.copy_from_slice(self.observer.estimate(q, qd));
+        }
         for i in 0..n {
             b.f[i] = b.u_applied[i] - b.d_hat[i];
         }
@@ -403,7 +422,13 @@ impl Simulator {
             return Some(self.outcome(status, None));
         }
         // 4. The observer and the plant advance over [t, t + dt] with F + d held.
-        if self.observer.advance(self.dt, q, qd, &b.f) != ObserverStatus::Ok {
+        let observer_dt = if self.sampled_observer {
+            self.dt * self.control_every as f64
+        } else {
+            self.dt
+        };
+        if observer_instant && self.observer.advance(observer_dt, q, qd, &b.f) != ObserverStatus::Ok
+        {
             self.finished = true;
             return Some(self.outcome(
                 RunStatus::Diverged,
@@ -413,6 +438,7 @@ impl Simulator {
         for i in 0..n {
             b.tau[i] = b.f[i] + b.d[i];
         }
+        self.torque_noise.add_to(&mut b.tau);
         if !self.plant.step(self.dt, &b.tau) {
             self.finished = true;
             return Some(self.outcome(

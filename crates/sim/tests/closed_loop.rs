@@ -183,3 +183,124 @@ fn free_plant_conserves_energy() {
     let rel = (plant.energy() - e0).abs() / e0;
     assert!(rel < 1e-10, "relative energy drift {rel:e}");
 }
+
+#[test]
+fn bechlioulis_b1_equals_the_proposed_law_without_delay() {
+    let a = simulate(&common::load("delay0", &["sim.t_end=3"])).unwrap();
+    let b = simulate(&common::load(
+        "delay0",
+        &[
+            "sim.t_end=3",
+            "controller.kind=bechlioulis",
+            "controller.variant=b1",
+        ],
+    ))
+    .unwrap();
+    assert!(ppc_sim::trajectory_csv(&a.recorder) == ppc_sim::trajectory_csv(&b.recorder));
+    // ...and differs from it under delay.
+    let c = simulate(&common::load("delay1", &["sim.t_end=3"])).unwrap();
+    let d = simulate(&common::load(
+        "delay1",
+        &["sim.t_end=3", "controller.kind=bechlioulis"],
+    ))
+    .unwrap();
+    assert!(ppc_sim::trajectory_csv(&c.recorder) != ppc_sim::trajectory_csv(&d.recorder));
+}
+
+#[test]
+fn model_based_yardsticks_track_without_delay() {
+    for kind in ["pd_gravity", "computed_torque"] {
+        let kind_set = format!("controller.kind={kind}");
+        let run = simulate(&common::load("delay0", &[&kind_set])).unwrap();
+        assert_eq!(run.metrics.status, "completed", "{kind}");
+        // Computed torque with the exact model: error decays like a critically damped system
+        // from e(0) = -pi/12 on joint 2 and ends tiny; PD + gravity keeps a small lag.
+        assert!(
+            run.metrics.joints[1].final_abs_error < 0.01,
+            "{kind}: {:?}",
+            run.metrics.joints[1]
+        );
+        let diag_zero = run
+            .recorder
+            .column("z_1")
+            .unwrap()
+            .iter()
+            .all(|&z| z == 0.0);
+        assert!(diag_zero, "model-based laws have no normalised errors");
+    }
+}
+
+#[test]
+fn measurement_noise_is_seeded_and_reaches_only_the_controller() {
+    let base = [
+        "sim.t_end=1",
+        "sim.record_every=1",
+        "noise.position_std=1e-3",
+        "noise.velocity_std=1e-3",
+    ];
+    let a = simulate(&common::load("delay1", &base)).unwrap();
+    let b = simulate(&common::load("delay1", &base)).unwrap();
+    assert!(
+        ppc_sim::trajectory_csv(&a.recorder) == ppc_sim::trajectory_csv(&b.recorder),
+        "same seed, same run"
+    );
+    let mut other = base.to_vec();
+    other.push("noise.seed=9");
+    let c = simulate(&common::load("delay1", &other)).unwrap();
+    assert!(
+        ppc_sim::trajectory_csv(&a.recorder) != ppc_sim::trajectory_csv(&c.recorder),
+        "another seed, another run"
+    );
+    let clean = simulate(&common::load(
+        "delay1",
+        &["sim.t_end=1", "sim.record_every=1"],
+    ))
+    .unwrap();
+    // The true state at t = 0 is the same; the controller's view (z) differs at once.
+    assert_eq!(a.recorder.row(0)[1], clean.recorder.row(0)[1]);
+    let (za, zc) = (
+        a.recorder.column("z_1").unwrap(),
+        clean.recorder.column("z_1").unwrap(),
+    );
+    assert!(za[0] != zc[0]);
+    // ~1e-3 rad of noise on q relative to lambda_11(-0.008) = 2.047: |dz| ~ 5e-4.
+    let dz = (za[0] - zc[0]).abs();
+    assert!(dz > 1e-7 && dz < 5e-3, "{dz}");
+}
+
+#[test]
+fn torque_noise_moves_the_plant() {
+    let a = simulate(&common::load(
+        "delay1",
+        &["sim.t_end=1", "noise.torque_std=0.05"],
+    ))
+    .unwrap();
+    let clean = simulate(&common::load("delay1", &["sim.t_end=1"])).unwrap();
+    assert!(a.metrics.joints[0].rmse != clean.metrics.joints[0].rmse);
+}
+
+#[test]
+fn a_sampled_observer_holds_its_estimate_for_one_period() {
+    let run = simulate(&common::load(
+        "delay1",
+        &[
+            "sim.t_end=0.5",
+            "sim.record_every=1",
+            "sim.control_period=0.005",
+            "sim.sampled_observer=true",
+        ],
+    ))
+    .unwrap();
+    let d = run.recorder.column("d_hat_2").unwrap();
+    for k in 1..d.len() {
+        if k % 50 != 0 {
+            assert_eq!(d[k], d[k - 1], "d_hat changed between instants at step {k}");
+        }
+    }
+    assert!(
+        (1..d.len() / 50)
+            .filter(|&j| d[50 * j] != d[50 * j - 1])
+            .count()
+            > 5
+    );
+}

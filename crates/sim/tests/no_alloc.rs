@@ -61,7 +61,7 @@ fn counting_allocator_counts() {
 #[test]
 fn controller_step_does_not_allocate() {
     let cfg = common::load("delay3", &[]);
-    let mut ppc = Ppc::new(cfg.controller.clone()).unwrap();
+    let mut ppc = Ppc::new(cfg.ppc().unwrap().clone()).unwrap();
     let mut u = [0.0; 2];
     let mut ok = 0;
     let n = allocations(|| {
