@@ -40,15 +40,19 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-fn close(what: &str, robot: &str, k: usize, ours: &[f64], theirs: &[f64]) {
+/// Asserts the tolerance and returns the worst `|a - b| / max(1, |b|)`.
+fn close(what: &str, robot: &str, k: usize, ours: &[f64], theirs: &[f64]) -> f64 {
     assert_eq!(ours.len(), theirs.len(), "{robot} state {k} {what}: length");
+    let mut worst: f64 = 0.0;
     for (i, (a, b)) in ours.iter().zip(theirs).enumerate() {
+        worst = worst.max((a - b).abs() / b.abs().max(1.0));
         assert!(
             (a - b).abs() <= TOL * b.abs().max(1.0),
             "{robot} state {k} {what}[{i}]: ours {a:e}, Pinocchio {b:e}, diff {:e}",
             (a - b).abs()
         );
     }
+    worst
 }
 
 fn check(stem: &str) {
@@ -75,45 +79,47 @@ fn check(stem: &str) {
     let n = model.dof();
     let mut d = model.new_data();
     let flat = |m: &[Vec<f64>]| m.iter().flatten().copied().collect::<Vec<f64>>();
+    let mut worst: f64 = 0.0;
     for (k, s) in fx.states.iter().enumerate() {
-        close(
+        worst = worst.max(close(
             "rnea",
             stem,
             k,
             rnea(&model, &mut d, &s.q, &s.qd, &s.qdd),
             &s.tau,
-        );
+        ));
         model.compute_mass_matrix(&mut d, &s.q);
-        close("M", stem, k, &d.mass, &flat(&s.m));
+        worst = worst.max(close("M", stem, k, &d.mass, &flat(&s.m)));
         model.compute_nle(&mut d, &s.q, &s.qd);
-        close("nle", stem, k, &d.nle, &s.nle);
+        worst = worst.max(close("nle", stem, k, &d.nle, &s.nle));
         model.compute_gravity(&mut d, &s.q);
-        close("g", stem, k, &d.gravity, &s.g);
+        worst = worst.max(close("g", stem, k, &d.gravity, &s.g));
         model.compute_coriolis(&mut d, &s.q, &s.qd);
-        close("C", stem, k, &d.coriolis, &flat(&s.c));
+        worst = worst.max(close("C", stem, k, &d.coriolis, &flat(&s.c)));
         assert_eq!(d.coriolis.len(), n * n);
-        close(
+        worst = worst.max(close(
             "aba",
             stem,
             k,
             aba(&model, &mut d, &s.q, &s.qd, &s.tau_in),
             &s.qdd_aba,
-        );
-        close(
+        ));
+        worst = worst.max(close(
             "forward_dynamics",
             stem,
             k,
             model.forward_dynamics(&mut d, &s.q, &s.qd, &s.tau_in),
             &s.qdd_aba,
-        );
-        close(
+        ));
+        worst = worst.max(close(
             "crba_forward_dynamics",
             stem,
             k,
             crba_forward_dynamics(&model, &mut d, &s.q, &s.qd, &s.tau_in),
             &s.qdd_aba,
-        );
+        ));
     }
+    eprintln!("{stem}: worst relative difference to Pinocchio {worst:e}");
 }
 
 #[test]

@@ -53,6 +53,14 @@ fn a_minimal_chain_loads_and_the_root_needs_no_inertial() {
     assert_eq!(m.joints()[0].name, "j1");
     assert_eq!(m.joints()[0].parent_link, "base");
     assert_eq!(m.joints()[0].child_link, "l1");
+    // One body: I = 0.02 + 1.0 * 0.1^2 about the joint, G = m g c cos(q) with gravity -z
+    // and the arm along x rotating about z (no gravity torque).
+    let mut d = m.new_data();
+    m.compute_mass_matrix(&mut d, &[0.4]);
+    assert!((d.mass[0] - 0.03).abs() < 1e-15, "{}", d.mass[0]);
+    let tau = ppc_dynamics::rnea(&m, &mut d, &[0.4], &[1.0], &[2.0])[0];
+    assert!((tau - 0.06).abs() < 1e-15, "{tau}");
+    assert!((m.forward_dynamics(&mut d, &[0.4], &[1.0], &[0.06])[0] - 2.0).abs() < 1e-13);
 }
 
 #[test]

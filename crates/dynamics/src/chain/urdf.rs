@@ -308,7 +308,6 @@ pub(crate) fn load(text: &str, source: &str) -> Result<Loaded, ModelError> {
                 friction,
             });
             // The chain order requires body b's parent to be body b - 1 (or the base for b = 0).
-            debug_assert_eq!(body.map_or(0, |p| p + 1), b);
             if body.map_or(0, |p| p + 1) != b {
                 return Err(topo(format!(
                     "joint `{}` does not continue the serial chain",
