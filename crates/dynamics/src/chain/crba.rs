@@ -5,8 +5,9 @@
 //!
 //! ```text
 //! forward,  i = 0..n-1:  X_i = motion transform parent -> body i at q_i;  IC_i = I_i
-//! backward, i = n-1..0:  F = IC_i S_i,   M_ii = S_i^T F
-//!                        for j = i-1..0:  F = X_{j+1}^T F,   M_ij = M_ji = S_j^T F
+//! backward, i = n-1..0:  F_i = IC_i S_i
+//!                        M_ik = M_ki = S_i^T F_k,  k = i..n-1   (F_k carried into body i)
+//!                        F_k = X_i^T F_k,  k = i..n-1           (carry them to the parent)
 //!                        IC_{i-1} += X_i^T IC_i X_i        (composite inertia, parent coordinates)
 //! ```
 //!
@@ -27,16 +28,19 @@ pub(crate) fn crba(chain: &Chain, ws: &mut ChainData, q: &[f64], mass: &mut [f64
     }
     for i in (0..n).rev() {
         let b = &chain.bodies[i];
-        let mut f = ws.oi[i].mul_motion(&b.s_times(1.0));
-        mass[i * n + i] = b.s_dot(&f);
-        for j in (0..i).rev() {
-            f = force_to_parent(&ws.rot[j + 1], &ws.pos[j + 1], &f);
-            let mij = chain.bodies[j].s_dot(&f);
-            mass[i * n + j] = mij;
-            mass[j * n + i] = mij;
+        // ws.f[k], k > i, hold F_k = IC_k S_k already carried into body i's coordinates.
+        ws.f[i] = ws.oi[i].mul_motion(&b.s_times(1.0));
+        for k in i..n {
+            let mik = b.s_dot(&ws.f[k]);
+            mass[i * n + k] = mik;
+            mass[k * n + i] = mik;
         }
         if i > 0 {
-            let c = ws.oi[i].to_parent(&ws.rot[i], &ws.pos[i]);
+            let (r, p) = (ws.rot[i], ws.pos[i]);
+            for f in &mut ws.f[i..n] {
+                *f = force_to_parent(&r, &p, f);
+            }
+            let c = ws.oi[i].to_parent(&r, &p);
             ws.oi[i - 1] += c;
         }
     }
