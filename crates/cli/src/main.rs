@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 use ppc_sim::ScenarioError;
 
 mod run;
+mod sweep;
 
 #[derive(Parser)]
 #[command(
@@ -52,6 +53,8 @@ enum Command {
         /// A directory written by `ppc run`.
         run_dir: PathBuf,
     },
+    /// Run a parameter sweep (a sweep file over a base scenario) and write results.csv.
+    Sweep(sweep::Args),
 }
 
 /// An error with its exit code.
@@ -92,6 +95,7 @@ fn main() -> ExitCode {
         } => run::run(scenario.as_deref(), out, &set, !no_plots),
         Command::Check { scenario, set } => run::check(&scenario, &set),
         Command::Plot { run_dir } => run::plot(&run_dir),
+        Command::Sweep(args) => sweep::sweep(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,2 @@
+//! Sweep benchmarks (to come).
+fn main() {}
