@@ -765,16 +765,27 @@ pub fn rnea<'d>(
     &data.tau
 }
 
+/// The first two entries of a slice as an array (NaN where the slice is shorter), without
+/// bounds-check panics on the closed-form path.
+#[inline(always)]
+fn two(x: &[f64]) -> [f64; 2] {
+    match x {
+        [a, b, ..] => [*a, *b],
+        _ => [f64::NAN; 2],
+    }
+}
+
 /// Forward dynamics by the articulated body algorithm, `qdd = M^-1 (tau - C qd - G)` in O(n),
 /// written into `data.qdd` and returned (see `src/chain/aba.rs`). For the closed-form arm, the
 /// closed-form 2x2 solve. This is what [`Model::forward_dynamics`] calls.
 pub fn aba<'d>(model: &Model, data: &'d mut Data, q: &[f64], qd: &[f64], tau: &[f64]) -> &'d [f64] {
     match &model.kind {
         Kind::TwoLink(p) => {
-            let a = p
-                .forward_dynamics([q[0], q[1]], [qd[0], qd[1]], [tau[0], tau[1]])
-                .unwrap_or([f64::NAN; 2]);
-            data.qdd.copy_from_slice(&a);
+            let (q, qd, tau) = (two(q), two(qd), two(tau));
+            let a = p.forward_dynamics(q, qd, tau).unwrap_or([f64::NAN; 2]);
+            if let [a0, a1, ..] = data.qdd.as_mut_slice() {
+                (*a0, *a1) = (a[0], a[1]);
+            }
         }
         Kind::Chain(c) => chain::aba::aba(c, &mut data.chain, q, qd, tau, &mut data.qdd),
     }

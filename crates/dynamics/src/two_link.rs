@@ -107,17 +107,25 @@ impl TwoLinkParams {
     /// Forward dynamics `qdd = M^-1 (tau - C qd - G)`, by the closed-form 2x2 inverse.
     /// Returns `None` if `M` is singular (non-physical parameters).
     pub fn forward_dynamics(&self, q: [f64; 2], qd: [f64; 2], tau: [f64; 2]) -> Option<[f64; 2]> {
-        let m = self.mass(q);
-        let n = self.nle(q, qd);
-        let b = [tau[0] - n[0], tau[1] - n[1]];
-        let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+        // M, C qd + G and the 2x2 solve inline, with one sin_cos for q2 (three transcendental
+        // calls in all): this is the plant's inner loop, four times per RK4 step.
+        let (s2, c2) = q[1].sin_cos();
+        let cross = self.cross();
+        let m22 = self.i2 + self.m2 * self.l2 * self.l2 / 4.0;
+        let m12 = m22 + 0.5 * cross * c2;
+        let m11 = self.i1 + m22 + self.l1 * self.l1 * (self.m1 / 4.0 + self.m2) + cross * c2;
+        let h = 0.5 * self.m2 * self.l1 * self.l2 * s2;
+        let c1 = q[0].cos();
+        let c12 = (q[0] + q[1]).cos();
+        let g2 = 0.5 * self.m2 * self.g * self.l2 * c12;
+        let g1 = (0.5 * self.m1 + self.m2) * self.g * self.l1 * c1 + g2;
+        let b1 = tau[0] - (-h * qd[1] * qd[0] - h * (qd[0] + qd[1]) * qd[1] + g1);
+        let b2 = tau[1] - (h * qd[0] * qd[0] + g2);
+        let det = m11 * m22 - m12 * m12;
         if det == 0.0 || det.is_nan() {
             return None;
         }
-        Some([
-            (m[1][1] * b[0] - m[0][1] * b[1]) / det,
-            (m[0][0] * b[1] - m[1][0] * b[0]) / det,
-        ])
+        Some([(m22 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det])
     }
 
     /// Potential energy `V(q)` with `G = dV/dq`:

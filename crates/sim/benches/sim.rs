@@ -77,7 +77,8 @@ fn plant_step(b: Bencher) {
 /// The same RK4 step written out by hand on arrays: the closed-form 2x2 solve inline.
 #[divan::bench]
 fn plant_step_hand_written_baseline(b: Bencher) {
-    let (m1, m2, l1, l2, i1, i2, g) = (0.8, 0.5, 0.4, 0.2, 0.6, 0.4, 9.81);
+    // Parameters come from memory (black_box), as they do in the model: no constant folding.
+    let (m1, m2, l1, l2, i1, i2, g) = black_box((0.8, 0.5, 0.4, 0.2, 0.6, 0.4, 9.81));
     let f = move |q: [f64; 2], v: [f64; 2], tau: [f64; 2]| -> [f64; 2] {
         let (s2, c2) = q[1].sin_cos();
         let m22 = i2 + m2 * l2 * l2 / 4.0;

@@ -10,27 +10,26 @@ pub struct Plant {
     data: Data,
     q: Vec<f64>,
     qd: Vec<f64>,
-    /// RK4 scratch: stage position and velocity, and the four velocity and acceleration slopes.
+    /// RK4 scratch: the stage state, and the weighted sums of the stage slopes.
     stage_q: Vec<f64>,
     stage_v: Vec<f64>,
-    kv: [Vec<f64>; 4],
-    ka: [Vec<f64>; 4],
+    sum_v: Vec<f64>,
+    sum_a: Vec<f64>,
 }
 
 impl Plant {
     /// A plant at `(q0, qd0)`.
     pub fn new(model: Model, q0: &[f64], qd0: &[f64]) -> Plant {
         let n = model.dof();
-        let z = vec![0.0; n];
         Plant {
             data: model.new_data(),
             model,
             q: q0.to_vec(),
             qd: qd0.to_vec(),
-            stage_q: z.clone(),
-            stage_v: z.clone(),
-            kv: [z.clone(), z.clone(), z.clone(), z.clone()],
-            ka: [z.clone(), z.clone(), z.clone(), z],
+            stage_q: vec![0.0; n],
+            stage_v: vec![0.0; n],
+            sum_v: vec![0.0; n],
+            sum_a: vec![0.0; n],
         }
     }
 
@@ -63,41 +62,97 @@ impl Plant {
     /// ```
     ///
     /// Returns `false` (state left as it was) if the new state is not finite.
+    ///
+    /// The closed-form two-link arm takes [`rk4_fixed`] on stack arrays (the paper's plant, where
+    /// loop overhead is comparable to the dynamics); every other model the slice loop below.
+    /// Both evaluate the same stages in the same order; a test checks that they agree.
     pub fn step(&mut self, dt: f64, tau: &[f64]) -> bool {
-        let n = self.q.len();
-        let h = [0.0, 0.5 * dt, 0.5 * dt, dt];
-        for s in 0..4 {
-            if s == 0 {
-                self.stage_q.copy_from_slice(&self.q);
-                self.stage_v.copy_from_slice(&self.qd);
-            } else {
-                for i in 0..n {
-                    self.stage_q[i] = self.q[i] + h[s] * self.kv[s - 1][i];
-                    self.stage_v[i] = self.qd[i] + h[s] * self.ka[s - 1][i];
-                }
+        if let (Some(p), [q0, q1], [v0, v1], [t0, t1, ..]) = (
+            self.model.two_link_params(),
+            &mut self.q[..],
+            &mut self.qd[..],
+            tau,
+        ) {
+            let p = *p;
+            let tau = [*t0, *t1];
+            let f = |q: &[f64; 2], v: &[f64; 2]| {
+                p.forward_dynamics(*q, *v, tau).unwrap_or([f64::NAN; 2])
+            };
+            let (q, v) = rk4_fixed([*q0, *q1], [*v0, *v1], dt, f);
+            if q.iter().chain(&v).all(|x| x.is_finite()) {
+                (*q0, *q1, *v0, *v1) = (q[0], q[1], v[0], v[1]);
+                return true;
             }
-            self.kv[s].copy_from_slice(&self.stage_v);
-            let a = self
-                .model
-                .forward_dynamics(&mut self.data, &self.stage_q, &self.stage_v, tau);
-            self.ka[s].copy_from_slice(a);
+            return false;
         }
+        self.step_slices(dt, tau)
+    }
+
+    /// The slice-based RK4 step of [`Plant::step`] for any model.
+    pub fn step_slices(&mut self, dt: f64, tau: &[f64]) -> bool {
+        // Stage s evaluates f at (stage_q, stage_v); its slope (stage_v, a) is added to the sums
+        // with weight W[s], and the next stage is x + H[s] dt * slope.
+        const W: [f64; 4] = [1.0, 2.0, 2.0, 1.0];
+        const H: [f64; 4] = [0.5, 0.5, 1.0, 0.0];
+        let n = self.q.len();
+        // Equal-length re-slices let the compiler drop the bounds checks in the loops.
+        let (q, qd) = (&mut self.q[..n], &mut self.qd[..n]);
+        let (sq, sv) = (&mut self.stage_q[..n], &mut self.stage_v[..n]);
+        let (sum_v, sum_a) = (&mut self.sum_v[..n], &mut self.sum_a[..n]);
+        for i in 0..n {
+            sq[i] = q[i];
+            sv[i] = qd[i];
+        }
+        for s in 0..4 {
+            let a = &self.model.forward_dynamics(&mut self.data, sq, sv, tau)[..n];
+            let (w, h) = (W[s], H[s] * dt);
+            for i in 0..n {
+                let v = sv[i];
+                if s == 0 {
+                    sum_v[i] = v;
+                    sum_a[i] = a[i];
+                } else {
+                    sum_v[i] += w * v;
+                    sum_a[i] += w * a[i];
+                }
+                sq[i] = q[i] + h * v;
+                sv[i] = qd[i] + h * a[i];
+            }
+        }
+        let c = dt / 6.0;
         let mut finite = true;
         for i in 0..n {
-            let q = self.q[i]
-                + dt / 6.0
-                    * (self.kv[0][i] + 2.0 * self.kv[1][i] + 2.0 * self.kv[2][i] + self.kv[3][i]);
-            let v = self.qd[i]
-                + dt / 6.0
-                    * (self.ka[0][i] + 2.0 * self.ka[1][i] + 2.0 * self.ka[2][i] + self.ka[3][i]);
-            finite &= q.is_finite() && v.is_finite();
-            self.stage_q[i] = q;
-            self.stage_v[i] = v;
+            finite &= (q[i] + c * sum_v[i]).is_finite() && (qd[i] + c * sum_a[i]).is_finite();
         }
         if finite {
-            self.q.copy_from_slice(&self.stage_q);
-            self.qd.copy_from_slice(&self.stage_v);
+            for i in 0..n {
+                q[i] += c * sum_v[i];
+                qd[i] += c * sum_a[i];
+            }
         }
         finite
     }
+}
+
+/// One classical RK4 step of `q' = v, v' = f(q, v)` on stack arrays (see [`Plant::step`]).
+#[inline(always)]
+pub fn rk4_fixed<const N: usize>(
+    q: [f64; N],
+    v: [f64; N],
+    dt: f64,
+    mut f: impl FnMut(&[f64; N], &[f64; N]) -> [f64; N],
+) -> ([f64; N], [f64; N]) {
+    let axpy = |x: &[f64; N], h: f64, y: &[f64; N]| std::array::from_fn(|i| x[i] + h * y[i]);
+    let a1 = f(&q, &v);
+    let (q2, v2) = (axpy(&q, 0.5 * dt, &v), axpy(&v, 0.5 * dt, &a1));
+    let a2 = f(&q2, &v2);
+    let (q3, v3) = (axpy(&q, 0.5 * dt, &v2), axpy(&v, 0.5 * dt, &a2));
+    let a3 = f(&q3, &v3);
+    let (q4, v4) = (axpy(&q, dt, &v3), axpy(&v, dt, &a3));
+    let a4 = f(&q4, &v4);
+    let c = dt / 6.0;
+    (
+        std::array::from_fn(|i| q[i] + c * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i])),
+        std::array::from_fn(|i| v[i] + c * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i])),
+    )
 }

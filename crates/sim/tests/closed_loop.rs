@@ -304,3 +304,20 @@ fn a_sampled_observer_holds_its_estimate_for_one_period() {
             > 5
     );
 }
+
+#[test]
+fn the_two_link_fast_path_agrees_with_the_generic_rk4() {
+    let cfg = common::load("delay1", &[]);
+    let mut fast = ppc_sim::Plant::new(cfg.robot.clone(), &[0.2, -0.5], &[1.5, -2.0]);
+    let mut slow = fast.clone();
+    for k in 0..20_000 {
+        let tau = [4.0 * (k as f64 * 1e-3).sin(), 0.3];
+        assert!(fast.step(1e-4, &tau) && slow.step_slices(1e-4, &tau));
+    }
+    for i in 0..2 {
+        assert!(
+            (fast.q()[i] - slow.q()[i]).abs() < 1e-12
+                && (fast.qd()[i] - slow.qd()[i]).abs() < 1e-12
+        );
+    }
+}
