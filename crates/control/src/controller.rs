@@ -7,6 +7,9 @@ use crate::{ControlInput, Diagnostics};
 
 /// A controller: the proposed PPC, Bechlioulis's baseline (a preset of the same law), or a
 /// model-based yardstick. Allocation-free `step`.
+// Built once and stepped in place: the size difference between variants costs nothing, while
+// boxing would add an indirection to every step.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Controller {
     /// The delay-compensating PPC, or Bechlioulis's baseline.

@@ -580,7 +580,7 @@ fn initial_condition(
             return vec![Problem::new(
                 format!("controller.{}", e.field),
                 e.value,
-                format!("{}", e.why),
+                e.why,
             )];
         }
     };

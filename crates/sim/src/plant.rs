@@ -99,10 +99,8 @@ impl Plant {
         let (q, qd) = (&mut self.q[..n], &mut self.qd[..n]);
         let (sq, sv) = (&mut self.stage_q[..n], &mut self.stage_v[..n]);
         let (sum_v, sum_a) = (&mut self.sum_v[..n], &mut self.sum_a[..n]);
-        for i in 0..n {
-            sq[i] = q[i];
-            sv[i] = qd[i];
-        }
+        sq.copy_from_slice(q);
+        sv.copy_from_slice(qd);
         for s in 0..4 {
             let a = &self.model.forward_dynamics(&mut self.data, sq, sv, tau)[..n];
             let (w, h) = (W[s], H[s] * dt);

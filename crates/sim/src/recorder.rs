@@ -77,7 +77,7 @@ impl Recorder {
 
 impl Probe for Recorder {
     fn observe(&mut self, v: &TickView<'_>) {
-        if !(v.k % self.every == 0 || v.last) {
+        if !(v.k.is_multiple_of(self.every) || v.last) {
             return;
         }
         let d = v.diagnostics;

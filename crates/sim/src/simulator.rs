@@ -323,7 +323,7 @@ impl Simulator {
         b.tau_s = self.tau_s.at(t);
         let stamp = t - b.tau_s;
         let mut stop: Option<(RunStatus, Option<String>)> = None;
-        if k % self.control_every == 0 {
+        if k.is_multiple_of(self.control_every) {
             if let Err(e) = self.measurements.read(stamp, &mut b.y) {
                 self.finished = true;
                 return Some(self.outcome(
@@ -395,7 +395,7 @@ impl Simulator {
             ));
         }
         let (q, qd) = b.x.split_at(n);
-        let observer_instant = !self.sampled_observer || k % self.control_every == 0;
+        let observer_instant = !self.sampled_observer || k.is_multiple_of(self.control_every);
         if observer_instant {
             b.d_hat.copy_from_slice(self.observer.estimate(q, qd));
         }

@@ -100,9 +100,9 @@ fn the_command_reaches_the_robot_tau_u_later() {
     .unwrap();
     let u = run.recorder.column("u_1").unwrap();
     let f = run.recorder.column("f_1").unwrap();
-    for k in 0..80 {
+    for fk in f.iter().take(80) {
         assert_eq!(
-            f[k], 0.0,
+            *fk, 0.0,
             "before the delay has passed the robot holds u = 0"
         );
     }
