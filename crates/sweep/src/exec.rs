@@ -133,7 +133,9 @@ pub fn run_one(
             break outcome;
         }
         ticks += 1;
-        if ticks % CANCEL_CHECK_TICKS == 0 && cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+        if ticks.is_multiple_of(CANCEL_CHECK_TICKS)
+            && cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+        {
             return None;
         }
     };

@@ -1,0 +1,391 @@
+//! Running a sweep and writing its outputs: `results.csv` (one row per finished run, in
+//! expansion order), `sweep.toml` (the sweep as resolved) and, optionally, every run's files
+//! under `runs/NNNN/`. Every file is written atomically (temporary name, then rename).
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use ppc_sim::RunMetrics;
+use serde::Serialize;
+
+use crate::error::SweepError;
+use crate::exec::{ExecOptions, Trajectory, execute_map};
+use crate::plan::Sweep;
+use crate::spec::{SweepFile, toml_text};
+
+/// The results table.
+pub const RESULTS_FILE: &str = "results.csv";
+/// The resolved sweep.
+pub const SWEEP_FILE: &str = "sweep.toml";
+/// The per-run directories (`--save-runs`).
+pub const RUNS_DIR: &str = "runs";
+
+/// Per-joint columns of `results.csv`, each suffixed `_<joint>` (1-based).
+pub const JOINT_COLUMNS: [&str; 7] = [
+    "rmse",
+    "max_abs_error",
+    "max_error_over_bound",
+    "bound_exceeded_at",
+    "final_abs_error",
+    "observer_rmse",
+    "max_abs_torque",
+];
+
+/// The status written for a run whose simulator could not be built (or that panicked).
+pub const ERROR_STATUS: &str = "error";
+
+/// What one run gave: `None` not finished (cancelled), `Some(Err(message))` failed to build
+/// or panicked, `Some(Ok(metrics))` finished with any status.
+pub type RunRecord = Option<Result<RunMetrics, String>>;
+
+/// How [`Sweep::run`] runs.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Threads, progress bar, cancel flag.
+    pub exec: ExecOptions,
+    /// Also write each run's `metrics.json`, `trajectory.csv` and `scenario.toml` under
+    /// `runs/NNNN/` (NNNN = the run index, zero-padded to 4 digits or more).
+    pub save_runs: bool,
+}
+
+/// Counts of a finished (or interrupted) sweep.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Counts {
+    /// Runs in the sweep.
+    pub total: usize,
+    /// Runs finished (all the others were cancelled).
+    pub finished: usize,
+    /// Status `completed`.
+    pub completed: usize,
+    /// Status `funnel_violated`.
+    pub funnel_violated: usize,
+    /// Status `diverged`.
+    pub diverged: usize,
+    /// Status `error` (could not be built, or panicked).
+    pub failed: usize,
+}
+
+impl Counts {
+    /// Counts the records of a sweep of `records.len()` runs.
+    pub fn of(records: &[RunRecord]) -> Counts {
+        let mut c = Counts {
+            total: records.len(),
+            ..Counts::default()
+        };
+        for r in records.iter().flatten() {
+            c.finished += 1;
+            match r {
+                Ok(m) if m.status == "completed" => c.completed += 1,
+                Ok(m) if m.status == "funnel_violated" => c.funnel_violated += 1,
+                Ok(_) => c.diverged += 1,
+                Err(_) => c.failed += 1,
+            }
+        }
+        c
+    }
+
+    /// Whether some runs were not finished.
+    pub fn interrupted(&self) -> bool {
+        self.finished < self.total
+    }
+}
+
+/// The result of [`Sweep::run`].
+#[derive(Debug, Clone)]
+pub struct Report {
+    /// One record per run, in expansion order.
+    pub records: Vec<RunRecord>,
+    /// The counts.
+    pub counts: Counts,
+    /// The files written (`sweep.toml`, `results.csv`).
+    pub files: Vec<PathBuf>,
+    /// Per-run directories that could not be written (`--save-runs`), as messages.
+    pub save_errors: Vec<String>,
+}
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SweepError + '_ {
+    move |e| SweepError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+/// Checks that `dir` can take a sweep's outputs: it does not exist, or is a directory that
+/// holds nothing but a previous sweep's outputs (`results.csv`, `sweep.toml`, `runs/`);
+/// other content is refused unless `force`. A path that is not a directory is always refused.
+pub fn check_out_dir(dir: &Path, force: bool) -> Result<(), SweepError> {
+    let err = |message: String| SweepError::OutDir {
+        dir: dir.display().to_string(),
+        message,
+    };
+    if !dir.exists() {
+        return Ok(());
+    }
+    if !dir.is_dir() {
+        return Err(err(
+            "exists and is not a directory; choose another path".into()
+        ));
+    }
+    let entries = std::fs::read_dir(dir).map_err(|e| err(format!("cannot be listed: {e}")))?;
+    let mut foreign: Vec<String> = Vec::new();
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let is_dir = entry.path().is_dir();
+        let ours = match name.as_str() {
+            RESULTS_FILE | SWEEP_FILE => !is_dir,
+            RUNS_DIR => is_dir,
+            // A temporary file left by an interrupted atomic write.
+            n => {
+                n.ends_with(".tmp")
+                    && (n.starts_with(&format!(".{RESULTS_FILE}."))
+                        || n.starts_with(&format!(".{SWEEP_FILE}.")))
+            }
+        };
+        if !ours {
+            foreign.push(name);
+        }
+    }
+    if foreign.is_empty() || force {
+        return Ok(());
+    }
+    foreign.sort();
+    let shown: Vec<String> = foreign.iter().take(5).map(|n| format!("`{n}`")).collect();
+    Err(err(format!(
+        "holds files that are not a sweep's outputs ({}{}); choose another --out, or pass --force to write into it anyway",
+        shown.join(", "),
+        if foreign.len() > 5 { ", ..." } else { "" }
+    )))
+}
+
+/// `sweep.toml`: the sweep file as resolved.
+#[derive(Serialize)]
+struct ResolvedFile<'a> {
+    base: String,
+    name: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    description: Option<&'a str>,
+    mode: &'static str,
+    seeds: u64,
+    seed: u64,
+    set: &'a [String],
+    axis: Vec<ResolvedAxis<'a>>,
+    resolved: Resolved<'a>,
+}
+
+#[derive(Serialize)]
+struct ResolvedAxis<'a> {
+    key: &'a str,
+    values: &'a [toml::Value],
+}
+
+#[derive(Serialize)]
+struct Resolved<'a> {
+    sweep_file: String,
+    base_as_written: &'a str,
+    base_as_resolved: String,
+    runs: usize,
+    run: Vec<ResolvedRun<'a>>,
+}
+
+#[derive(Serialize)]
+struct ResolvedRun<'a> {
+    index: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    seed: Option<u64>,
+    set: &'a [String],
+}
+
+impl Sweep {
+    /// The columns of `results.csv`: `run`, one per axis key, `seed`, `status`,
+    /// `violation_t`, `violation_joint`, `violation_stage`, then [`JOINT_COLUMNS`] for each
+    /// joint `i` as `<name>_<i>`.
+    pub fn columns(&self) -> Vec<String> {
+        let mut c = vec!["run".to_string()];
+        c.extend(self.axes.iter().map(|a| a.key.clone()));
+        for k in [
+            "seed",
+            "status",
+            "violation_t",
+            "violation_joint",
+            "violation_stage",
+        ] {
+            c.push(k.into());
+        }
+        for i in 1..=self.dof() {
+            c.extend(JOINT_COLUMNS.iter().map(|n| format!("{n}_{i}")));
+        }
+        c
+    }
+
+    /// `results.csv` for `records` (one per run, in expansion order): a header, then one row
+    /// per finished run (`None` records are left out), in index order. Axis values as TOML
+    /// text (`[2.2, 0.25]`, `0.002`, quoted by CSV rules), `seed` the run's `noise.seed`,
+    /// `status` `completed` / `funnel_violated` / `diverged` / `error`, numbers in shortest
+    /// round-trip form, empty cells for null.
+    pub fn results_csv(&self, records: &[RunRecord]) -> String {
+        let mut w = csv::WriterBuilder::new()
+            .terminator(csv::Terminator::Any(b'\n'))
+            .from_writer(Vec::new());
+        let n = self.dof();
+        let num = |x: f64| format!("{x:?}");
+        let opt = |x: Option<f64>| x.map(num).unwrap_or_default();
+        // Writing into a Vec cannot fail.
+        let _ = w.write_record(self.columns());
+        for (run, record) in self.runs.iter().zip(records) {
+            let Some(record) = record else { continue };
+            let mut row: Vec<String> = vec![run.index.to_string()];
+            row.extend(
+                self.axes
+                    .iter()
+                    .zip(&run.point)
+                    .map(|(a, &i)| toml_text(&a.values[i])),
+            );
+            row.push(self.configs[run.index].noise.seed.to_string());
+            match record {
+                Ok(m) => {
+                    row.push(m.status.to_string());
+                    match &m.violation {
+                        Some(v) => {
+                            row.push(num(v.t));
+                            row.push(v.joint.to_string());
+                            row.push(v.stage.to_string());
+                        }
+                        None => row.extend([String::new(), String::new(), String::new()]),
+                    }
+                    for i in 0..n {
+                        match m.joints.get(i) {
+                            Some(j) => row.extend([
+                                num(j.rmse),
+                                num(j.max_abs_error),
+                                num(j.max_error_over_bound),
+                                opt(j.bound_exceeded_at),
+                                num(j.final_abs_error),
+                                opt(j.observer_rmse),
+                                num(j.max_abs_torque),
+                            ]),
+                            None => row.extend((0..JOINT_COLUMNS.len()).map(|_| String::new())),
+                        }
+                    }
+                }
+                Err(_) => {
+                    row.push(ERROR_STATUS.to_string());
+                    row.extend((0..3 + n * JOINT_COLUMNS.len()).map(|_| String::new()));
+                }
+            }
+            let _ = w.write_record(&row);
+        }
+        let bytes = w.into_inner().unwrap_or_default();
+        String::from_utf8(bytes).unwrap_or_default()
+    }
+
+    /// `sweep.toml`: the sweep file with `base` made absolute (when it can be resolved) and
+    /// every range expanded into `values`, so that `ppc sweep DIR/sweep.toml` reruns it from
+    /// anywhere; then a `[resolved]` table (ignored when read back) noting the sweep file,
+    /// the base as written and as resolved, and every run's index, seed and overrides.
+    pub fn resolved_toml(&self) -> String {
+        let absolute = std::fs::canonicalize(&self.base_path)
+            .or_else(|_| std::path::absolute(&self.base_path))
+            .unwrap_or_else(|_| self.base_path.clone())
+            .display()
+            .to_string();
+        let sweep_file = std::path::absolute(&self.path)
+            .unwrap_or_else(|_| self.path.clone())
+            .display()
+            .to_string();
+        let f: &SweepFile = &self.file;
+        let doc = ResolvedFile {
+            base: absolute.clone(),
+            name: &self.name,
+            description: f.description.as_deref(),
+            mode: f.mode.as_str(),
+            seeds: f.seeds,
+            seed: f.seed,
+            set: &f.set,
+            axis: self
+                .axes
+                .iter()
+                .map(|a| ResolvedAxis {
+                    key: &a.key,
+                    values: &a.values,
+                })
+                .collect(),
+            resolved: Resolved {
+                sweep_file,
+                base_as_written: &f.base,
+                base_as_resolved: absolute,
+                runs: self.runs.len(),
+                run: self
+                    .runs
+                    .iter()
+                    .map(|r| ResolvedRun {
+                        index: r.index,
+                        seed: r.seed,
+                        set: &r.overrides,
+                    })
+                    .collect(),
+            },
+        };
+        let body = toml::to_string(&doc).unwrap_or_default();
+        format!(
+            "# Written by `ppc sweep` from {}: the sweep as resolved (base made absolute, ranges\n# expanded). `ppc sweep` on this file reruns it; the [resolved] table is ignored when read.\n{body}",
+            self.path.display()
+        )
+    }
+
+    /// Writes `sweep.toml` and `results.csv` (for `records`) into `dir`, atomically.
+    pub fn write(&self, dir: &Path, records: &[RunRecord]) -> Result<Vec<PathBuf>, SweepError> {
+        std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+        let mut written = Vec::new();
+        for (name, text) in [
+            (SWEEP_FILE, self.resolved_toml()),
+            (RESULTS_FILE, self.results_csv(records)),
+        ] {
+            let p = dir.join(name);
+            ppc_sim::write_atomic(&p, text.as_bytes()).map_err(io_err(&p))?;
+            written.push(p);
+        }
+        Ok(written)
+    }
+
+    /// The directory of run `index` under `dir`: `dir/runs/NNNN`.
+    pub fn run_dir(&self, dir: &Path, index: usize) -> PathBuf {
+        let width = self.runs.len().saturating_sub(1).to_string().len().max(4);
+        dir.join(RUNS_DIR).join(format!("{index:0width$}"))
+    }
+
+    /// Runs every run ([`execute_map`], metrics only unless `options.save_runs`) and writes
+    /// the outputs into `dir`: `sweep.toml` first, each run's directory as it finishes
+    /// (`save_runs`), `results.csv` at the end, with the finished runs only when cancelled.
+    /// Check `dir` with [`check_out_dir`] first.
+    pub fn run(&self, dir: &Path, options: &RunOptions) -> Result<Report, SweepError> {
+        std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+        let plan = dir.join(SWEEP_FILE);
+        ppc_sim::write_atomic(&plan, self.resolved_toml().as_bytes()).map_err(io_err(&plan))?;
+        let save_errors = Mutex::new(Vec::new());
+        let trajectory = if options.save_runs {
+            Trajectory::Keep
+        } else {
+            Trajectory::EndsOnly
+        };
+        let records = execute_map(&self.configs, &options.exec, trajectory, |i, cfg, run| {
+            if options.save_runs {
+                let d = self.run_dir(dir, i);
+                if let Err(e) = ppc_sim::write_run(&d, cfg, &run)
+                    && let Ok(mut v) = save_errors.lock()
+                {
+                    v.push(format!("writing {}: {e}", d.display()));
+                }
+            }
+            Ok(run.metrics)
+        });
+        let files = self.write(dir, &records)?;
+        let mut save_errors = save_errors.into_inner().unwrap_or_default();
+        save_errors.sort();
+        Ok(Report {
+            counts: Counts::of(&records),
+            records,
+            files,
+            save_errors,
+        })
+    }
+}
