@@ -10,6 +10,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use ppc_sim::ScenarioError;
 
+mod dynamics;
 mod run;
 mod sweep;
 
@@ -55,6 +56,8 @@ enum Command {
     },
     /// Run a parameter sweep (a sweep file over a base scenario) and write results.csv.
     Sweep(sweep::Args),
+    /// Print a robot's M, C, G, C qd + G (and, with --tau, qdd) at one state, as JSON.
+    Dynamics(dynamics::Args),
 }
 
 /// An error with its exit code.
@@ -96,6 +99,7 @@ fn main() -> ExitCode {
         Command::Check { scenario, set } => run::check(&scenario, &set),
         Command::Plot { run_dir } => run::plot(&run_dir),
         Command::Sweep(args) => sweep::sweep(&args),
+        Command::Dynamics(args) => dynamics::dynamics(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

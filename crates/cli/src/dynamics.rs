@@ -1,0 +1,145 @@
+//! `ppc dynamics ROBOT --q Q --qd QD [--tau TAU] [--g G]`: a robot model's `M`, `C`, `G`,
+//! `C qd + G` and, with `--tau`, the forward dynamics at one state, as JSON on stdout.
+//!
+//! A tool for users to inspect their model, and a contract for tests: the output is
+//!
+//! ```text
+//! {"robot": name, "n": n, "q": [n], "qd": [n], "gravity": [3],
+//!  "M": [[n] x n], "C": [[n] x n], "nle": [n], "g": [n], "qdd": [n] (with --tau), "tau": [n]}
+//! ```
+//!
+//! with `M` and `C` row-major nested lists, `nle = C(q, qd) qd + G(q)`, `g = G(q)` and
+//! `qdd = M^-1 (tau - nle)` (the articulated body algorithm). Exit code 2 for bad input
+//! (unknown robot, a URDF that does not load, lists of the wrong length or with entries that
+//! are not finite numbers).
+
+use std::path::Path;
+
+use ppc_dynamics::{Model, builtin_names};
+use serde_json::json;
+
+use crate::Failure;
+
+/// Arguments of `ppc dynamics`.
+#[derive(clap::Args)]
+pub(crate) struct Args {
+    /// A URDF file, or a built-in robot: two_link (the paper's arm, closed form),
+    /// two_link_urdf, planar3, ur5, panda.
+    robot: String,
+    /// Joint positions, comma-separated (n values): --q 0.1,-0.2 or --q=-0.1,0.2.
+    #[arg(long, value_name = "Q", allow_hyphen_values = true)]
+    q: String,
+    /// Joint velocities, comma-separated (n values).
+    #[arg(long, value_name = "QD", allow_hyphen_values = true)]
+    qd: String,
+    /// Joint torques, comma-separated (n values): adds the forward dynamics `qdd`.
+    #[arg(long, value_name = "TAU", allow_hyphen_values = true)]
+    tau: Option<String>,
+    /// Gravitational acceleration [m/s^2]: gravity (0, 0, -G) for URDF chains, along -y in the
+    /// closed-form arm's vertical plane; 0 switches gravity off.
+    #[arg(long = "g", value_name = "G", default_value_t = 9.81, allow_hyphen_values = true)]
+    g: f64,
+}
+
+/// Loads `robot`: a built-in name first, else a URDF file.
+pub(crate) fn load_robot(robot: &str) -> Result<Model, Failure> {
+    if builtin_names().contains(&robot) {
+        return Model::builtin(robot).map_err(Failure::internal);
+    }
+    let path = Path::new(robot);
+    if !path.exists() {
+        return Err(Failure::input(format!(
+            "unknown robot `{robot}`: not a built-in robot and no such file; give a URDF file or one of: {}",
+            builtin_names().join(", ")
+        )));
+    }
+    Model::from_urdf_file(path).map_err(|e| Failure::input(format!("robot `{robot}`: {e}")))
+}
+
+/// Parses a comma-separated list of `n` finite numbers given as `--{flag}`.
+fn parse_list(flag: &str, text: &str, n: usize) -> Result<Vec<f64>, Failure> {
+    let mut out = Vec::with_capacity(n);
+    for (i, part) in text.split(',').enumerate() {
+        let part = part.trim();
+        let x: f64 = part.parse().map_err(|_| {
+            Failure::input(format!(
+                "--{flag} {text}: entry {} `{part}` is not a number; give {n} comma-separated numbers, e.g. --{flag} {}",
+                i + 1,
+                example(n)
+            ))
+        })?;
+        if !x.is_finite() {
+            return Err(Failure::input(format!(
+                "--{flag} {text}: entry {} is {x}; every entry must be finite",
+                i + 1
+            )));
+        }
+        out.push(x);
+    }
+    if out.len() != n {
+        return Err(Failure::input(format!(
+            "--{flag} {text}: has {} values but the robot has {n} joints; give {n} comma-separated numbers, e.g. --{flag} {}",
+            out.len(),
+            example(n)
+        )));
+    }
+    Ok(out)
+}
+
+fn example(n: usize) -> String {
+    vec!["0"; n].join(",")
+}
+
+/// Row-major `n x n` slice as nested rows.
+fn rows(m: &[f64], n: usize) -> Vec<Vec<f64>> {
+    m.chunks(n).map(<[f64]>::to_vec).collect()
+}
+
+pub(crate) fn dynamics(args: &Args) -> Result<(), Failure> {
+    if !args.g.is_finite() {
+        return Err(Failure::input(format!(
+            "--g {}: must be a finite number (m/s^2; 0 switches gravity off)",
+            args.g
+        )));
+    }
+    let model = load_robot(&args.robot)?;
+    let gravity = if model.two_link_params().is_some() {
+        [0.0, -args.g, 0.0]
+    } else {
+        [0.0, 0.0, -args.g]
+    };
+    let model = model.with_gravity(gravity).map_err(Failure::internal)?;
+    let n = model.dof();
+    let q = parse_list("q", &args.q, n)?;
+    let qd = parse_list("qd", &args.qd, n)?;
+    let tau = args
+        .tau
+        .as_deref()
+        .map(|t| parse_list("tau", t, n))
+        .transpose()?;
+
+    let mut data = model.new_data();
+    model.compute_mass_matrix(&mut data, &q);
+    model.compute_coriolis(&mut data, &q, &qd);
+    model.compute_gravity(&mut data, &q);
+    model.compute_nle(&mut data, &q, &qd);
+    let mut out = json!({
+        "robot": model.name(),
+        "n": n,
+        "gravity": model.gravity_vector(),
+        "q": q,
+        "qd": qd,
+        "M": rows(&data.mass, n),
+        "C": rows(&data.coriolis, n),
+        "nle": data.nle,
+        "g": data.gravity,
+    });
+    if let Some(tau) = tau {
+        let qdd = model.forward_dynamics(&mut data, &q, &qd, &tau).to_vec();
+        out["tau"] = json!(tau);
+        out["qdd"] = json!(qdd);
+    }
+    let text = serde_json::to_string_pretty(&out).map_err(Failure::internal)?;
+    println!("{text}");
+    Ok(())
+}
