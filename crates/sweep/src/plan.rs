@@ -286,22 +286,9 @@ impl Sweep {
                     range.values()
                 }
             };
-            // Every value must fit the key: the sim crate's key and type checks.
-            for v in &values {
-                let text = toml_text(v);
-                let o = format!("{key}={text}");
-                let mut l = labels.clone();
-                l.push((o.clone(), format!("set by axis {}", a + 1)));
-                if let Err(e) = base.clone().with_overrides(&[o]).parse() {
-                    // An unknown key is the key's fault, whatever the value.
-                    let key_fault = e
-                        .problems()
-                        .iter()
-                        .any(|p| p.message.starts_with("unknown key"))
-                        || matches!(e, ScenarioError::Override { .. });
-                    return Err(axis_err((!key_fault).then_some(text), describe(&e, &l)));
-                }
-            }
+            // The key must exist (the sim crate's check, with its suggestion): tried with the
+            // first value; every value's type is checked below, once the run count is known.
+            check_value(&base, &labels, a, key, &values[0]).map_err(|(v, m)| axis_err(v, m))?;
             axes.push(Axis {
                 key: key.to_string(),
                 values,
@@ -353,6 +340,20 @@ impl Sweep {
                     runs: total.unwrap_or(u64::MAX),
                     limit: MAX_RUNS,
                 });
+            }
+        }
+        // Every value must fit its key: the sim crate's type checks.
+        for (a, axis) in axes.iter().enumerate() {
+            for v in &axis.values[1..] {
+                check_value(&base, &labels, a, &axis.key, v).map_err(|(value, message)| {
+                    SweepError::Axis {
+                        file: file_name.clone(),
+                        axis: a + 1,
+                        key: axis.key.clone(),
+                        value,
+                        message,
+                    }
+                })?;
             }
         }
         let runs = expand(&axes, file.mode, file.seeds, file.seed);
@@ -435,6 +436,33 @@ impl Sweep {
     /// Joints of the widest run's robot (the per-joint column count of `results.csv`).
     pub fn dof(&self) -> usize {
         self.configs.iter().map(Config::dof).max().unwrap_or(0)
+    }
+}
+
+/// Whether `key = value` (axis `a`, 0-based) parses on top of `base`: `Err((value as TOML
+/// text, or None when the key itself is at fault, message))`.
+fn check_value(
+    base: &Source,
+    labels: &[(String, String)],
+    a: usize,
+    key: &str,
+    value: &toml::Value,
+) -> Result<(), (Option<String>, String)> {
+    let text = toml_text(value);
+    let o = format!("{key}={text}");
+    let mut l = labels.to_vec();
+    l.push((o.clone(), format!("set by axis {}", a + 1)));
+    match base.clone().with_overrides(&[o]).parse() {
+        Ok(_) => Ok(()),
+        Err(e) => {
+            // An unknown key is the key's fault, whatever the value.
+            let key_fault = e
+                .problems()
+                .iter()
+                .any(|p| p.message.starts_with("unknown key"))
+                || matches!(e, ScenarioError::Override { .. });
+            Err(((!key_fault).then_some(text), describe(&e, &l)))
+        }
     }
 }
 
