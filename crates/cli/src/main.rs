@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 use ppc_sim::ScenarioError;
 
 mod dynamics;
+mod reproduce;
 mod run;
 mod sweep;
 
@@ -58,6 +59,8 @@ enum Command {
     Sweep(sweep::Args),
     /// Print a robot's M, C, G, C qd + G (and, with --tau, qdd) at one state, as JSON.
     Dynamics(dynamics::Args),
+    /// Regenerate every figure and table of the paper, ours beside the paper's, and a report.
+    Reproduce(reproduce::Args),
 }
 
 /// An error with its exit code.
@@ -100,6 +103,7 @@ fn main() -> ExitCode {
         Command::Plot { run_dir } => run::plot(&run_dir),
         Command::Sweep(args) => sweep::sweep(&args),
         Command::Dynamics(args) => dynamics::dynamics(&args),
+        Command::Reproduce(args) => reproduce::reproduce(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

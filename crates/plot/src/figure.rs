@@ -149,6 +149,9 @@ pub struct Panel {
     pub y_label: String,
     /// The lines, drawn in order (later ones on top).
     pub series: Vec<Series>,
+    /// Fixed y range `(lo, hi)` (a zoom); `None` = from the data, padded by 5 %. Lines
+    /// leaving a fixed range are clipped at its edge.
+    pub y_limits: Option<(f64, f64)>,
 }
 
 impl Panel {
@@ -163,7 +166,14 @@ impl Panel {
             x_label: x_label.into(),
             y_label: y_label.into(),
             series: Vec::new(),
+            y_limits: None,
         }
+    }
+
+    /// This panel with a fixed y range (ignored unless `lo < hi`, both finite).
+    pub fn with_y_limits(mut self, lo: f64, hi: f64) -> Self {
+        self.y_limits = (lo.is_finite() && hi.is_finite() && lo < hi).then_some((lo, hi));
+        self
     }
 
     /// This panel with one more series.
@@ -383,10 +393,22 @@ fn prepare_panel(index: usize, panel: &Panel) -> Result<PreparedPanel, PlotError
         }
         series.push(PreparedSeries { segments });
     }
-    let ranges = match (x_range, y_range) {
-        (Some(x), Some(y)) => Some((pad(x, 0.0), pad(y, 0.05))),
+    let ranges = match (x_range, y_range, panel.y_limits) {
+        (Some(x), Some(_), Some(limits)) => Some((pad(x, 0.0), limits)),
+        (Some(x), Some(y), None) => Some((pad(x, 0.0), pad(y, 0.05))),
         _ => None,
     };
+    if let (Some((_, (lo, hi))), Some(_)) = (ranges, panel.y_limits) {
+        // Clip to the fixed range: points outside are pulled onto its edge, so lines stay
+        // inside the plotting area.
+        for s in &mut series {
+            for seg in &mut s.segments {
+                for p in seg.iter_mut() {
+                    p.1 = p.1.clamp(lo, hi);
+                }
+            }
+        }
+    }
     let legend = match ranges {
         Some((x, y)) => choose_legend_corner(panel, &series, x, y),
         None => SeriesLabelPosition::UpperRight,
@@ -804,6 +826,27 @@ mod tests {
         assert_eq!(*d.last().unwrap(), seg[9999]);
         assert!(d.contains(&(4321.0, 50.0)));
         assert!(d.windows(2).all(|w| w[0].0 < w[1].0), "order kept");
+    }
+
+    #[test]
+    fn fixed_y_limits_set_the_range_and_clip_the_points() {
+        let panel = Panel::new("p", "x", "y")
+            .with(Series::new(
+                "s",
+                vec![0.0, 1.0, 2.0],
+                vec![-5.0, 0.1, 5.0],
+                Style::Solid(0),
+            ))
+            .with_y_limits(-1.0, 1.0);
+        let prepared = prepare_panel(0, &panel).unwrap();
+        let (_, y) = prepared.ranges.unwrap();
+        assert_eq!(y, (-1.0, 1.0));
+        let ys: Vec<f64> = prepared.series[0].segments[0].iter().map(|p| p.1).collect();
+        assert_eq!(ys, vec![-1.0, 0.1, 1.0]);
+        assert_eq!(
+            Panel::new("p", "x", "y").with_y_limits(1.0, -1.0).y_limits,
+            None
+        );
     }
 
     #[test]

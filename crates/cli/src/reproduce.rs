@@ -1,0 +1,126 @@
+//! `ppc reproduce`: every figure and table of the paper, with the report.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use ppc_reproduce::{Options, ReproduceError};
+
+use crate::Failure;
+
+/// The manifest shipped with the repository (used when `scenarios/paper/reproduce.toml` is
+/// not found from the working directory).
+const SHIPPED_MANIFEST: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../scenarios/paper/reproduce.toml"
+);
+
+/// Arguments of `ppc reproduce`.
+#[derive(clap::Args)]
+pub(crate) struct Args {
+    /// Output directory.
+    #[arg(long, default_value = "runs/reproduce")]
+    out: PathBuf,
+    /// Worker threads (default: all cores).
+    #[arg(long, default_value_t = 0)]
+    jobs: usize,
+    /// Shorten every run to 2 s (a quick look; the numbers are then not the paper's).
+    #[arg(long)]
+    quick: bool,
+    /// Write into an output directory that holds other files.
+    #[arg(long)]
+    force: bool,
+    /// The manifest of runs [default: scenarios/paper/reproduce.toml].
+    #[arg(long)]
+    manifest: Option<PathBuf>,
+}
+
+pub(crate) fn reproduce(args: &Args) -> Result<(), Failure> {
+    let manifest = match &args.manifest {
+        Some(m) => m.clone(),
+        None => {
+            let local = PathBuf::from("scenarios/paper/reproduce.toml");
+            if local.is_file() {
+                local
+            } else {
+                PathBuf::from(SHIPPED_MANIFEST)
+            }
+        }
+    };
+    let cancel = Arc::new(AtomicBool::new(false));
+    let flag = cancel.clone();
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    let mut opts = Options::new(manifest, args.out.clone());
+    opts.jobs = args.jobs;
+    opts.quick = args.quick;
+    opts.force = args.force;
+    opts.cancel = Some(cancel);
+    let started = Instant::now();
+    let summary = ppc_reproduce::reproduce(&opts).map_err(|e| match e {
+        ReproduceError::Input(m) => Failure::input(m),
+        ReproduceError::Internal(m) => Failure::internal(m),
+        ReproduceError::Interrupted => Failure {
+            code: 130,
+            message: e.to_string(),
+        },
+    })?;
+    println!(
+        "reproduced the paper: {} runs in {:.1} s{}",
+        summary.runs,
+        started.elapsed().as_secs_f64(),
+        if args.quick {
+            " (--quick: 2 s horizon)"
+        } else {
+            ""
+        }
+    );
+    println!("\nTable 2 (RMSE)");
+    print_table(&summary.table2);
+    println!(
+        "\nlargest stable sampling period: {} (paper: unstable from 0.008 s)",
+        summary
+            .largest_stable_period
+            .map(|v| format!("{v} s"))
+            .unwrap_or_else(|| "none".into())
+    );
+    println!(
+        "\ndifferences from the paper ({}):",
+        summary.differences.len()
+    );
+    for d in &summary.differences {
+        println!("  - {}", d.what);
+    }
+    println!(
+        "\nwrote {} files; open {}",
+        summary.files.len(),
+        args.out.join("report.html").display()
+    );
+    Ok(())
+}
+
+fn print_table(t: &ppc_reproduce::tables::TextTable) {
+    let widths: Vec<usize> = (0..t.header.len())
+        .map(|j| {
+            t.rows
+                .iter()
+                .map(|r| r[j].chars().count())
+                .chain([t.header[j].chars().count()])
+                .max()
+                .unwrap_or(0)
+                .min(40)
+        })
+        .collect();
+    let line = |cells: &[String]| {
+        cells
+            .iter()
+            .zip(&widths)
+            .map(|(c, w)| format!("{c:<w$}", w = w))
+            .collect::<Vec<_>>()
+            .join("  ")
+    };
+    println!("{}", line(&t.header));
+    for r in &t.rows {
+        println!("{}", line(r));
+    }
+}

@@ -1,0 +1,356 @@
+//! `ppc reproduce`: every figure and table of Wang, Shen, Li and Zhang (Electronics 2025, 14,
+//! 4218) regenerated from the scenario and sweep files in `scenarios/paper/`, ours beside the
+//! paper's, with a report that explains each difference by an experiment.
+//!
+//! The runs are listed in `scenarios/paper/reproduce.toml` (the manifest): single runs by id
+//! (a scenario file and `--set`-style overrides) and sweeps by id (a sweep file and
+//! overrides). [`reproduce`] validates all of them, runs them in parallel, then writes into
+//! the output directory:
+//!
+//! ```text
+//! figures/fig02-joint-angles.{png,svg} ... fig12-observer-d2, table1-delays, sampling-study, chen-gain
+//! table1.csv  table2.csv  table3.csv  sampling.csv  runs.csv
+//! report.md   report.html (self-contained: figures embedded, no network access)
+//! ```
+//!
+//! ```no_run
+//! let opts = ppc_reproduce::Options::new("scenarios/paper/reproduce.toml", "runs/reproduce");
+//! let summary = ppc_reproduce::reproduce(&opts).unwrap();
+//! println!("{} runs, largest stable sampling period {:?}", summary.runs, summary.largest_stable_period);
+//! ```
+
+pub mod differences;
+pub mod figures;
+pub mod manifest;
+pub mod paper;
+pub mod report;
+pub mod runner;
+pub mod tables;
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use ppc_sim::write_atomic;
+
+use crate::manifest::Plan;
+use crate::report::{Block, Doc};
+use crate::tables::{TextTable, num, rmse, status};
+
+/// Marker file that identifies an output directory written by `ppc reproduce`.
+pub const MARKER: &str = ".ppc-reproduce";
+
+/// Why the reproduction could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum ReproduceError {
+    /// A manifest, scenario or sweep file is invalid, or the output directory is unusable.
+    #[error("{0}")]
+    Input(String),
+    /// Something failed that should not (a bug, or I/O).
+    #[error("{0}")]
+    Internal(String),
+    /// Cancelled (Ctrl-C) before every run finished; nothing was written.
+    #[error("interrupted before every run finished; nothing written")]
+    Interrupted,
+}
+
+/// How to reproduce.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// `scenarios/paper/reproduce.toml`.
+    pub manifest: PathBuf,
+    /// Output directory.
+    pub out: PathBuf,
+    /// Worker threads (0 = all cores).
+    pub jobs: usize,
+    /// Shorten every run to 2 s (for tests and a quick look; the numbers are then not the
+    /// paper's).
+    pub quick: bool,
+    /// Overwrite an output directory that holds other files.
+    pub force: bool,
+    /// Show progress bars on stderr (hidden anyway when not a terminal).
+    pub progress: bool,
+    /// Set to cancel.
+    pub cancel: Option<Arc<AtomicBool>>,
+}
+
+impl Options {
+    /// Defaults: all cores, full horizon, no force, progress on.
+    pub fn new(manifest: impl Into<PathBuf>, out: impl Into<PathBuf>) -> Options {
+        Options {
+            manifest: manifest.into(),
+            out: out.into(),
+            jobs: 0,
+            quick: false,
+            force: false,
+            progress: true,
+            cancel: None,
+        }
+    }
+}
+
+/// What was made.
+#[derive(Debug, Clone)]
+pub struct Summary {
+    /// Simulations run.
+    pub runs: usize,
+    /// Files written.
+    pub files: Vec<PathBuf>,
+    /// Table 2 as written.
+    pub table2: TextTable,
+    /// Table 3 as written.
+    pub table3: TextTable,
+    /// The largest controller period with every shorter one completing.
+    pub largest_stable_period: Option<f64>,
+    /// The differences and their tested causes.
+    pub differences: Vec<differences::Difference>,
+}
+
+/// Refuses an output directory that holds anything but an earlier reproduction.
+pub fn check_out_dir(dir: &Path, force: bool) -> Result<(), ReproduceError> {
+    if !dir.exists() || force {
+        return Ok(());
+    }
+    if !dir.is_dir() {
+        return Err(ReproduceError::Input(format!(
+            "--out {}: exists and is not a directory; choose another path",
+            dir.display()
+        )));
+    }
+    let empty = std::fs::read_dir(dir)
+        .map(|mut d| d.next().is_none())
+        .unwrap_or(false);
+    if empty || dir.join(MARKER).exists() {
+        Ok(())
+    } else {
+        Err(ReproduceError::Input(format!(
+            "--out {}: holds files not written by `ppc reproduce`; choose another directory or pass --force",
+            dir.display()
+        )))
+    }
+}
+
+/// Runs the whole reproduction and writes its files (see the crate docs).
+pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
+    check_out_dir(&opts.out, opts.force)?;
+    let extra: Vec<String> = if opts.quick {
+        vec!["sim.t_end=2".to_string()]
+    } else {
+        Vec::new()
+    };
+    let plan = Plan::load(&opts.manifest, &extra)?;
+    let results = runner::run_plan(&plan, opts.jobs, opts.progress, opts.cancel.clone())?;
+
+    let io = |p: &Path, e: std::io::Error| {
+        ReproduceError::Internal(format!("writing {}: {e}", p.display()))
+    };
+    let figdir = opts.out.join("figures");
+    std::fs::create_dir_all(&figdir).map_err(|e| io(&figdir, e))?;
+    write_atomic(&opts.out.join(MARKER), b"written by ppc reproduce\n")
+        .map_err(|e| io(&opts.out, e))?;
+    let mut files = Vec::new();
+
+    let mut doc = Doc::default();
+    doc.h(
+        1,
+        "Reproduction of Wang, Shen, Li and Zhang, Electronics 2025, 14, 4218",
+    );
+    doc.p(format!(
+        "Generated by `ppc reproduce` from `{}`{}. Every figure and table of the paper, ours beside the paper's; every difference larger than 10% gets a hypothesis and an experiment below. The switches of SPEC section 8 are at their defaults unless a run's overrides say otherwise: reference x_d(theta_s) in z, the scaled velocity law of eq. 13, the standard inertia (m2 on the cos q2 terms), measurement noise (off except in Figure 8 and Table 3), gravity on (g = 9.81), Chen's observer with Y = c I and c = 5, Figure 6 case b on both joints, the zero-order hold (when used) on the controller output only.",
+        plan.path.display(),
+        if opts.quick { " with --quick (every run shortened to 2 s: the numbers are NOT comparable with the paper's)" } else { "" }
+    ));
+
+    // Figures.
+    let figs = figures::all(&results)?;
+    let mut fig_blocks = Vec::new();
+    for f in &figs {
+        let stem = figdir.join(&f.stem);
+        ppc_plot::render(&f.figure, &stem).map_err(|e| ReproduceError::Internal(e.to_string()))?;
+        let (png, svg) = ppc_plot::output_paths(&stem);
+        let bytes = std::fs::read(&png).map_err(|e| io(&png, e))?;
+        fig_blocks.push(Block::Figure {
+            png: format!("figures/{}.png", f.stem),
+            title: f.figure.title.clone(),
+            caption: f.caption.clone(),
+            bytes,
+        });
+        files.push(png);
+        files.push(svg);
+    }
+    let fig_block = |stem: &str| -> Option<Block> {
+        figs.iter()
+            .position(|f| f.stem == stem)
+            .map(|i| fig_blocks[i].clone())
+    };
+
+    // Tables.
+    let t1 = tables::table1(&results)?;
+    let t2 = tables::table2(&results)?;
+    let t3 = tables::table3(&results, "")?;
+    let (ts, largest) = tables::sampling(&results, "sampling")?;
+    let runs_table = runs_table(&plan, &results);
+    for (name, t) in [
+        ("table1.csv", &t1),
+        ("table2.csv", &t2),
+        ("table3.csv", &t3),
+        ("sampling.csv", &ts),
+        ("runs.csv", &runs_table),
+    ] {
+        let p = opts.out.join(name);
+        write_atomic(&p, t.to_csv().as_bytes()).map_err(|e| io(&p, e))?;
+        files.push(p);
+    }
+
+    doc.h(
+        2,
+        "Table 2: RMSE of the controllers and the observers (Delay 1)",
+    );
+    doc.p("Tracking RMSE sqrt(mean (q_i - q_di)^2) over the whole run, transient included; observer RMSE of d_hat_i - d_i. Ratio = ours / paper.");
+    doc.table(t2.clone());
+    doc.h(2, "Figures 2-5: the proposed controller under Delay 1");
+    for s in [
+        "fig02-joint-angles",
+        "fig03-joint-velocities",
+        "fig04-position-errors",
+        "fig05-velocity-errors",
+    ] {
+        doc.blocks.extend(fig_block(s));
+    }
+    let d1 = results.run("delay1")?;
+    doc.p(format!(
+        "The true error stays inside its funnel: max |e_i|/lambda_i1 = {} (joint 1), {} (joint 2); status {}.",
+        num(d1.metrics.joints[0].max_error_over_bound),
+        num(d1.metrics.joints[1].max_error_over_bound),
+        status(&d1.metrics)
+    ));
+    doc.h(2, "Figure 6: two prescribed performances");
+    doc.blocks.extend(fig_block("fig06-funnel-cases"));
+    let cb = results.run("case_b")?;
+    doc.p(format!(
+        "Case b: {}; max |e_i|/lambda_i1 = {}, {}.",
+        status(&cb.metrics),
+        num(cb.metrics.joints[0].max_error_over_bound),
+        num(cb.metrics.joints[1].max_error_over_bound)
+    ));
+    doc.h(2, "Table 1 and Figure 7: the delays");
+    doc.table(t1);
+    doc.blocks.extend(fig_block("table1-delays"));
+    doc.blocks.extend(fig_block("fig07-torque-differences"));
+    let mut dt = TextTable {
+        header: vec![
+            "run".into(),
+            "status".into(),
+            "RMSE 1".into(),
+            "RMSE 2".into(),
+            "max e/lambda 1".into(),
+            "max e/lambda 2".into(),
+        ],
+        rows: Vec::new(),
+    };
+    for k in 0..=4 {
+        let run = results.run(&format!("delay{k}"))?;
+        let [a, b] = rmse(run, false);
+        dt.rows.push(vec![
+            format!("delay{k}"),
+            status(&run.metrics),
+            num(a),
+            num(b),
+            num(run.metrics.joints[0].max_error_over_bound),
+            num(run.metrics.joints[1].max_error_over_bound),
+        ]);
+    }
+    doc.p("The proposed controller under each delay:");
+    doc.table(dt);
+    doc.h(2, "Figure 8: noise");
+    doc.blocks.extend(fig_block("fig08-noise-levels"));
+    doc.h(2, "Figure 9: against Bechlioulis's PPC");
+    doc.blocks.extend(fig_block("fig09-controller-comparison"));
+    doc.h(2, "Figures 10-12: the observers");
+    for s in [
+        "fig10-observer-error",
+        "fig11-observer-d1",
+        "fig12-observer-d2",
+        "chen-gain",
+    ] {
+        doc.blocks.extend(fig_block(s));
+    }
+    doc.h(2, "Table 3: gain sensitivity under noise of variance 1e-6");
+    doc.p("Joint-1 RMSE, mean over the noise seeds of each entry (measurement noise std 1e-3 on q and qd), one gain changed at a time.");
+    doc.table(t3.clone());
+    doc.h(2, "Sampling period");
+    doc.p(format!(
+        "The controller behind a zero-order hold, lambda_i1(inf) = 0.1, periods 1-40 ms. Largest period with every run up to it completed: {} (paper: unstable from 0.008 s).",
+        largest.map(|v| format!("{} s", num(v))).unwrap_or_else(|| "none".into())
+    ));
+    doc.blocks.extend(fig_block("sampling-study"));
+    doc.table(ts);
+
+    let diffs = differences::section(&results, &mut doc)?;
+    differences::switches(&results, &mut doc)?;
+
+    doc.h(2, "What was run");
+    doc.p(format!("{} simulations from `{}`: the single runs below (every scenario file and override) and {} sweeps ({}), each point of a sweep a run of its own. Per-run metrics: runs.csv.", plan.size(), plan.path.display(), plan.sweeps.len(), plan.sweeps.values().map(|s| format!("`{}` = {} ({} runs)", s.id, s.file.display(), s.points.len())).collect::<Vec<_>>().join(", ")));
+    doc.table(runs_table);
+
+    let md = opts.out.join("report.md");
+    write_atomic(&md, doc.markdown().as_bytes()).map_err(|e| io(&md, e))?;
+    let html = opts.out.join("report.html");
+    write_atomic(
+        &html,
+        doc.html("ppc: reproduction of Wang et al. 2025").as_bytes(),
+    )
+    .map_err(|e| io(&html, e))?;
+    files.push(md);
+    files.push(html);
+    Ok(Summary {
+        runs: plan.size(),
+        files,
+        table2: t2,
+        table3: t3,
+        largest_stable_period: largest,
+        differences: diffs,
+    })
+}
+
+/// One row per single run: id, scenario, overrides, status, RMSE, observer RMSE.
+fn runs_table(plan: &Plan, r: &runner::Results) -> TextTable {
+    let mut t = TextTable {
+        header: [
+            "id",
+            "scenario",
+            "overrides",
+            "status",
+            "rmse_1",
+            "rmse_2",
+            "observer_rmse_1",
+            "observer_rmse_2",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect(),
+        rows: Vec::new(),
+    };
+    for (id, p) in &plan.runs {
+        if let Some(run) = r.runs.get(id) {
+            let [a, b] = rmse(run, false);
+            let [c, d] = rmse(run, true);
+            let file = p
+                .scenario
+                .file_name()
+                .map(|f| f.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            t.rows.push(vec![
+                id.clone(),
+                file,
+                p.set.join(" "),
+                status(&run.metrics),
+                num(a),
+                num(b),
+                num(c),
+                num(d),
+            ]);
+        }
+    }
+    t
+}
