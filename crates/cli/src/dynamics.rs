@@ -37,7 +37,12 @@ pub(crate) struct Args {
     tau: Option<String>,
     /// Gravitational acceleration [m/s^2]: gravity (0, 0, -G) for URDF chains, along -y in the
     /// closed-form arm's vertical plane; 0 switches gravity off.
-    #[arg(long = "g", value_name = "G", default_value_t = 9.81, allow_hyphen_values = true)]
+    #[arg(
+        long = "g",
+        value_name = "G",
+        default_value_t = 9.81,
+        allow_hyphen_values = true
+    )]
     g: f64,
 }
 

@@ -5,7 +5,10 @@ use ppc_control::{
     ChenGain, ControlInput, Funnel, Interpolation, ModelBasedLaw, OnViolation, Ppc, PpcConfig,
     StaGains, StepStatus, TimeBase, VelocityLaw,
 };
-use ppc_dynamics::{InertiaConvention, Model, TwoLinkParams};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use ppc_dynamics::{InertiaConvention, Model, ModelError, TwoLinkParams, builtin_names};
 
 use crate::error::{Problem, ScenarioError};
 use crate::load::Source;
@@ -153,10 +156,13 @@ impl Config {
         };
         let s = &scenario;
 
-        // Robot and nominal model.
-        let robot = v.robot(&s.robot);
-        let n = robot.as_ref().map(|m| m.dof()).unwrap_or(2);
-        let nominal = v.nominal(&s.robot, &s.nominal);
+        // Robot and nominal model. Without the robot's joint count the per-joint keys cannot
+        // be checked: stop at the robot's problems.
+        let models = v.models(&s.robot, &s.nominal, source.base_dir());
+        let Some(n) = models.dof else {
+            return Err(finish(v.problems, source));
+        };
+        let (robot, nominal) = (models.robot.clone(), models.nominal.clone());
 
         // Time grid.
         let sim = &s.sim;
@@ -500,6 +506,7 @@ impl Config {
             }
             if problems.is_empty() {
                 let sampled_observer = scenario.sim.sampled_observer;
+                resolve_models(&mut scenario, &models);
                 scenario.sim.control_period = Some(control_every as f64 * dt);
                 scenario.delay.input.bound = Some(bound);
                 // Resolve the kind-specific keys: fill those the kind uses, drop the others
@@ -550,6 +557,33 @@ impl Config {
             }
         }
         Err(finish(problems, source))
+    }
+}
+
+/// Writes the models' resolved keys into the scenario: the robot's kind, absolute URDF paths
+/// (the resolved scenario reruns from any directory, e.g. a run's output directory), and for
+/// the closed-form arm its parameters with their defaults filled in.
+fn resolve_models(scenario: &mut Scenario, models: &Models) {
+    let r = &mut scenario.robot;
+    if let Some(kind) = models.robot_kind {
+        r.kind = Some(kind.name().to_string());
+        if kind == RobotKind::TwoLink {
+            r.inertia = Some(r.inertia.unwrap_or_default());
+            r.mass.get_or_insert_with(|| TWO_LINK_MASS.to_vec());
+            r.length.get_or_insert_with(|| TWO_LINK_LENGTH.to_vec());
+            r.link_inertia
+                .get_or_insert_with(|| TWO_LINK_INERTIA.to_vec());
+        }
+    }
+    if models.robot_urdf.is_some() {
+        r.urdf.clone_from(&models.robot_urdf);
+    }
+    let n = &mut scenario.nominal;
+    if let Some(kind) = models.nominal_kind {
+        n.kind = Some(kind.name().to_string());
+    }
+    if models.nominal_urdf.is_some() {
+        n.urdf.clone_from(&models.nominal_urdf);
     }
 }
 
@@ -912,33 +946,306 @@ impl Validator {
         (self.problems.len() == before).then_some(delay)
     }
 
-    fn robot(&mut self, r: &RobotSpec) -> Option<Model> {
-        if r.kind != "two_link" {
-            self.push(
-                Problem::new(
-                    "robot.kind",
-                    format!("\"{}\"", r.kind),
-                    "is not a known robot",
-                )
-                .fix("use kind = \"two_link\" (the paper's planar arm)"),
-            );
-            return None;
+    /// The kind of model a `[robot]` or `[nominal]` table names (`kind`, `urdf`).
+    fn kind(&mut self, table: &str, kind: Option<&str>, urdf: Option<&str>) -> Option<RobotKind> {
+        let k = match kind {
+            None if urdf.is_some() => RobotKind::Urdf,
+            None | Some("two_link") => RobotKind::TwoLink,
+            Some("urdf") => RobotKind::Urdf,
+            Some(name) => match builtin_names().into_iter().find(|b| *b == name) {
+                Some(b) => RobotKind::Builtin(b),
+                None => {
+                    self.push(
+                        Problem::new(format!("{table}.kind"), format!("\"{name}\""), "is not a known robot")
+                            .fix(format!(
+                                "use one of: {} (built in; two_link is the paper's arm in closed form), or kind = \"urdf\" with urdf = \"path/to/robot.urdf\"",
+                                builtin_names().join(", ")
+                            )),
+                    );
+                    return None;
+                }
+            },
+        };
+        match (k, urdf) {
+            (RobotKind::Urdf, None) => {
+                self.push(
+                    Problem::new(
+                        format!("{table}.urdf"),
+                        "",
+                        "is missing: kind = \"urdf\" needs the URDF file",
+                    )
+                    .fix(format!(
+                        "add urdf = \"path/to/robot.urdf\" (relative to the scenario file) under [{table}], or name a built-in robot: {}",
+                        builtin_names().join(", ")
+                    )),
+                );
+                None
+            }
+            (RobotKind::Urdf, Some(_)) | (_, None) => Some(k),
+            (_, Some(path)) => {
+                self.push(
+                    Problem::new(
+                        format!("{table}.urdf"),
+                        format!("\"{path}\""),
+                        format!(
+                            "is only used with kind = \"urdf\" (kind is \"{}\")",
+                            k.name()
+                        ),
+                    )
+                    .fix(format!("remove it, or set {table}.kind = \"urdf\"")),
+                );
+                None
+            }
         }
-        self.two_link("robot", r.g, r.inertia, &r.mass, &r.length, &r.link_inertia)
     }
 
-    fn nominal(&mut self, r: &RobotSpec, n: &NominalSpec) -> Option<Model> {
-        if r.kind != "two_link" {
+    /// Rejects the closed-form arm's parameters on a table whose model is a URDF chain.
+    fn no_two_link_keys(&mut self, table: &str, kind: RobotKind, given: [(&str, bool); 4]) {
+        for (key, present) in given {
+            if present {
+                self.push(
+                    Problem::new(
+                        format!("{table}.{key}"),
+                        "",
+                        format!(
+                            "is a parameter of the closed-form two-link arm (kind = \"two_link\"); the {table} model is the URDF robot \"{}\", whose masses, lengths and inertias come from its URDF",
+                            kind.name()
+                        ),
+                    )
+                    .fix(format!(
+                        "remove it; to change a link's mass use {table}.mass_scale = {{ <link name> = factor }}, or give another URDF"
+                    )),
+                );
+            }
+        }
+    }
+
+    /// Loads a built-in or URDF-file chain; for a file, also its absolute path.
+    fn chain(
+        &mut self,
+        table: &str,
+        kind: RobotKind,
+        urdf: Option<&str>,
+        base: &Path,
+    ) -> Option<(Model, Option<String>)> {
+        let loaded = match (kind, urdf) {
+            (RobotKind::Builtin(name), _) => Model::builtin(name).map(|m| (m, None)),
+            (RobotKind::Urdf, Some(file)) => {
+                let path = base.join(file);
+                let path = path
+                    .canonicalize()
+                    .or_else(|_| std::path::absolute(&path))
+                    .unwrap_or(path);
+                Model::from_urdf_file(&path).map(|m| (m, Some(path.display().to_string())))
+            }
+            _ => return None,
+        };
+        match loaded {
+            Ok(m) => Some(m),
+            Err(e) => {
+                let key = match kind {
+                    RobotKind::Urdf => format!("{table}.urdf"),
+                    _ => format!("{table}.kind"),
+                };
+                let value = format!("\"{}\"", urdf.unwrap_or(kind.name()));
+                let mut p = Problem::new(key, value, format!("cannot be loaded: {e}"));
+                if matches!(e, ModelError::Io { .. }) {
+                    let dir = std::path::absolute(base).unwrap_or_else(|_| base.to_path_buf());
+                    p = p.fix(format!(
+                        "a relative path is relative to the scenario file's directory, {}",
+                        dir.display()
+                    ));
+                }
+                self.push(p);
+                None
+            }
+        }
+    }
+
+    /// Sets a chain's gravity to `(0, 0, -g)` (the closed-form arm has its `g` already).
+    fn gravity(&mut self, table: &str, model: Model, g: f64) -> Option<Model> {
+        if model.two_link_params().is_some() {
+            return Some(model);
+        }
+        if !g.is_finite() {
+            self.finite(&format!("{table}.g"), g);
             return None;
         }
-        self.two_link(
-            "nominal",
-            n.g.unwrap_or(r.g),
-            n.inertia.unwrap_or(r.inertia),
-            n.mass.as_ref().unwrap_or(&r.mass),
-            n.length.as_ref().unwrap_or(&r.length),
-            n.link_inertia.as_ref().unwrap_or(&r.link_inertia),
-        )
+        match model.with_gravity([0.0, 0.0, -g]) {
+            Ok(m) => Some(m),
+            Err(e) => {
+                self.push(Problem::new(format!("{table}.g"), fmt(g), e.to_string()));
+                None
+            }
+        }
+    }
+
+    /// Applies `mass_scale` (in link-name order). `origin` says whose table it is.
+    fn mass_scale(
+        &mut self,
+        table: &str,
+        mut model: Model,
+        scale: Option<&BTreeMap<String, f64>>,
+        origin: ScaleOrigin,
+    ) -> Option<Model> {
+        let before = self.problems.len();
+        for (link, &factor) in scale.into_iter().flatten() {
+            let key = format!("{table}.mass_scale.{link}");
+            if !(factor > 0.0 && factor.is_finite()) {
+                if origin == ScaleOrigin::Own {
+                    self.push(
+                        Problem::new(key, fmt(factor), "must be a finite factor > 0")
+                            .fix("e.g. 1.5 for a link 50 % heavier than its model"),
+                    );
+                }
+                continue;
+            }
+            match model.clone().with_mass_scale(link, factor) {
+                Ok(m) => model = m,
+                Err(e) => match origin {
+                    ScaleOrigin::Own => self.push(
+                        Problem::new(key, fmt(factor), e.to_string())
+                            .fix("use one of the movable links listed (URDF link names)"),
+                    ),
+                    ScaleOrigin::CopiedOtherModel => self.push(
+                        Problem::new(
+                            "nominal.mass_scale",
+                            "",
+                            format!("is omitted, so robot.mass_scale is copied, but {e}"),
+                        )
+                        .fix("give nominal.mass_scale explicitly ({} for none)"),
+                    ),
+                    ScaleOrigin::CopiedSameModel => {}
+                },
+            }
+        }
+        (self.problems.len() == before).then_some(model)
+    }
+
+    /// The true robot and the nominal model (SPEC 6 for the two-link arm; URDF chains).
+    fn models(&mut self, r: &RobotSpec, n: &NominalSpec, base: &Path) -> Models {
+        let mut out = Models::default();
+        let Some(kind) = self.kind("robot", r.kind.as_deref(), r.urdf.as_deref()) else {
+            return out;
+        };
+        out.robot_kind = Some(kind);
+        let robot_base = if kind == RobotKind::TwoLink {
+            out.dof = Some(2);
+            self.two_link(
+                "robot",
+                r.g,
+                r.inertia.unwrap_or_default(),
+                r.mass.as_deref().unwrap_or(&TWO_LINK_MASS),
+                r.length.as_deref().unwrap_or(&TWO_LINK_LENGTH),
+                r.link_inertia.as_deref().unwrap_or(&TWO_LINK_INERTIA),
+            )
+        } else {
+            self.no_two_link_keys(
+                "robot",
+                kind,
+                [
+                    ("inertia", r.inertia.is_some()),
+                    ("mass", r.mass.is_some()),
+                    ("length", r.length.is_some()),
+                    ("link_inertia", r.link_inertia.is_some()),
+                ],
+            );
+            let Some((m, path)) = self.chain("robot", kind, r.urdf.as_deref(), base) else {
+                return out;
+            };
+            out.dof = Some(m.dof());
+            out.robot_urdf = path;
+            Some(m)
+        };
+        out.robot = robot_base
+            .clone()
+            .and_then(|m| self.gravity("robot", m, r.g))
+            .and_then(|m| self.mass_scale("robot", m, r.mass_scale.as_ref(), ScaleOrigin::Own));
+
+        // The nominal model: another one if nominal.kind / nominal.urdf say so, else the robot's.
+        let other = n.kind.is_some() || n.urdf.is_some();
+        let nominal_kind = if other {
+            match self.kind("nominal", n.kind.as_deref(), n.urdf.as_deref()) {
+                Some(k) => k,
+                None => return out,
+            }
+        } else {
+            kind
+        };
+        out.nominal_kind = other.then_some(nominal_kind);
+        let g = n.g.unwrap_or(r.g);
+        let (scale, origin) = match (&n.mass_scale, other) {
+            (Some(s), _) => (Some(s), ScaleOrigin::Own),
+            (None, false) => (r.mass_scale.as_ref(), ScaleOrigin::CopiedSameModel),
+            (None, true) => (r.mass_scale.as_ref(), ScaleOrigin::CopiedOtherModel),
+        };
+        let nominal_base = if nominal_kind == RobotKind::TwoLink {
+            // Omitted parameters copy the robot's (the paper's if the robot is a URDF chain).
+            self.two_link(
+                "nominal",
+                g,
+                n.inertia.or(r.inertia).unwrap_or_default(),
+                n.mass
+                    .as_deref()
+                    .or(r.mass.as_deref())
+                    .unwrap_or(&TWO_LINK_MASS),
+                n.length
+                    .as_deref()
+                    .or(r.length.as_deref())
+                    .unwrap_or(&TWO_LINK_LENGTH),
+                n.link_inertia
+                    .as_deref()
+                    .or(r.link_inertia.as_deref())
+                    .unwrap_or(&TWO_LINK_INERTIA),
+            )
+        } else {
+            self.no_two_link_keys(
+                "nominal",
+                nominal_kind,
+                [
+                    ("inertia", n.inertia.is_some()),
+                    ("mass", n.mass.is_some()),
+                    ("length", n.length.is_some()),
+                    ("link_inertia", n.link_inertia.is_some()),
+                ],
+            );
+            if other {
+                self.chain("nominal", nominal_kind, n.urdf.as_deref(), base)
+                    .map(|(m, path)| {
+                        out.nominal_urdf = path;
+                        m
+                    })
+            } else {
+                robot_base
+            }
+        };
+        out.nominal = nominal_base
+            .and_then(|m| self.gravity("nominal", m, g))
+            .and_then(|m| self.mass_scale("nominal", m, scale, origin));
+        if let (Some(robot), Some(nominal)) = (&out.robot, &out.nominal)
+            && robot.dof() != nominal.dof()
+        {
+            let (key, value) = match &n.urdf {
+                Some(u) => ("nominal.urdf", format!("\"{u}\"")),
+                None => ("nominal.kind", format!("\"{}\"", nominal_kind.name())),
+            };
+            self.push(
+                Problem::new(
+                    key,
+                    value,
+                    format!(
+                        "the nominal model `{}` has {} joints but the robot `{}` has {}",
+                        nominal.name(),
+                        nominal.dof(),
+                        robot.name(),
+                        robot.dof()
+                    ),
+                )
+                .fix("name a model of the same robot, or omit nominal.kind and nominal.urdf to copy the robot"),
+            );
+            out.nominal = None;
+        }
+        out
     }
 
     fn two_link(
@@ -999,6 +1306,54 @@ impl Validator {
             }
         }
     }
+}
+
+/// The model a `[robot]` or `[nominal]` table names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum RobotKind {
+    /// The paper's arm in closed form.
+    TwoLink,
+    /// A built-in URDF robot (`ppc_dynamics::builtin_names`).
+    Builtin(&'static str),
+    /// A URDF file.
+    Urdf,
+}
+
+impl RobotKind {
+    fn name(self) -> &'static str {
+        match self {
+            RobotKind::TwoLink => "two_link",
+            RobotKind::Builtin(name) => name,
+            RobotKind::Urdf => "urdf",
+        }
+    }
+}
+
+/// Whose `mass_scale` a model gets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum ScaleOrigin {
+    /// The table's own.
+    Own,
+    /// The robot's, copied into a nominal model that is the robot's (its errors are reported
+    /// once, for the robot).
+    CopiedSameModel,
+    /// The robot's, copied into another nominal model.
+    CopiedOtherModel,
+}
+
+/// What [`Validator::models`] found.
+#[derive(Debug, Default)]
+struct Models {
+    robot: Option<Model>,
+    nominal: Option<Model>,
+    /// Joints of the robot, when known (also when its parameters are bad).
+    dof: Option<usize>,
+    robot_kind: Option<RobotKind>,
+    /// `Some` when `[nominal]` names its own model.
+    nominal_kind: Option<RobotKind>,
+    /// Absolute paths of the URDF files loaded.
+    robot_urdf: Option<String>,
+    nominal_urdf: Option<String>,
 }
 
 fn kind_name(k: DelayKind) -> &'static str {

@@ -17,6 +17,10 @@ pub struct Source {
     pub text: String,
     /// `--set KEY=VALUE` overrides, applied in order on top of the text.
     pub overrides: Vec<String>,
+    /// The directory that relative paths in the scenario (`robot.urdf`, `nominal.urdf`)
+    /// resolve against: the file's directory; `None` (built-in text) means the current
+    /// directory. See [`Source::base_dir`].
+    pub dir: Option<std::path::PathBuf>,
 }
 
 impl Source {
@@ -26,10 +30,15 @@ impl Source {
             file: path.display().to_string(),
             message: e.to_string(),
         })?;
+        let dir = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => std::path::PathBuf::from("."),
+        };
         Ok(Source {
             name: path.display().to_string(),
             text,
             overrides: Vec::new(),
+            dir: Some(dir),
         })
     }
 
@@ -39,6 +48,7 @@ impl Source {
             name: "<built-in: scenarios/paper/delay1.toml>".to_string(),
             text: PAPER_DELAY1.to_string(),
             overrides: Vec::new(),
+            dir: None,
         }
     }
 
@@ -46,6 +56,12 @@ impl Source {
     pub fn with_overrides(mut self, overrides: &[String]) -> Source {
         self.overrides.extend_from_slice(overrides);
         self
+    }
+
+    /// The directory relative paths in the scenario resolve against: the scenario file's
+    /// directory, or `.` (the current directory) for built-in text.
+    pub fn base_dir(&self) -> &std::path::Path {
+        self.dir.as_deref().unwrap_or(std::path::Path::new("."))
     }
 
     /// Where `key` (a dotted path, indices stripped) is set: `--set` if an override names it,
@@ -269,6 +285,7 @@ mod tests {
             name: "test.toml".into(),
             text: text.into(),
             overrides: sets.iter().map(|s| s.to_string()).collect(),
+            dir: None,
         }
     }
 

@@ -8,6 +8,7 @@
 //! resolved file that reruns it exactly.
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use std::collections::BTreeMap;
 use std::f64::consts::{FRAC_PI_2, PI};
 
 /// A whole scenario file.
@@ -56,58 +57,72 @@ fn default_name() -> String {
     "scenario".to_string()
 }
 
-/// `[robot]`: the built-in planar two-link arm and its parameters (SPEC section 6).
+/// `[robot]`: the true robot. Either the paper's planar two-link arm in closed form
+/// (`kind = "two_link"`, SPEC section 6, with its `inertia`, `mass`, `length` and
+/// `link_inertia` keys), a built-in URDF robot (`kind = "two_link_urdf"`, `"planar3"`, `"ur5"`,
+/// `"panda"`; `robots/`), or any URDF serial chain (`kind = "urdf"`, `urdf = "path"`, the path
+/// relative to the scenario file's directory). The two-link keys are rejected for URDF robots
+/// and `urdf` for the others.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RobotSpec {
-    /// `"two_link"` (the paper's arm, closed form).
-    #[serde(default = "default_robot_kind")]
-    pub kind: String,
-    /// Gravitational acceleration \[m/s^2\]; 0 switches gravity off (SPEC 8, item 5).
+    /// The robot: `"two_link"` (default; `"urdf"` when only `urdf` is given), a built-in URDF
+    /// robot's name, or `"urdf"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<String>,
+    /// (`kind = "urdf"`) The URDF file, relative to the scenario file's directory. The resolved
+    /// scenario holds it as an absolute path, so that it reruns from any directory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub urdf: Option<String>,
+    /// Gravitational acceleration \[m/s^2\]; 0 switches gravity off (SPEC 8, item 5). URDF robots
+    /// get gravity `(0, 0, -g)` in their base frame; the two-link arm acts in its vertical plane.
     #[serde(default = "default_g")]
     pub g: f64,
-    /// `"standard"` or `"literal"` inertia cross terms (SPEC 8, item 3).
-    #[serde(default)]
-    pub inertia: InertiaSpec,
-    /// Link masses \[kg\].
-    #[serde(default = "default_masses")]
-    pub mass: Vec<f64>,
-    /// Link lengths \[m\].
-    #[serde(default = "default_lengths")]
-    pub length: Vec<f64>,
-    /// Link inertias about their centres of mass \[kg m^2\].
-    #[serde(default = "default_inertias")]
-    pub link_inertia: Vec<f64>,
+    /// (`two_link`) `"standard"` or `"literal"` inertia cross terms (SPEC 8, item 3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inertia: Option<InertiaSpec>,
+    /// (`two_link`) Link masses \[kg\]; default `[0.8, 0.5]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass: Option<Vec<f64>>,
+    /// (`two_link`) Link lengths \[m\]; default `[0.4, 0.2]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub length: Option<Vec<f64>>,
+    /// (`two_link`) Link inertias about their centres of mass \[kg m^2\]; default `[0.6, 0.4]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link_inertia: Option<Vec<f64>>,
+    /// Mass scale per link, `{ <link name> = factor }`: the link's mass and rotational inertia
+    /// are multiplied by `factor` (> 0, centre of mass unchanged), e.g. a payload. Link names
+    /// are the model's movable links (URDF link names; `"link1"`, `"link2"` for `two_link`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_scale: Option<BTreeMap<String, f64>>,
 }
 
-fn default_robot_kind() -> String {
-    "two_link".to_string()
-}
 fn default_g() -> f64 {
     9.81
 }
-fn default_masses() -> Vec<f64> {
-    vec![0.8, 0.5]
-}
-fn default_lengths() -> Vec<f64> {
-    vec![0.4, 0.2]
-}
-fn default_inertias() -> Vec<f64> {
-    vec![0.6, 0.4]
-}
 
 impl Default for RobotSpec {
+    /// The paper's arm (`kind`, `inertia` and the parameters are filled in at validation).
     fn default() -> Self {
         RobotSpec {
-            kind: default_robot_kind(),
+            kind: None,
+            urdf: None,
             g: default_g(),
-            inertia: InertiaSpec::default(),
-            mass: default_masses(),
-            length: default_lengths(),
-            link_inertia: default_inertias(),
+            inertia: None,
+            mass: None,
+            length: None,
+            link_inertia: None,
+            mass_scale: None,
         }
     }
 }
+
+/// The paper's two-link masses \[kg\].
+pub const TWO_LINK_MASS: [f64; 2] = [0.8, 0.5];
+/// The paper's two-link lengths \[m\].
+pub const TWO_LINK_LENGTH: [f64; 2] = [0.4, 0.2];
+/// The paper's two-link inertias about the centres of mass \[kg m^2\].
+pub const TWO_LINK_INERTIA: [f64; 2] = [0.6, 0.4];
 
 /// Reading of the two-link inertia cross terms.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -120,25 +135,40 @@ pub enum InertiaSpec {
     Literal,
 }
 
-/// `[nominal]`: the observer's model of the robot. Omitted keys copy `[robot]`.
+/// `[nominal]`: the model the observer and the model-based controllers use, which may differ
+/// from the true robot. Omitted keys copy `[robot]`: with neither `kind` nor `urdf` the
+/// nominal model is the robot's (with its own `g`, two-link parameters or `mass_scale` where
+/// given); `kind` / `urdf` name another model, as for `[robot]`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NominalSpec {
+    /// Another model: `"two_link"`, a built-in URDF robot's name, or `"urdf"` (with `urdf`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<String>,
+    /// (`kind = "urdf"`) The nominal model's URDF file, relative to the scenario file's
+    /// directory (absolute in the resolved scenario).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub urdf: Option<String>,
     /// Gravitational acceleration of the nominal model.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub g: Option<f64>,
-    /// Inertia reading of the nominal model.
+    /// (`two_link`) Inertia reading of the nominal model.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub inertia: Option<InertiaSpec>,
-    /// Link masses of the nominal model \[kg\].
+    /// (`two_link`) Link masses of the nominal model \[kg\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mass: Option<Vec<f64>>,
-    /// Link lengths of the nominal model \[m\].
+    /// (`two_link`) Link lengths of the nominal model \[m\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub length: Option<Vec<f64>>,
-    /// Link inertias of the nominal model \[kg m^2\].
+    /// (`two_link`) Link inertias of the nominal model \[kg m^2\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub link_inertia: Option<Vec<f64>>,
+    /// Mass scale per link of the nominal model, as `robot.mass_scale`; it replaces the
+    /// robot's (`{}` for none), e.g. `{ panda_link7 = 0.5 }` for a controller that does not
+    /// know half of the last link's mass.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_scale: Option<BTreeMap<String, f64>>,
 }
 
 /// `[initial]`: `q(0)`, `qd(0)`, also the pre-history for `t < 0` (SPEC: `q = qd = 0` on
