@@ -91,8 +91,14 @@ pub(crate) fn reproduce(args: &Args) -> Result<(), Failure> {
     for d in &summary.differences {
         println!("  - {}", d.what);
     }
+    let phases: Vec<String> = summary
+        .timings
+        .iter()
+        .map(|(n, t)| format!("{n} {t:.1} s"))
+        .collect();
+    println!("\ntime: {}", phases.join(", "));
     println!(
-        "\nwrote {} files; open {}",
+        "wrote {} files; open {}",
         summary.files.len(),
         args.out.join("report.html").display()
     );

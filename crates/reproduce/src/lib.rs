@@ -104,6 +104,8 @@ pub struct Summary {
     pub largest_stable_period: Option<f64>,
     /// The differences and their tested causes.
     pub differences: Vec<differences::Difference>,
+    /// Wall time of each phase \[s\] (validation, simulation, figures, tables and report).
+    pub timings: Vec<(&'static str, f64)>,
 }
 
 /// Refuses an output directory that holds anything but an earlier reproduction.
@@ -138,8 +140,18 @@ pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
     } else {
         Vec::new()
     };
+    let clock = std::time::Instant::now();
+    let mut timings = Vec::new();
+    let lap = |name: &'static str, timings: &mut Vec<(&'static str, f64)>| {
+        timings.push((
+            name,
+            clock.elapsed().as_secs_f64() - timings.iter().map(|t: &(&str, f64)| t.1).sum::<f64>(),
+        ));
+    };
     let plan = Plan::load(&opts.manifest, &extra)?;
+    lap("validate every run", &mut timings);
     let results = runner::run_plan(&plan, opts.jobs, opts.progress, opts.cancel.clone())?;
+    lap("simulate", &mut timings);
 
     let io = |p: &Path, e: std::io::Error| {
         ReproduceError::Internal(format!("writing {}: {e}", p.display()))
@@ -178,6 +190,7 @@ pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
         files.push(png);
         files.push(svg);
     }
+    lap("render figures", &mut timings);
     let fig_block = |stem: &str| -> Option<Block> {
         figs.iter()
             .position(|f| f.stem == stem)
@@ -303,6 +316,7 @@ pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
     .map_err(|e| io(&html, e))?;
     files.push(md);
     files.push(html);
+    lap("tables and report", &mut timings);
     Ok(Summary {
         runs: plan.size(),
         files,
@@ -310,6 +324,7 @@ pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
         table3: t3,
         largest_stable_period: largest,
         differences: diffs,
+        timings,
     })
 }
 
