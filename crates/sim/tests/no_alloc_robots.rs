@@ -1,0 +1,95 @@
+//! The simulator tick allocates nothing on a URDF robot either: the Panda scenario (7 joints,
+//! chain dynamics in the plant's RK4 and in the observer), with the recorder and the metrics
+//! probes attached, over 20k ticks under a counting allocator (its own test binary: a
+//! `#[global_allocator]` can exist once per binary).
+#![allow(unsafe_code)]
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::path::PathBuf;
+
+use ppc_sim::{Config, MetricsProbe, Probe, Recorder, Simulator, Source};
+
+thread_local! {
+    /// Allocations made by this thread while counting is on.
+    static COUNT: Cell<Option<u64>> = const { Cell::new(None) };
+}
+
+struct Counting;
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = COUNT.try_with(|c| {
+            if let Some(n) = c.get() {
+                c.set(Some(n + 1));
+            }
+        });
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = COUNT.try_with(|c| {
+            if let Some(n) = c.get() {
+                c.set(Some(n + 1));
+            }
+        });
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static ALLOC: Counting = Counting;
+
+/// Runs `f` and returns how many allocations this thread made meanwhile.
+fn allocations(f: impl FnOnce()) -> u64 {
+    COUNT.with(|c| c.set(Some(0)));
+    f();
+    COUNT.with(|c| c.replace(None)).unwrap_or(0)
+}
+
+fn scenario(name: &str, sets: &[&str]) -> Config {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios/robots")
+        .join(format!("{name}.toml"));
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    Config::load(&Source::from_file(&path).unwrap().with_overrides(&sets))
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn counting_allocator_counts() {
+    assert!(allocations(|| drop(std::hint::black_box(vec![1u8; 64]))) >= 1);
+}
+
+#[test]
+fn panda_tick_with_probes_does_not_allocate() {
+    for (name, sets) in [
+        ("panda", vec![]),
+        ("panda-payload", vec!["observer.kind=chen"]),
+        ("panda", vec!["controller.kind=computed_torque"]),
+    ] {
+        let cfg = scenario(name, &sets);
+        assert_eq!(cfg.dof(), 7);
+        let mut sim = Simulator::new(&cfg).unwrap();
+        let mut rec = Recorder::new(cfg.dof(), cfg.record_every, cfg.steps);
+        let mut metrics = MetricsProbe::new(cfg.dof());
+        let mut ended = false;
+        let n = allocations(|| {
+            for _ in 0..20_000 {
+                let end = sim.tick();
+                let v = sim.view();
+                rec.observe(&v);
+                metrics.observe(&v);
+                if end.is_some() {
+                    ended = true;
+                    break;
+                }
+            }
+        });
+        assert!(!ended, "{name} {sets:?}: the run must last the 20k ticks");
+        assert_eq!(n, 0, "{name} {sets:?}: the tick allocated");
+        assert_eq!(metrics.count(), 20_000);
+    }
+}
