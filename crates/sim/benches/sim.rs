@@ -141,3 +141,31 @@ fn tick_with_probes(b: Bencher) {
         black_box(end)
     });
 }
+
+/// One whole simulator tick of the Panda scenario (`scenarios/robots/panda.toml`: 7 joints,
+/// ABA four times in the plant's RK4, the super-twisting observer over the nominal chain,
+/// Delay 3) with the recorder and metrics attached. 100 x 500 ticks: 5 s of the scenario,
+/// which must not end inside the benchmark (an ended run's tick does nothing).
+#[divan::bench(sample_count = 100, sample_size = 500)]
+fn tick_panda(b: Bencher) {
+    let path = std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/robots/panda.toml"
+    ));
+    let mut cfg = Config::load(&Source::from_file(path).unwrap()).unwrap();
+    cfg.steps = 100_000_000;
+    let mut sim = Simulator::new(&cfg).unwrap();
+    let mut m = MetricsProbe::new(cfg.dof());
+    let mut rec = Recorder::new(cfg.dof(), 1_000_000, cfg.steps);
+    let mut ended = false;
+    use ppc_sim::Probe;
+    b.bench_local(|| {
+        let end = sim.tick();
+        let v = sim.view();
+        rec.observe(&v);
+        m.observe(&v);
+        ended |= end.is_some();
+        black_box(end)
+    });
+    assert!(!ended, "the Panda run ended inside the benchmark");
+}
