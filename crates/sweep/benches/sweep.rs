@@ -1,12 +1,13 @@
 //! Sweep benchmarks: eight 2 s Delay-1 runs (20k plant steps each, metrics only, as a sweep
 //! without `--save-runs` runs them) on one and on two threads; the ratio of the two medians is
-//! the parallel speed-up. Also the validation of a sweep (expansion + every run's Config).
+//! the parallel speed-up; the same split by hand over two std threads is the baseline of what
+//! the machine gives. Also the validation of a sweep (expansion + every run's Config).
 //!
 //! `cargo bench -p ppc-sweep`
 
 use divan::{Bencher, black_box};
 use ppc_sim::{Config, Source};
-use ppc_sweep::{ExecOptions, Sweep, Trajectory, execute_map};
+use ppc_sweep::{ExecOptions, Sweep, Trajectory, execute_map, run_one};
 
 fn main() {
     divan::main();
@@ -52,6 +53,29 @@ fn eight_runs_jobs_1(b: Bencher) {
 #[divan::bench(sample_count = 20)]
 fn eight_runs_jobs_2(b: Bencher) {
     sweep_of_8(b, 2);
+}
+
+/// Baseline: the same eight runs split by hand over two plain `std` threads (four each), to
+/// tell the executor's overhead from the machine's own scaling.
+#[divan::bench(sample_count = 20)]
+fn eight_runs_two_std_threads_baseline(b: Bencher) {
+    let configs = configs();
+    b.bench(|| {
+        std::thread::scope(|s| {
+            let halves: Vec<_> = configs
+                .chunks(4)
+                .map(|chunk| {
+                    s.spawn(move || {
+                        chunk
+                            .iter()
+                            .map(|c| run_one(c, Trajectory::EndsOnly, None))
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            black_box(halves.into_iter().map(|h| h.join().unwrap()).count())
+        })
+    });
 }
 
 /// Loading a 100-run grid sweep: parsing, axis checks, expansion and 100 validated Configs.

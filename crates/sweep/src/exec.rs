@@ -164,7 +164,7 @@ fn progress_bar(label: Option<&str>, len: usize) -> Option<indicatif::ProgressBa
         indicatif::ProgressDrawTarget::stderr(),
     );
     if let Ok(style) = indicatif::ProgressStyle::with_template(
-        "{msg} [{bar:30}] {pos}/{len} runs, elapsed {elapsed_precise}, ETA {eta_precise}",
+        "{msg} [{wide_bar}] {pos}/{len} runs, {elapsed} elapsed, ETA {eta}",
     ) {
         bar.set_style(style.progress_chars("=> "));
     }
