@@ -73,7 +73,12 @@ fn eight_runs_two_std_threads_baseline(b: Bencher) {
                     })
                 })
                 .collect();
-            black_box(halves.into_iter().map(|h| h.join().unwrap()).count())
+            black_box(
+                halves
+                    .into_iter()
+                    .map(|h| h.join().unwrap())
+                    .collect::<Vec<_>>(),
+            )
         })
     });
 }
