@@ -1,23 +1,9 @@
 //! `ppc` end to end: every paper scenario runs and writes its files; every kind of bad input
 //! exits with code 2, a message naming the key, and writes nothing.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn ppc(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ppc"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("ppc runs")
-}
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .canonicalize()
-        .unwrap()
-}
+use common::{ppc, repo, text};
 
 fn paper(name: &str) -> String {
     repo()
@@ -25,10 +11,6 @@ fn paper(name: &str) -> String {
         .join(format!("{name}.toml"))
         .display()
         .to_string()
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
 }
 
 const PLOTS: [&str; 6] = [

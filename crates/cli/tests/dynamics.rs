@@ -3,17 +3,13 @@
 //! negative numbers in the lists, and every kind of bad input (exit code 2, a message naming
 //! what is wrong, nothing on stdout).
 
-use std::path::PathBuf;
+mod common;
+
+use common::repo;
+
 use std::process::{Command, Output};
 
 use serde_json::Value;
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .canonicalize()
-        .unwrap()
-}
 
 fn ppc(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_ppc"))

@@ -2,27 +2,12 @@
 //! runs' statuses; the thread count does not change a byte; bad input exits with code 2 and
 //! writes nothing; Ctrl-C leaves a valid partial results.csv and exits with 130.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn ppc(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ppc"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("ppc runs")
-}
+use common::{ppc, repo, text};
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .canonicalize()
-        .unwrap()
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
+use std::path::Path;
+use std::process::Command;
 
 /// Writes a sweep file over the Delay-1 scenario into `dir`; `body` follows `base = ...`.
 fn sweep_file(dir: &Path, name: &str, body: &str) -> String {

@@ -68,10 +68,7 @@ impl Source {
     /// else the line of the file that assigns it.
     pub fn locate(&self, key: &str) -> Option<String> {
         let key = strip_indices(key);
-        let overridden = self.overrides.iter().any(|o| {
-            let k = o.split('=').next().unwrap_or("").trim();
-            k == key || key.starts_with(&format!("{k}."))
-        });
+        let overridden = self.overrides.iter().any(|o| override_sets(o, &key));
         if overridden {
             return Some("set by --set".to_string());
         }
@@ -148,6 +145,13 @@ impl Source {
     }
 }
 
+/// Whether the override `KEY=VALUE` sets `key` (an index-free key path): its key is `key`
+/// or a table above it.
+pub fn override_sets(arg: &str, key: &str) -> bool {
+    let k = arg.split('=').next().unwrap_or("").trim();
+    k == key || key.starts_with(&format!("{k}."))
+}
+
 /// 1-based line and column of byte offset `at`.
 fn line_col(text: &str, at: usize) -> (usize, usize) {
     let before = &text[..at.min(text.len())];
@@ -161,8 +165,8 @@ fn line_col(text: &str, at: usize) -> (usize, usize) {
     (line, column)
 }
 
-/// `a.b[0].c` -> `a.b.c`.
-fn strip_indices(key: &str) -> String {
+/// `a.b[0].c` -> `a.b.c`: a key path without its list indices.
+pub fn strip_indices(key: &str) -> String {
     let mut out = String::new();
     let mut depth = 0;
     for c in key.chars() {

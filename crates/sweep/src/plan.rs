@@ -536,23 +536,11 @@ fn describe(e: &ScenarioError, labels: &[(String, String)]) -> String {
 
 /// Which override (the last one naming `key` or a table above it) set `key`.
 fn origin(key: &str, labels: &[(String, String)]) -> Option<String> {
-    let key: String = {
-        let mut out = String::new();
-        let mut depth = 0;
-        for c in key.chars() {
-            match c {
-                '[' => depth += 1,
-                ']' => depth -= 1,
-                _ if depth == 0 => out.push(c),
-                _ => {}
-            }
-        }
-        out
-    };
-    labels.iter().rev().find_map(|(o, label)| {
-        let k = o.split('=').next().unwrap_or("").trim();
-        (k == key || key.starts_with(&format!("{k}."))).then(|| label.clone())
-    })
+    let key = ppc_sim::load::strip_indices(key);
+    labels
+        .iter()
+        .rev()
+        .find_map(|(o, label)| ppc_sim::load::override_sets(o, &key).then(|| label.clone()))
 }
 
 #[cfg(test)]
