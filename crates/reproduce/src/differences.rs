@@ -66,7 +66,7 @@ pub fn section(r: &Results, doc: &mut Doc) -> Result<Vec<Difference>, ReproduceE
     if !within(o1, p1) {
         let sag = d1.metrics.joints[0].max_abs_error;
         doc.p(format!(
-            "Hypothesis: the paper's simulation had no gravity on the arm (SPEC 8, item 5: the paper prints g = 9.81 but never shows a torque that holds the arm). With gravity, the model-free law only builds the holding torque G1(0) = 4.02 N m from error, so joint 1 sags (max |e1| = {} rad in our run) before the funnel pulls it back, and that transient dominates the RMSE. Experiment `delay1_g0` (robot.g = 0): joint 1 {}, joint 2 {}.",
+            "Hypothesis: the paper's simulation had no gravity on the arm (SPEC 8, item 5: the paper prints g = 9.81, but whether its simulated plant had gravity is not stated and cannot be checked from the text). With gravity, the model-free law only builds the holding torque G1(0) = 4.02 N m from error, so joint 1 sags (max |e1| = {} rad in our run) before the funnel pulls it back, and that transient dominates the RMSE. Experiment `delay1_g0` (robot.g = 0): joint 1 {}, joint 2 {}.",
             num(sag),
             ratio_text(g1, p1),
             ratio_text(g2, p2)
