@@ -152,8 +152,8 @@ pub fn override_sets(arg: &str, key: &str) -> bool {
     k == key || key.starts_with(&format!("{k}."))
 }
 
-/// 1-based line and column of byte offset `at`.
-fn line_col(text: &str, at: usize) -> (usize, usize) {
+/// 1-based line and column of byte offset `at` in `text`.
+pub fn line_col(text: &str, at: usize) -> (usize, usize) {
     let before = &text[..at.min(text.len())];
     let line = before.matches('\n').count() + 1;
     let column = before

@@ -13,7 +13,6 @@ use ppc_control::{
     ChenGain, ChenObserver, ControlInput, Observer, Ppc, StaGains, StepStatus,
     SuperTwistingObserver,
 };
-use ppc_sim::{MetricsProbe, Probe, Recorder, Simulator};
 
 #[global_allocator]
 static ALLOC: counting::Counting = counting::Counting;
@@ -88,24 +87,9 @@ fn simulator_tick_with_probes_does_not_allocate() {
         ),
     ] {
         let cfg = common::load(name, &sets);
-        let mut sim = Simulator::new(&cfg).unwrap();
-        let mut rec = Recorder::new(cfg.dof(), cfg.record_every, cfg.steps);
-        let mut metrics = MetricsProbe::new(cfg.dof());
-        let mut ended = false;
-        let n = allocations(|| {
-            for _ in 0..50_000 {
-                let end = sim.tick();
-                let v = sim.view();
-                rec.observe(&v);
-                metrics.observe(&v);
-                if end.is_some() {
-                    ended = true;
-                    break;
-                }
-            }
-        });
+        let (n, ended, count) = counting::tick_allocations(&cfg, 50_000);
         assert!(!ended, "{name}: the run must last the 50k ticks");
         assert_eq!(n, 0, "{name}: the tick allocated");
-        assert_eq!(metrics.count(), 50_000);
+        assert_eq!(count, 50_000);
     }
 }

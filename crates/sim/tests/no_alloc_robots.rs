@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 
-use ppc_sim::{Config, MetricsProbe, Probe, Recorder, Simulator, Source};
+use ppc_sim::{Config, Source};
 
 #[path = "common/counting.rs"]
 mod counting;
@@ -39,24 +39,9 @@ fn panda_tick_with_probes_does_not_allocate() {
     ] {
         let cfg = scenario(name, &sets);
         assert_eq!(cfg.dof(), 7);
-        let mut sim = Simulator::new(&cfg).unwrap();
-        let mut rec = Recorder::new(cfg.dof(), cfg.record_every, cfg.steps);
-        let mut metrics = MetricsProbe::new(cfg.dof());
-        let mut ended = false;
-        let n = allocations(|| {
-            for _ in 0..20_000 {
-                let end = sim.tick();
-                let v = sim.view();
-                rec.observe(&v);
-                metrics.observe(&v);
-                if end.is_some() {
-                    ended = true;
-                    break;
-                }
-            }
-        });
+        let (n, ended, count) = counting::tick_allocations(&cfg, 20_000);
         assert!(!ended, "{name} {sets:?}: the run must last the 20k ticks");
         assert_eq!(n, 0, "{name} {sets:?}: the tick allocated");
-        assert_eq!(metrics.count(), 20_000);
+        assert_eq!(count, 20_000);
     }
 }

@@ -470,7 +470,10 @@ fn check_value(
 /// unknown key with the closest valid one.
 fn parse_file(text: &str, file: &str) -> Result<SweepFile, SweepError> {
     toml::from_str::<SweepFile>(text).map_err(|e| {
-        let (line, column) = e.span().map(|s| line_col(text, s.start)).unwrap_or((1, 1));
+        let (line, column) = e
+            .span()
+            .map(|s| ppc_sim::load::line_col(text, s.start))
+            .unwrap_or((1, 1));
         let mut message = e.message().trim().to_string();
         if let Some(fix) = suggestion(&message) {
             message.push_str(&format!("\n    fix: {fix}"));
@@ -482,19 +485,6 @@ fn parse_file(text: &str, file: &str) -> Result<SweepFile, SweepError> {
             message,
         }
     })
-}
-
-/// 1-based line and column of byte offset `at`.
-fn line_col(text: &str, at: usize) -> (usize, usize) {
-    let before = &text[..at.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before
-        .rsplit('\n')
-        .next()
-        .map(|l| l.chars().count())
-        .unwrap_or(0)
-        + 1;
-    (line, column)
 }
 
 /// For serde's "unknown field `x`, expected one of `a`, `b`", the closest valid name.

@@ -41,3 +41,26 @@ pub fn allocations(f: impl FnOnce()) -> u64 {
     f();
     COUNT.with(|c| c.replace(None)).unwrap_or(0)
 }
+
+/// Runs `ticks` simulator ticks of `cfg` with the recorder and the metrics attached and
+/// returns the allocations they made, whether the run ended early, and the ticks folded.
+pub fn tick_allocations(cfg: &ppc_sim::Config, ticks: usize) -> (u64, bool, u64) {
+    use ppc_sim::{MetricsProbe, Probe, Recorder, Simulator};
+    let mut sim = Simulator::new(cfg).unwrap();
+    let mut rec = Recorder::new(cfg.dof(), cfg.record_every, cfg.steps);
+    let mut metrics = MetricsProbe::new(cfg.dof());
+    let mut ended = false;
+    let n = allocations(|| {
+        for _ in 0..ticks {
+            let end = sim.tick();
+            let v = sim.view();
+            rec.observe(&v);
+            metrics.observe(&v);
+            if end.is_some() {
+                ended = true;
+                break;
+            }
+        }
+    });
+    (n, ended, metrics.count())
+}
