@@ -7,6 +7,8 @@
 //! after validation every optional key is filled in, so serialising the scenario gives the
 //! resolved file that reruns it exactly.
 
+use ppc_control::StaGains;
+use ppc_dynamics::TwoLinkParams;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::collections::BTreeMap;
 use std::f64::consts::{FRAC_PI_2, PI};
@@ -98,7 +100,7 @@ pub struct RobotSpec {
 }
 
 fn default_g() -> f64 {
-    9.81
+    TwoLinkParams::PAPER.g
 }
 
 impl Default for RobotSpec {
@@ -117,12 +119,12 @@ impl Default for RobotSpec {
     }
 }
 
-/// The paper's two-link masses \[kg\].
-pub const TWO_LINK_MASS: [f64; 2] = [0.8, 0.5];
+/// The paper's two-link masses \[kg\] (from [`TwoLinkParams::PAPER`]).
+pub const TWO_LINK_MASS: [f64; 2] = [TwoLinkParams::PAPER.m1, TwoLinkParams::PAPER.m2];
 /// The paper's two-link lengths \[m\].
-pub const TWO_LINK_LENGTH: [f64; 2] = [0.4, 0.2];
+pub const TWO_LINK_LENGTH: [f64; 2] = [TwoLinkParams::PAPER.l1, TwoLinkParams::PAPER.l2];
 /// The paper's two-link inertias about the centres of mass \[kg m^2\].
-pub const TWO_LINK_INERTIA: [f64; 2] = [0.6, 0.4];
+pub const TWO_LINK_INERTIA: [f64; 2] = [TwoLinkParams::PAPER.i1, TwoLinkParams::PAPER.i2];
 
 /// Reading of the two-link inertia cross terms.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -547,23 +549,23 @@ pub struct ObserverSpec {
     /// `"super_twisting"` (the paper's), `"chen"` (SPEC 5.2) or `"none"`.
     #[serde(default)]
     pub kind: ObserverKind,
-    /// Super-twisting `alpha_1` (square-root injection).
-    #[serde(default = "three")]
+    /// Super-twisting `alpha_1` (square-root injection). Defaults: [`StaGains::PAPER`].
+    #[serde(default = "sta_alpha1")]
     pub alpha1: f64,
     /// Super-twisting `alpha_2` (linear injection).
-    #[serde(default = "one")]
+    #[serde(default = "sta_alpha2")]
     pub alpha2: f64,
     /// Super-twisting `alpha_3` (discontinuous integral).
-    #[serde(default = "one")]
+    #[serde(default = "sta_alpha3")]
     pub alpha3: f64,
     /// Super-twisting `alpha_4` (linear integral).
-    #[serde(default = "one")]
+    #[serde(default = "sta_alpha4")]
     pub alpha4: f64,
     /// Super-twisting `alpha_5` (leakage).
-    #[serde(default = "default_alpha5")]
+    #[serde(default = "sta_alpha5")]
     pub alpha5: f64,
     /// Super-twisting `beta`.
-    #[serde(default = "default_beta")]
+    #[serde(default = "sta_beta")]
     pub beta: f64,
     /// Chen's gain `c` in `Y` \[1/s per unit inertia\].
     #[serde(default = "default_chen_c")]
@@ -573,14 +575,23 @@ pub struct ObserverSpec {
     pub y: ChenYSpec,
 }
 
-fn three() -> f64 {
-    3.0
+fn sta_alpha1() -> f64 {
+    StaGains::PAPER.alpha1
 }
-fn default_alpha5() -> f64 {
-    0.15
+fn sta_alpha2() -> f64 {
+    StaGains::PAPER.alpha2
 }
-fn default_beta() -> f64 {
-    1.1
+fn sta_alpha3() -> f64 {
+    StaGains::PAPER.alpha3
+}
+fn sta_alpha4() -> f64 {
+    StaGains::PAPER.alpha4
+}
+fn sta_alpha5() -> f64 {
+    StaGains::PAPER.alpha5
+}
+fn sta_beta() -> f64 {
+    StaGains::PAPER.beta
 }
 /// Chen's gain default: the paper does not give it (SPEC 5.2). `c = 5` puts the observer's
 /// slowest pole, `c / lambda_max(M)`, near 3.5 rad/s on the paper's arm: faster than the
@@ -593,12 +604,12 @@ impl Default for ObserverSpec {
     fn default() -> Self {
         ObserverSpec {
             kind: ObserverKind::default(),
-            alpha1: 3.0,
-            alpha2: 1.0,
-            alpha3: 1.0,
-            alpha4: 1.0,
-            alpha5: 0.15,
-            beta: 1.1,
+            alpha1: StaGains::PAPER.alpha1,
+            alpha2: StaGains::PAPER.alpha2,
+            alpha3: StaGains::PAPER.alpha3,
+            alpha4: StaGains::PAPER.alpha4,
+            alpha5: StaGains::PAPER.alpha5,
+            beta: StaGains::PAPER.beta,
             c: default_chen_c(),
             y: ChenYSpec::default(),
         }

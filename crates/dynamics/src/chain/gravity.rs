@@ -10,25 +10,17 @@
 //!
 //! This is `dV/dq` for `V(q) = -g . sum_k m_k oc_k`.
 
-use super::kinematics::compose;
+use super::kinematics::for_each_world_placement;
 use super::{Chain, ChainData};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
 /// Writes `G(q)` into `out` (length `n`). Uses `ws.os` and `ws.lin` as scratch.
 pub(crate) fn gravity(chain: &Chain, ws: &mut ChainData, q: &[f64], out: &mut [f64]) {
     let n = chain.bodies.len();
-    let mut or = Matrix3::identity();
-    let mut op = Vector3::zeros();
-    for (i, b) in chain.bodies.iter().enumerate() {
-        let (r, p) = b.placement(q[i]);
-        (or, op) = if i == 0 {
-            (r, p)
-        } else {
-            compose(&or, &op, &r, &p)
-        };
-        ws.os[i] = b.world_s(&or, &op);
+    for_each_world_placement(chain, q, |i, b, or, op| {
+        ws.os[i] = b.world_s(or, op);
         ws.lin[i] = or * b.inertia.h + b.inertia.m * op;
-    }
+    });
     let g = chain.gravity;
     let mut mc = 0.0;
     let mut hc = Vector3::zeros();

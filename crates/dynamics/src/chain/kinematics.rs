@@ -6,7 +6,7 @@
 //! V(q) = - sum_i m_i g . oc_i   (oc_i the world centre of mass of body i)
 //! ```
 
-use super::{Chain, ChainData};
+use super::{Body, Chain, ChainData};
 use nalgebra::{Matrix3, Vector3};
 
 /// World placement of the next body, given its parent's world placement and its local one.
@@ -20,17 +20,34 @@ pub(crate) fn compose(
     (or * r, op + or * p)
 }
 
-/// Potential energy `V(q) = -g . sum_i (m_i oc_i)`, zero with every centre of mass at the
-/// world origin. Allocation-free: it keeps only the running placement on the stack.
-pub(crate) fn potential_energy(chain: &Chain, q: &[f64]) -> f64 {
+/// Calls `f(i, body_i, oR_i, op_i)` with the world placement of every body, base to tip: the
+/// one forward-kinematics loop of the algorithms that need world coordinates. Allocation-free.
+#[inline(always)]
+pub(crate) fn for_each_world_placement(
+    chain: &Chain,
+    q: &[f64],
+    mut f: impl FnMut(usize, &Body, &Matrix3<f64>, &Vector3<f64>),
+) {
     let mut or = Matrix3::identity();
     let mut op = Vector3::zeros();
-    let mut moment = Vector3::zeros();
-    for (b, &qi) in chain.bodies.iter().zip(q) {
+    for (i, (b, &qi)) in chain.bodies.iter().zip(q).enumerate() {
         let (r, p) = b.placement(qi);
-        (or, op) = compose(&or, &op, &r, &p);
-        moment += or * b.inertia.h + b.inertia.m * op;
+        (or, op) = if i == 0 {
+            (r, p)
+        } else {
+            compose(&or, &op, &r, &p)
+        };
+        f(i, b, &or, &op);
     }
+}
+
+/// Potential energy `V(q) = -g . sum_i (m_i oc_i)`, zero with every centre of mass at the
+/// world origin.
+pub(crate) fn potential_energy(chain: &Chain, q: &[f64]) -> f64 {
+    let mut moment = Vector3::zeros();
+    for_each_world_placement(chain, q, |_, b, or, op| {
+        moment += or * b.inertia.h + b.inertia.m * op;
+    });
     -chain.gravity.dot(&moment)
 }
 
@@ -38,18 +55,10 @@ pub(crate) fn potential_energy(chain: &Chain, q: &[f64]) -> f64 {
 /// every body (the forward pass of the Coriolis algorithm).
 #[inline(always)]
 pub(crate) fn world_pass(chain: &Chain, ws: &mut ChainData, q: &[f64]) {
-    let mut or = Matrix3::identity();
-    let mut op = Vector3::zeros();
-    for (i, b) in chain.bodies.iter().enumerate() {
-        let (r, p) = b.placement(q[i]);
-        (or, op) = if i == 0 {
-            (r, p)
-        } else {
-            compose(&or, &op, &r, &p)
-        };
-        ws.orot[i] = or;
-        ws.opos[i] = op;
-        ws.oi[i] = b.inertia.to_parent(&or, &op);
-        ws.os[i] = b.world_s(&or, &op);
-    }
+    for_each_world_placement(chain, q, |i, b, or, op| {
+        ws.orot[i] = *or;
+        ws.opos[i] = *op;
+        ws.oi[i] = b.inertia.to_parent(or, op);
+        ws.os[i] = b.world_s(or, op);
+    });
 }
