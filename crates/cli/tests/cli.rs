@@ -409,7 +409,7 @@ fn absurd_sizes_are_refused_with_a_hint() {
     bad(None, &["sim.t_end=1e6"], &["sim.t_end", "limit", "fix:"]);
     bad(
         None,
-        &["sim.record_every=1", "sim.t_end=50000"],
+        &["sim.record_every=1", "sim.t_end=1000"],
         &["sim.record_every", "GiB", "raise sim.record_every"],
     );
     bad(

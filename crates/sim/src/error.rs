@@ -7,7 +7,8 @@ use std::fmt;
 pub struct Problem {
     /// Dotted key path, e.g. `controller.k_position[2]` (1-based joint index in brackets).
     pub key: String,
-    /// The offending value as written (may be empty when a key is missing).
+    /// The offending value as written (may be empty when a key is missing), cut to
+    /// [`crate::config::MAX_ECHO`] characters.
     pub value: String,
     /// What is wrong.
     pub message: String,
@@ -26,7 +27,7 @@ impl Problem {
     ) -> Self {
         Problem {
             key: key.into(),
-            value: value.to_string(),
+            value: crate::config::bounded(&value.to_string()),
             message: message.into(),
             fix: None,
             location: None,

@@ -2,8 +2,62 @@
 //! overrides on dotted key paths, and deserialisation with the key path of any error and a
 //! suggestion for a misspelt key.
 
+use std::io::Read as _;
+use std::path::Path;
+
+use crate::config::{MAX_OVERRIDE_BYTES, MAX_SCENARIO_BYTES, bounded};
 use crate::error::{Problem, ScenarioError};
 use crate::scenario::Scenario;
+
+/// Reads a text file of at most `limit` bytes: refuses anything but a regular file before
+/// opening it (a FIFO would block, `/dev/zero` never ends), reads at most `limit + 1` bytes
+/// (a file that grows meanwhile is still bounded), and reports invalid UTF-8 with its line and
+/// column. `what` names the kind of file in messages (`scenario`, `sweep`).
+pub fn read_text(path: &Path, limit: u64, what: &str) -> Result<String, ScenarioError> {
+    let file = path.display().to_string();
+    let err = |message: String| ScenarioError::Read {
+        file: file.clone(),
+        message,
+    };
+    let meta = std::fs::metadata(path).map_err(|e| err(e.to_string()))?;
+    if !meta.is_file() {
+        let kind = if meta.is_dir() {
+            "a directory"
+        } else {
+            "not a regular file (a FIFO, socket or device)"
+        };
+        return Err(err(format!("is {kind}; give a {what} file (TOML text)")));
+    }
+    if meta.len() > limit {
+        return Err(err(format!(
+            "is {} bytes, more than the limit of {limit} bytes for a {what} file; is it the right file?",
+            meta.len()
+        )));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    std::fs::File::open(path)
+        .and_then(|f| f.take(limit + 1).read_to_end(&mut bytes))
+        .map_err(|e| err(e.to_string()))?;
+    if bytes.len() as u64 > limit {
+        return Err(err(format!(
+            "grew beyond the limit of {limit} bytes while being read"
+        )));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let valid = std::str::from_utf8(&e.as_bytes()[..at]).unwrap_or("");
+        let (line, column) = line_col(valid, at);
+        ScenarioError::Syntax {
+            file: file.clone(),
+            line,
+            column,
+            message: format!(
+                "invalid UTF-8 (byte {at}, value 0x{:02x}): a {what} file must be UTF-8 text; re-save it as UTF-8",
+                e.as_bytes()[at]
+            ),
+        }
+    })
+}
 
 /// The paper's Delay-1 scenario, the built-in default (`scenarios/paper/delay1.toml`).
 pub const PAPER_DELAY1: &str = include_str!("../../../scenarios/paper/delay1.toml");
@@ -24,12 +78,11 @@ pub struct Source {
 }
 
 impl Source {
-    /// Reads a scenario file.
+    /// Reads a scenario file: a regular file of at most [`MAX_SCENARIO_BYTES`] of UTF-8 text
+    /// (a FIFO, a device or a directory is refused before it is opened; invalid UTF-8 is
+    /// reported with its line and column).
     pub fn from_file(path: &std::path::Path) -> Result<Source, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Read {
-            file: path.display().to_string(),
-            message: e.to_string(),
-        })?;
+        let text = read_text(path, MAX_SCENARIO_BYTES, "scenario")?;
         let dir = match path.parent() {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
             _ => std::path::PathBuf::from("."),
@@ -83,6 +136,13 @@ impl Source {
                     .trim_matches(|c| c == '[' || c == ']')
                     .trim()
                     .to_string();
+                // The header of the table itself (an unknown table is reported at its key).
+                if table == key {
+                    return Some(format!("line {}", i + 1));
+                }
+                if key.starts_with(&format!("{table}.")) && best.is_none_or(|(len, _)| table.len() > len) {
+                    best = Some((table.len(), i + 1));
+                }
                 continue;
             }
             if let Some((k, _)) = line.split_once('=') {
@@ -130,10 +190,10 @@ impl Source {
                 Some(name) if inner.starts_with("unknown variant") => {
                     format!("unknown value `{name}`")
                 }
-                _ => inner.clone(),
+                _ => humanize(&inner),
             };
             let mut p = Problem::new(display_path(&key), "", message);
-            if let Some(fix) = suggestion(&inner) {
+            if let Some(fix) = suggestion(&inner).or_else(|| type_fix(&inner, &key)) {
                 p = p.fix(fix);
             }
             p.location = self.locate(&key);
@@ -145,11 +205,60 @@ impl Source {
     }
 }
 
-/// Whether the override `KEY=VALUE` sets `key` (an index-free key path): its key is `key`
-/// or a table above it.
+/// serde's wording in the user's terms: `struct RobotSpec` is a table, `f64` a number,
+/// `u64` a whole number, a sequence a list.
+fn humanize(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut words = message.split(' ').peekable();
+    while let Some(w) = words.next() {
+        let replaced = match w.trim_end_matches(',') {
+            "struct" | "map" if words.peek().is_some_and(|n| n.ends_with("Spec") || n.ends_with("Spec,")) => {
+                let next = words.next().unwrap_or("");
+                let comma = if next.ends_with(',') { "," } else { "" };
+                format!("a table{comma}")
+            }
+            "f64" => format!("a number{}", if w.ends_with(',') { "," } else { "" }),
+            "u64" | "usize" | "i64" => format!(
+                "a whole number >= 0{}",
+                if w.ends_with(',') { "," } else { "" }
+            ),
+            "sequence" => format!("list{}", if w.ends_with(',') { "," } else { "" }),
+            _ => w.to_string(),
+        };
+        if !out.is_empty() {
+            out.push(' ');
+        }
+        out.push_str(&replaced);
+    }
+    bounded(&out)
+}
+
+/// A fix for a type error, from what serde expected.
+fn type_fix(message: &str, key: &str) -> Option<String> {
+    let expected = message.split_once("expected ")?.1;
+    let key = display_path(key);
+    Some(if expected.starts_with("struct") || expected.starts_with("map") {
+        format!("`{key}` is a table: write it as [{key}] with its keys on the following lines, or inline as {key} = {{ ... }}")
+    } else if expected.starts_with("f64") {
+        format!("write a number, e.g. {key} = 0.5")
+    } else if expected.starts_with("u64") || expected.starts_with("usize") {
+        format!("write a whole number, e.g. {key} = 10")
+    } else if expected.starts_with("a sequence") || expected.starts_with("a number or a list") {
+        format!("write a list with one number per joint, e.g. {key} = [1.0, 2.0]")
+    } else if expected.starts_with("a boolean") {
+        format!("write true or false, e.g. {key} = true")
+    } else if expected.starts_with("a string") {
+        format!("write a quoted string, e.g. {key} = \"...\"")
+    } else {
+        return None;
+    })
+}
+
+/// Whether the override `KEY=VALUE` sets `key` (an index-free key path): its key is `key`,
+/// a table above it, or a key inside it (an unknown table created by `--set a.b=1` is `a`).
 pub fn override_sets(arg: &str, key: &str) -> bool {
     let k = arg.split('=').next().unwrap_or("").trim();
-    k == key || key.starts_with(&format!("{k}."))
+    k == key || key.starts_with(&format!("{k}.")) || k.starts_with(&format!("{key}."))
 }
 
 /// 1-based line and column of byte offset `at` in `text`.
@@ -238,7 +347,7 @@ fn suggestion(message: &str) -> Option<String> {
 /// word that is not valid TOML is taken as a string (`--set observer.kind=none`).
 fn apply_override(table: &mut toml::Table, arg: &str) -> Result<(), ScenarioError> {
     let bad = |message: &str| ScenarioError::Override {
-        arg: arg.to_string(),
+        arg: bounded(arg),
         message: message.to_string(),
     };
     let (key, raw) = arg
@@ -250,8 +359,24 @@ fn apply_override(table: &mut toml::Table, arg: &str) -> Result<(), ScenarioErro
             "the key must be a dotted path such as controller.k_position",
         ));
     }
+    if arg.len() > MAX_OVERRIDE_BYTES {
+        return Err(bad(&format!(
+            "is {} bytes long, more than the limit of {MAX_OVERRIDE_BYTES}; put large values in the scenario file",
+            arg.len()
+        )));
+    }
     let raw = raw.trim();
+    if raw.contains(['\n', '\r']) {
+        return Err(bad(
+            "the value spans several lines: one --set gives one KEY=VALUE; use another --set for another key",
+        ));
+    }
     let value = match format!("v = {raw}").parse::<toml::Table>() {
+        Ok(t) if t.len() != 1 => {
+            return Err(bad(
+                "text after the value: one --set gives one KEY=VALUE; use another --set for another key",
+            ));
+        }
         Ok(mut t) => t.remove("v").ok_or_else(|| bad("no value"))?,
         Err(_) if !raw.is_empty() && !raw.contains(['[', '{', '"', '\'']) => {
             toml::Value::String(raw.to_string())

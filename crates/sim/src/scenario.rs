@@ -32,11 +32,11 @@ pub struct Scenario {
     /// Initial state `q(0), qd(0)`, held as the pre-history `t < 0`.
     #[serde(default)]
     pub initial: InitialSpec,
-    /// The desired trajectory.
-    #[serde(default = "default_reference")]
+    /// The desired trajectory; omitted keys take the paper's values.
+    #[serde(default = "default_reference", deserialize_with = "reference_table")]
     pub reference: SinusoidSpec,
-    /// The external disturbance `d(t)`.
-    #[serde(default = "default_disturbance")]
+    /// The external disturbance `d(t)`; omitted keys take the paper's values.
+    #[serde(default = "default_disturbance", deserialize_with = "disturbance_table")]
     pub disturbance: SinusoidSpec,
     /// The two delays.
     #[serde(default)]
@@ -213,6 +213,36 @@ pub struct SinusoidSpec {
     pub offset: Vec<f64>,
 }
 
+/// A `[reference]` or `[disturbance]` table as written: every key optional.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PartialSinusoid {
+    amplitude: Option<Vec<f64>>,
+    frequency_hz: Option<Vec<f64>>,
+    phase: Option<Vec<f64>>,
+    offset: Option<Vec<f64>>,
+}
+
+impl PartialSinusoid {
+    /// The table with its omitted keys taken from `default`.
+    fn fill(self, default: SinusoidSpec) -> SinusoidSpec {
+        SinusoidSpec {
+            amplitude: self.amplitude.unwrap_or(default.amplitude),
+            frequency_hz: self.frequency_hz.unwrap_or(default.frequency_hz),
+            phase: self.phase.unwrap_or(default.phase),
+            offset: self.offset.unwrap_or(default.offset),
+        }
+    }
+}
+
+fn reference_table<'de, D: Deserializer<'de>>(d: D) -> Result<SinusoidSpec, D::Error> {
+    Ok(PartialSinusoid::deserialize(d)?.fill(default_reference()))
+}
+
+fn disturbance_table<'de, D: Deserializer<'de>>(d: D) -> Result<SinusoidSpec, D::Error> {
+    Ok(PartialSinusoid::deserialize(d)?.fill(default_disturbance()))
+}
+
 /// The paper's reference: `q_d1 = (pi/12) sin(0.2 pi t)`, `q_d2 = (pi/12) sin(0.2 pi t + pi/2)`.
 fn default_reference() -> SinusoidSpec {
     SinusoidSpec {
@@ -299,11 +329,17 @@ pub struct ControllerSpec {
     #[serde(default = "default_k_velocity")]
     pub k_velocity: Vec<f64>,
     /// `lambda_i1`: the prescribed performance, also the yardstick of the true error for every
-    /// kind of controller.
-    #[serde(default = "default_position_funnel")]
+    /// kind of controller. Omitted parts (`start`, `end`, `rate`) take the paper's values.
+    #[serde(
+        default = "default_position_funnel",
+        deserialize_with = "position_funnel_table"
+    )]
     pub position_funnel: FunnelSpec,
-    /// `lambda_i2`.
-    #[serde(default = "default_velocity_funnel")]
+    /// `lambda_i2`; omitted parts take the paper's values, as for `position_funnel`.
+    #[serde(
+        default = "default_velocity_funnel",
+        deserialize_with = "velocity_funnel_table"
+    )]
     pub velocity_funnel: FunnelSpec,
     /// `s = sgn((M^-1)*)`: +1 for any robot.
     #[serde(default = "one")]
@@ -399,6 +435,33 @@ fn default_velocity_funnel() -> FunnelSpec {
 }
 fn one() -> f64 {
     1.0
+}
+
+/// A funnel as written: every part optional.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PartialFunnel {
+    start: Option<PerJoint>,
+    end: Option<PerJoint>,
+    rate: Option<PerJoint>,
+}
+
+impl PartialFunnel {
+    fn fill(self, default: FunnelSpec) -> FunnelSpec {
+        FunnelSpec {
+            start: self.start.unwrap_or(default.start),
+            end: self.end.unwrap_or(default.end),
+            rate: self.rate.unwrap_or(default.rate),
+        }
+    }
+}
+
+fn position_funnel_table<'de, D: Deserializer<'de>>(d: D) -> Result<FunnelSpec, D::Error> {
+    Ok(PartialFunnel::deserialize(d)?.fill(default_position_funnel()))
+}
+
+fn velocity_funnel_table<'de, D: Deserializer<'de>>(d: D) -> Result<FunnelSpec, D::Error> {
+    Ok(PartialFunnel::deserialize(d)?.fill(default_velocity_funnel()))
 }
 
 impl Default for ControllerSpec {

@@ -93,17 +93,23 @@ pub enum SweepError {
         /// What is wrong and how to fix it.
         message: String,
     },
-    /// More runs than [`crate::MAX_RUNS`] without `force`.
+    /// More runs than [`crate::MAX_RUNS`] without `force`, or than [`crate::MAX_RUNS_FORCED`]
+    /// with it.
     #[error(
-        "sweep `{file}`: {runs} runs, more than the limit of {limit}\n    fix: use fewer values or seeds, or pass --force to run them all"
+        "sweep `{file}`: {runs} runs, more than the limit of {limit}{}\n    fix: use fewer values or seeds{}",
+        if *forced { " (the most a sweep may have, --force or not: every run is validated and held in memory before any runs)" } else { "" },
+        if *forced { "; split the sweep into several files" } else { ", or pass --force to run them all" }
     )]
     TooManyRuns {
         /// The sweep file.
         file: String,
-        /// The number of runs the sweep expands to (saturated at `u64::MAX`).
-        runs: u64,
+        /// The number of runs the sweep expands to, exactly (`u128`), or `None` when even
+        /// that overflows.
+        runs: RunCount,
         /// The limit.
         limit: usize,
+        /// Whether the limit is the one that `--force` cannot lift.
+        forced: bool,
     },
     /// Some combinations do not validate; nothing was run.
     #[error("sweep `{file}`: {} of {total} runs are invalid; nothing was run:\n{}", invalid.len(), list(invalid))]
@@ -137,6 +143,19 @@ impl SweepError {
     /// Whether this is bad input (exit code 2) rather than an internal failure (1).
     pub fn is_input(&self) -> bool {
         !matches!(self, SweepError::Io { .. })
+    }
+}
+
+/// A run count for messages: exact, or "more than 10^38" when even a `u128` overflows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RunCount(pub Option<u128>);
+
+impl std::fmt::Display for RunCount {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            Some(n) => write!(f, "{n}"),
+            None => write!(f, "more than 10^38"),
+        }
     }
 }
 

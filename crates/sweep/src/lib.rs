@@ -98,11 +98,14 @@ pub mod output;
 pub mod plan;
 pub mod spec;
 
-pub use error::{InvalidRun, SweepError};
+pub use error::{InvalidRun, RunCount, SweepError};
 pub use exec::{CANCEL_CHECK_TICKS, ExecOptions, Trajectory, execute, execute_map, run_one};
 pub use output::{
     Counts, ERROR_STATUS, JOINT_COLUMNS, RESULTS_FILE, RUNS_DIR, Report, RunOptions, RunRecord,
     SWEEP_FILE, check_out_dir,
 };
-pub use plan::{Axis, MAX_RUNS, Run, Sweep, count_runs, derive_seed, expand, splitmix64};
-pub use spec::{AxisSpec, Mode, Range, RangeSpec, SweepFile, round15, toml_text};
+pub use plan::{
+    Axis, MAX_RUNS, MAX_RUNS_FORCED, MAX_SWEEP_BYTES, Run, Sweep, count_runs, derive_seed, expand,
+    splitmix64,
+};
+pub use spec::{AxisSpec, MAX_RANGE_VALUES, Mode, Range, RangeSpec, SweepFile, round15, toml_text};

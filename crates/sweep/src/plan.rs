@@ -10,6 +10,13 @@ use crate::spec::{Mode, SweepFile, toml_text};
 
 /// Most runs a sweep may expand to without `force`.
 pub const MAX_RUNS: usize = 10_000;
+/// Most runs a sweep may expand to even with `force`: every run's validated [`Config`] is
+/// held in memory before any runs.
+pub const MAX_RUNS_FORCED: usize = 200_000;
+/// Largest sweep file read \[bytes\].
+pub const MAX_SWEEP_BYTES: u64 = 1024 * 1024;
+/// Runs from which validation shows a progress bar (on a terminal).
+const VALIDATION_PROGRESS_FROM: usize = 2_000;
 
 /// One axis with its values (a `range` expanded).
 #[derive(Debug, Clone, PartialEq)]
@@ -62,6 +69,18 @@ pub fn count_runs(lens: &[usize], mode: Mode, seeds: u64) -> Option<u64> {
         Mode::Zip => lens.iter().copied().min().unwrap_or(1) as u64,
     };
     combos.checked_mul(seeds)
+}
+
+/// [`count_runs`] exactly, in `u128` (five axes of 65,536 values are 1.2e24 runs, not a
+/// saturated `u64`); `None` only if even that overflows.
+fn exact_count(lens: &[usize], mode: Mode, seeds: u64) -> Option<u128> {
+    let combos = match mode {
+        Mode::Grid => lens
+            .iter()
+            .try_fold(1u128, |acc, &n| acc.checked_mul(n as u128))?,
+        Mode::Zip => lens.iter().copied().min().unwrap_or(1) as u128,
+    };
+    combos.checked_mul(seeds as u128)
 }
 
 /// The runs of `axes`, in expansion order:
@@ -139,9 +158,23 @@ pub struct Sweep {
 impl Sweep {
     /// Reads and validates a sweep file (see [`Sweep::from_text`]).
     pub fn load(path: &Path, force: bool) -> Result<Sweep, SweepError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SweepError::Read {
-            file: path.display().to_string(),
-            message: e.to_string(),
+        let text = ppc_sim::load::read_text(path, MAX_SWEEP_BYTES, "sweep").map_err(|e| match e {
+            ScenarioError::Read { file, message } => SweepError::Read { file, message },
+            ScenarioError::Syntax {
+                file,
+                line,
+                column,
+                message,
+            } => SweepError::Syntax {
+                file,
+                line,
+                column,
+                message,
+            },
+            other => SweepError::Read {
+                file: path.display().to_string(),
+                message: other.to_string(),
+            },
         })?;
         Sweep::from_text(&text, path, force)
     }
@@ -276,13 +309,6 @@ impl Sweep {
                     let range = r
                         .check()
                         .map_err(|(k, m)| axis_err(None, format!("range.{k} {m}")))?;
-                    if range.len() > MAX_RUNS && !force {
-                        return Err(SweepError::TooManyRuns {
-                            file: file_name.clone(),
-                            runs: range.len() as u64 * file.seeds,
-                            limit: MAX_RUNS,
-                        });
-                    }
                     range.values()
                 }
             };
@@ -331,16 +357,15 @@ impl Sweep {
 
         // The runs.
         let lens: Vec<usize> = axes.iter().map(|a| a.values.len()).collect();
-        let total = count_runs(&lens, file.mode, file.seeds);
-        match total {
-            Some(n) if n as usize <= MAX_RUNS || (force && n < usize::MAX as u64 / 2) => {}
-            _ => {
-                return Err(SweepError::TooManyRuns {
-                    file: file_name.clone(),
-                    runs: total.unwrap_or(u64::MAX),
-                    limit: MAX_RUNS,
-                });
-            }
+        let total = exact_count(&lens, file.mode, file.seeds);
+        let limit = if force { MAX_RUNS_FORCED } else { MAX_RUNS };
+        if total.is_none_or(|n| n > limit as u128) {
+            return Err(SweepError::TooManyRuns {
+                file: file_name.clone(),
+                runs: crate::error::RunCount(total),
+                limit,
+                forced: force,
+            });
         }
         // Every value must fit its key: the sim crate's type checks.
         for (a, axis) in axes.iter().enumerate() {
@@ -359,7 +384,23 @@ impl Sweep {
         let runs = expand(&axes, file.mode, file.seeds, file.seed);
         let mut configs = Vec::with_capacity(runs.len());
         let mut bad = Vec::new();
+        let bar = (runs.len() >= VALIDATION_PROGRESS_FROM).then(|| {
+            let bar = indicatif::ProgressBar::with_draw_target(
+                Some(runs.len() as u64),
+                indicatif::ProgressDrawTarget::stderr(),
+            );
+            if let Ok(style) = indicatif::ProgressStyle::with_template(
+                "validating {msg} [{wide_bar}] {pos}/{len} runs, ETA {eta}",
+            ) {
+                bar.set_style(style.progress_chars("=> "));
+            }
+            bar.set_message(name.clone());
+            bar
+        });
         for run in &runs {
+            if let Some(b) = &bar {
+                b.inc(1);
+            }
             let src = base.clone().with_overrides(&run.overrides);
             match Config::load(&src) {
                 Ok(c) => configs.push(c),
@@ -385,6 +426,9 @@ impl Sweep {
                     });
                 }
             }
+        }
+        if let Some(b) = bar {
+            b.finish_and_clear();
         }
         if !bad.is_empty() {
             return Err(SweepError::Runs {

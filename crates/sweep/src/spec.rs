@@ -18,7 +18,11 @@
 //! range = { start = 0.001, stop = 0.01, step = 0.001 }   # or { start, stop, count }
 //! ```
 
+use ppc_sim::config::fmt as short;
 use serde::{Deserialize, Serialize};
+
+/// Most values one range may expand to (more is refused, `--force` or not).
+pub const MAX_RANGE_VALUES: usize = 1_000_000;
 
 /// A whole sweep file. Unknown keys are rejected.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -157,8 +161,11 @@ impl RangeSpec {
         let num = |k: &str, v: &toml::Value| -> Result<f64, (String, String)> {
             match number(v) {
                 Some(x) if x.is_finite() => Ok(x),
-                Some(x) => Err((k.to_string(), format!("= {x}: must be finite"))),
-                None => Err((k.to_string(), format!("= {v}: must be a number"))),
+                Some(x) => Err((k.to_string(), format!("= {}: must be finite", short(x)))),
+                None => Err((
+                    k.to_string(),
+                    format!("= {}: must be a number", ppc_sim::config::bounded(&v.to_string())),
+                )),
             }
         };
         let start = num("start", &self.start)?;
@@ -166,7 +173,11 @@ impl RangeSpec {
         if stop < start {
             return err(
                 "stop",
-                format!("= {stop} is below start = {start}: a range goes upwards"),
+                format!(
+                    "= {} is below start = {}: a range goes upwards",
+                    short(stop),
+                    short(start)
+                ),
             );
         }
         let ints = match (&self.start, &self.stop) {
@@ -182,40 +193,71 @@ impl RangeSpec {
             (Some(step_v), None) => {
                 let step = num("step", step_v)?;
                 if step <= 0.0 {
-                    return err("step", format!("= {step}: must be > 0"));
+                    return err("step", format!("= {}: must be > 0", short(step)));
                 }
+                let too_many = |len: f64| {
+                    err(
+                        "step",
+                        format!(
+                            "= {} gives {len:.3e} values from {} to {}, more than the limit of {MAX_RANGE_VALUES} values per range",
+                            short(step),
+                            short(start),
+                            short(stop)
+                        ),
+                    )
+                };
                 if let (Some((a, b)), toml::Value::Integer(s)) = (ints, step_v) {
-                    let len = ((b - a) / s) as usize + 1;
+                    // i128: `b - a` of two i64 cannot overflow it.
+                    let len = (b as i128 - a as i128) / *s as i128 + 1;
+                    if len > MAX_RANGE_VALUES as i128 {
+                        return too_many(len as f64);
+                    }
                     return Ok(Range::Integer {
                         start: a,
                         step: *s,
-                        len,
+                        len: len as usize,
                     });
                 }
                 let ratio = (stop - start) / step;
-                if ratio >= 1e12 || !ratio.is_finite() {
-                    return err(
-                        "step",
-                        format!("= {step} gives {ratio:.3e} values from {start} to {stop}"),
-                    );
+                if !ratio.is_finite() || ratio >= MAX_RANGE_VALUES as f64 {
+                    return too_many(ratio + 1.0);
                 }
                 let len = (ratio + 1e-9 * ratio.max(1.0)).floor() as usize + 1;
                 Ok(Range::Float { start, step, len })
             }
             (None, Some(count_v)) => {
                 let count = match count_v {
+                    toml::Value::Integer(c) if *c as u128 > MAX_RANGE_VALUES as u128 => {
+                        return err(
+                            "count",
+                            format!(
+                                "= {c}: more than the limit of {MAX_RANGE_VALUES} values per range"
+                            ),
+                        );
+                    }
                     toml::Value::Integer(c) if *c >= 1 => *c as usize,
                     toml::Value::Integer(c) => {
                         return err("count", format!("= {c}: must be >= 1"));
                     }
-                    other => return err("count", format!("= {other}: must be an integer")),
+                    other => {
+                        return err(
+                            "count",
+                            format!(
+                                "= {}: must be an integer",
+                                ppc_sim::config::bounded(&other.to_string())
+                            ),
+                        );
+                    }
                 };
                 if count == 1 {
                     if stop != start {
                         return err(
                             "count",
                             format!(
-                                "= 1 cannot reach stop = {stop} from start = {start}; use values = [{start}]"
+                                "= 1 cannot reach stop = {} from start = {}; use values = [{}]",
+                                short(stop),
+                                short(start),
+                                short(start)
                             ),
                         );
                     }
@@ -226,11 +268,12 @@ impl RangeSpec {
                     });
                 }
                 if let Some((a, b)) = ints
-                    && (b - a) % (count as i64 - 1) == 0
+                    && let Some(span) = b.checked_sub(a)
+                    && span % (count as i64 - 1) == 0
                 {
                     return Ok(Range::Integer {
                         start: a,
-                        step: ((b - a) / (count as i64 - 1)).max(1),
+                        step: (span / (count as i64 - 1)).max(1),
                         len: count,
                     });
                 }

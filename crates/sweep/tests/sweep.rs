@@ -572,8 +572,9 @@ fn too_many_runs_need_force() {
         matches!(
             e,
             SweepError::TooManyRuns {
-                runs: 10002,
+                runs: ppc_sweep::RunCount(Some(10002)),
                 limit: 10_000,
+                forced: false,
                 ..
             }
         ),
@@ -586,6 +587,35 @@ fn too_many_runs_need_force() {
     // Past it with force: fine.
     let s = sweep_forced("seeds = 10001\nset = [\"sim.t_end=0.1\"]\n", true).unwrap();
     assert_eq!(s.len(), 10_001);
+}
+
+#[test]
+fn run_counts_are_exact_and_bounded_even_with_force() {
+    // Five axes of 65,536 values: 65536^5 = 2^80 runs, reported exactly, refused even forced,
+    // before any value of a run is built.
+    let axis = "[[axis]]\nkey = \"KEY\"\nrange = { start = 0, stop = 65535, step = 1 }\n";
+    let keys = ["noise.seed", "sim.record_every", "observer.alpha1", "observer.alpha2", "observer.alpha3"];
+    let body: String = keys.iter().map(|k| axis.replace("KEY", k)).collect();
+    for force in [false, true] {
+        let e = sweep_forced(&body, force).unwrap_err();
+        let m = e.to_string();
+        assert!(m.contains(&(1u128 << 80).to_string()), "{m}");
+        assert!(m.contains(if force { "200000" } else { "10000" }), "{m}");
+    }
+    // A count that would allocate 2^63 values is refused by the range itself.
+    let e = sweep_forced(
+        "[[axis]]\nkey = \"sim.t_end\"\nrange = { start = 1.0, stop = 2.0, count = 9223372036854775807 }\n",
+        true,
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("more than the limit of 1000000 values"), "{e}");
+    // Integer ranges spanning all of i64 do not overflow.
+    let e = sweep_forced(
+        "[[axis]]\nkey = \"noise.seed\"\nrange = { start = -9223372036854775808, stop = 9223372036854775807, step = 1 }\n",
+        true,
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("values per range"), "{e}");
 }
 
 #[test]

@@ -1,0 +1,180 @@
+//! The problem collector shared by the table validators, and the number formatting of
+//! messages.
+
+use crate::error::Problem;
+use crate::load::Source;
+
+/// Collects every problem of a scenario; `source` tells which keys the user wrote (for
+/// messages about defaults).
+pub(crate) struct Validator<'s> {
+    pub(crate) problems: Vec<Problem>,
+    pub(crate) source: &'s Source,
+}
+
+impl<'s> Validator<'s> {
+    pub(crate) fn new(source: &'s Source) -> Self {
+        Validator {
+            problems: Vec::new(),
+            source,
+        }
+    }
+
+    pub(crate) fn push(&mut self, p: Problem) {
+        self.problems.push(p);
+    }
+
+    /// Number of problems so far (to tell whether a table added any).
+    pub(crate) fn count(&self) -> usize {
+        self.problems.len()
+    }
+
+    /// Whether the user wrote `key` (in the file or with `--set`); `false` means its value is
+    /// a default.
+    pub(crate) fn given(&self, key: &str) -> bool {
+        self.source.locate(key).is_some()
+    }
+
+    pub(crate) fn positive(&mut self, key: &str, x: f64, example: &str) -> bool {
+        let ok = x > 0.0 && x.is_finite();
+        if !ok {
+            self.push(
+                Problem::new(key, fmt(x), "must be a finite number > 0")
+                    .fix(format!("use {example}")),
+            );
+        }
+        ok
+    }
+
+    pub(crate) fn nonnegative(&mut self, key: &str, x: f64, example: &str) -> bool {
+        let ok = x >= 0.0 && x.is_finite();
+        if !ok {
+            self.push(
+                Problem::new(key, fmt(x), "must be a finite number >= 0")
+                    .fix(format!("use {example}")),
+            );
+        }
+        ok
+    }
+
+    pub(crate) fn finite(&mut self, key: &str, x: f64) -> bool {
+        let ok = x.is_finite();
+        if !ok {
+            self.push(Problem::new(key, fmt(x), "must be a finite number"));
+        }
+        ok
+    }
+
+    /// A per-joint vector of length `n` with finite entries (a copy, zero-padded on error).
+    /// A length mismatch of a key the user did not write says that its default is the
+    /// paper's two-joint value.
+    pub(crate) fn vector(&mut self, key: &str, x: &[f64], n: usize) -> Vec<f64> {
+        if x.len() != n {
+            let p = if self.given(key) {
+                Problem::new(
+                    key,
+                    list(x),
+                    format!("has {} entries but the robot has {n} joints", x.len()),
+                )
+                .fix(format!("give one value per joint ({n})"))
+            } else {
+                Problem::new(
+                    key,
+                    "",
+                    format!(
+                        "is not given, and its default {} is the paper's value for its two-joint arm; the robot has {n} joints",
+                        list(x)
+                    ),
+                )
+                .fix(format!("give {key} with {n} values"))
+            };
+            self.push(p);
+        }
+        for (i, &xi) in x.iter().enumerate() {
+            self.finite(&format!("{key}[{}]", i + 1), xi);
+        }
+        let mut v = x.to_vec();
+        v.resize(n, 0.0);
+        v
+    }
+}
+
+/// Most characters of a value echoed in a message (longer values are cut with a count).
+pub const MAX_ECHO: usize = 100;
+
+/// A value as shown in a message: at most [`MAX_ECHO`] characters, longer text cut with the
+/// number of characters left out.
+pub fn bounded(text: &str) -> String {
+    let count = text.chars().count();
+    if count <= MAX_ECHO {
+        return text.to_string();
+    }
+    let head: String = text.chars().take(MAX_ECHO - 20).collect();
+    format!("{head}... ({count} characters)")
+}
+
+/// A list of numbers as shown in a message: `[1, 2, 3]`, or the first entries and the count.
+pub fn list(x: &[f64]) -> String {
+    const SHOWN: usize = 8;
+    let items: Vec<String> = x.iter().take(SHOWN).map(|v| fmt(*v)).collect();
+    if x.len() <= SHOWN {
+        format!("[{}]", items.join(", "))
+    } else {
+        format!("[{}, ... ({} entries)]", items.join(", "), x.len())
+    }
+}
+
+/// Shortest round-trip formatting of a number (`0.1`, not `0.10000000000000001`), with an
+/// exponent outside `[1e-3, 1e6)` so that a huge value is never 300 digits long.
+pub fn fmt(x: f64) -> String {
+    if x == 0.0 {
+        "0".to_string()
+    } else if !x.is_finite() {
+        format!("{x}")
+    } else if x.abs() >= 1e-3 && x.abs() < 1e6 {
+        format!("{}", (x * 1e12).round() / 1e12)
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// `Some(k)` if `x` is within `1e-9` relative of the whole number `k`.
+pub(crate) fn whole(x: f64) -> Option<u64> {
+    let k = x.round();
+    (x.is_finite() && k >= 0.0 && k < u64::MAX as f64 && (x - k).abs() <= 1e-9 * k.max(1.0))
+        .then_some(k as u64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_are_short() {
+        assert_eq!(fmt(0.1), "0.1");
+        assert_eq!(fmt(1e300), "1e300");
+        assert_eq!(fmt(-2.5e-7), "-2.5e-7");
+        assert_eq!(fmt(f64::NAN), "NaN");
+        assert_eq!(fmt(12.0), "12");
+    }
+
+    #[test]
+    fn long_values_are_cut_with_a_count() {
+        let long = "x".repeat(10_000);
+        let b = bounded(&long);
+        assert!(b.len() < 120 && b.ends_with("(10000 characters)"), "{b}");
+        assert_eq!(bounded("short"), "short");
+        let v: Vec<f64> = (0..1_000_000).map(f64::from).collect();
+        let l = list(&v);
+        assert!(l.ends_with("(1000000 entries)]") && l.len() < 80, "{l}");
+        assert_eq!(list(&[1.0, 2.5]), "[1, 2.5]");
+    }
+
+    #[test]
+    fn whole_numbers() {
+        assert_eq!(whole(3.0 + 1e-12), Some(3));
+        assert_eq!(whole(2.5), None);
+        assert_eq!(whole(f64::INFINITY), None);
+        assert_eq!(whole(-1.0), None);
+        assert_eq!(whole(1e30), None);
+    }
+}
