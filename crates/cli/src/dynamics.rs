@@ -11,7 +11,8 @@
 //! with `M` and `C` row-major nested lists, `nle = C(q, qd) qd + G(q)`, `g = G(q)` and
 //! `qdd = M^-1 (tau - nle)` (the articulated body algorithm). Exit code 2 for bad input
 //! (unknown robot, a URDF that does not load, lists of the wrong length or with entries that
-//! are not finite numbers).
+//! are not finite numbers, or a state at which a result overflows: the message names the
+//! argument).
 
 use std::path::Path;
 
@@ -128,6 +129,21 @@ pub(crate) fn dynamics(args: &Args) -> Result<(), Failure> {
     model.compute_coriolis(&mut data, &q, &qd);
     model.compute_gravity(&mut data, &q);
     model.compute_nle(&mut data, &q, &qd);
+    // A finite state can still overflow (e.g. qd = 1e200 squares in C qd): refuse it, naming
+    // the argument that carries the overflow, rather than printing null.
+    let finite = |x: &[f64]| x.iter().all(|v| v.is_finite());
+    if !finite(&data.mass) || !finite(&data.gravity) {
+        return Err(Failure::input(format!(
+            "--q {}: M(q) or G(q) is not finite at this configuration; give joint positions of a physical size (radians, metres)",
+            args.q
+        )));
+    }
+    if !finite(&data.coriolis) || !finite(&data.nle) {
+        return Err(Failure::input(format!(
+            "--qd {}: the Coriolis terms C(q, qd) qd overflow at these velocities; give smaller joint velocities",
+            args.qd
+        )));
+    }
     let mut out = json!({
         "robot": model.name(),
         "n": n,
@@ -141,6 +157,12 @@ pub(crate) fn dynamics(args: &Args) -> Result<(), Failure> {
     });
     if let Some(tau) = tau {
         let qdd = model.forward_dynamics(&mut data, &q, &qd, &tau).to_vec();
+        if !finite(&qdd) {
+            return Err(Failure::input(format!(
+                "--tau {}: the forward dynamics M^-1 (tau - C qd - G) overflow; give smaller torques",
+                args.tau.as_deref().unwrap_or("")
+            )));
+        }
         out["tau"] = json!(tau);
         out["qdd"] = json!(qdd);
     }

@@ -174,7 +174,22 @@ pub(crate) fn plot(dir: &Path) -> Result<(), Failure> {
             csv.display()
         )));
     }
-    let written = ppc_plot::render_run(&table, n, dir).map_err(Failure::internal)?;
+    if table.n_rows() == 0 {
+        return Err(Failure::input(format!(
+            "{}: has a header but no rows; nothing to plot (rerun the scenario with `ppc run`)",
+            csv.display()
+        )));
+    }
+    let written = ppc_plot::render_run(&table, n, dir).map_err(|e| match e {
+        ppc_plot::PlotError::MissingColumn { .. }
+        | ppc_plot::PlotError::Invalid(_)
+        | ppc_plot::PlotError::Csv { .. }
+        | ppc_plot::PlotError::NotNumeric { .. } => Failure::input(format!(
+            "{e}; `ppc plot` needs a trajectory.csv written by `ppc run` (columns: {})",
+            ppc_sim::column_names(n).join(", ")
+        )),
+        other => Failure::internal(other),
+    })?;
     println!("redrew {} plot files in {}", written.len(), dir.display());
     Ok(())
 }

@@ -140,7 +140,9 @@ impl Source {
                 if table == key {
                     return Some(format!("line {}", i + 1));
                 }
-                if key.starts_with(&format!("{table}.")) && best.is_none_or(|(len, _)| table.len() > len) {
+                if key.starts_with(&format!("{table}."))
+                    && best.is_none_or(|(len, _)| table.len() > len)
+                {
                     best = Some((table.len(), i + 1));
                 }
                 continue;
@@ -212,7 +214,11 @@ fn humanize(message: &str) -> String {
     let mut words = message.split(' ').peekable();
     while let Some(w) = words.next() {
         let replaced = match w.trim_end_matches(',') {
-            "struct" | "map" if words.peek().is_some_and(|n| n.ends_with("Spec") || n.ends_with("Spec,")) => {
+            "struct" | "map"
+                if words
+                    .peek()
+                    .is_some_and(|n| n.ends_with("Spec") || n.ends_with("Spec,")) =>
+            {
                 let next = words.next().unwrap_or("");
                 let comma = if next.ends_with(',') { "," } else { "" };
                 format!("a table{comma}")
@@ -237,21 +243,25 @@ fn humanize(message: &str) -> String {
 fn type_fix(message: &str, key: &str) -> Option<String> {
     let expected = message.split_once("expected ")?.1;
     let key = display_path(key);
-    Some(if expected.starts_with("struct") || expected.starts_with("map") {
-        format!("`{key}` is a table: write it as [{key}] with its keys on the following lines, or inline as {key} = {{ ... }}")
-    } else if expected.starts_with("f64") {
-        format!("write a number, e.g. {key} = 0.5")
-    } else if expected.starts_with("u64") || expected.starts_with("usize") {
-        format!("write a whole number, e.g. {key} = 10")
-    } else if expected.starts_with("a sequence") || expected.starts_with("a number or a list") {
-        format!("write a list with one number per joint, e.g. {key} = [1.0, 2.0]")
-    } else if expected.starts_with("a boolean") {
-        format!("write true or false, e.g. {key} = true")
-    } else if expected.starts_with("a string") {
-        format!("write a quoted string, e.g. {key} = \"...\"")
-    } else {
-        return None;
-    })
+    Some(
+        if expected.starts_with("struct") || expected.starts_with("map") {
+            format!(
+                "`{key}` is a table: write it as [{key}] with its keys on the following lines, or inline as {key} = {{ ... }}"
+            )
+        } else if expected.starts_with("f64") {
+            format!("write a number, e.g. {key} = 0.5")
+        } else if expected.starts_with("u64") || expected.starts_with("usize") {
+            format!("write a whole number, e.g. {key} = 10")
+        } else if expected.starts_with("a sequence") || expected.starts_with("a number or a list") {
+            format!("write a list with one number per joint, e.g. {key} = [1.0, 2.0]")
+        } else if expected.starts_with("a boolean") {
+            format!("write true or false, e.g. {key} = true")
+        } else if expected.starts_with("a string") {
+            format!("write a quoted string, e.g. {key} = \"...\"")
+        } else {
+            return None;
+        },
+    )
 }
 
 /// Whether the override `KEY=VALUE` sets `key` (an index-free key path): its key is `key`,
@@ -347,7 +357,7 @@ fn suggestion(message: &str) -> Option<String> {
 /// word that is not valid TOML is taken as a string (`--set observer.kind=none`).
 fn apply_override(table: &mut toml::Table, arg: &str) -> Result<(), ScenarioError> {
     let bad = |message: &str| ScenarioError::Override {
-        arg: bounded(arg),
+        arg: bounded(&arg.escape_debug().to_string()),
         message: message.to_string(),
     };
     let (key, raw) = arg

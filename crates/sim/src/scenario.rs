@@ -36,7 +36,10 @@ pub struct Scenario {
     #[serde(default = "default_reference", deserialize_with = "reference_table")]
     pub reference: SinusoidSpec,
     /// The external disturbance `d(t)`; omitted keys take the paper's values.
-    #[serde(default = "default_disturbance", deserialize_with = "disturbance_table")]
+    #[serde(
+        default = "default_disturbance",
+        deserialize_with = "disturbance_table"
+    )]
     pub disturbance: SinusoidSpec,
     /// The two delays.
     #[serde(default)]

@@ -158,24 +158,25 @@ pub struct Sweep {
 impl Sweep {
     /// Reads and validates a sweep file (see [`Sweep::from_text`]).
     pub fn load(path: &Path, force: bool) -> Result<Sweep, SweepError> {
-        let text = ppc_sim::load::read_text(path, MAX_SWEEP_BYTES, "sweep").map_err(|e| match e {
-            ScenarioError::Read { file, message } => SweepError::Read { file, message },
-            ScenarioError::Syntax {
-                file,
-                line,
-                column,
-                message,
-            } => SweepError::Syntax {
-                file,
-                line,
-                column,
-                message,
-            },
-            other => SweepError::Read {
-                file: path.display().to_string(),
-                message: other.to_string(),
-            },
-        })?;
+        let text =
+            ppc_sim::load::read_text(path, MAX_SWEEP_BYTES, "sweep").map_err(|e| match e {
+                ScenarioError::Read { file, message } => SweepError::Read { file, message },
+                ScenarioError::Syntax {
+                    file,
+                    line,
+                    column,
+                    message,
+                } => SweepError::Syntax {
+                    file,
+                    line,
+                    column,
+                    message,
+                },
+                other => SweepError::Read {
+                    file: path.display().to_string(),
+                    message: other.to_string(),
+                },
+            })?;
         Sweep::from_text(&text, path, force)
     }
 
@@ -198,15 +199,28 @@ impl Sweep {
                 "= 0: must be >= 1 (the runs per combination)".into(),
             ));
         }
+        // The name becomes the default output directory `runs/sweep-<name>`: a plain,
+        // portable file name (the file stem, made portable, when omitted).
         let name = match &file.name {
-            Some(n) if n.trim().is_empty() => {
-                return Err(invalid("name", "is empty: give a name or omit it".into()));
+            Some(n) => {
+                if let Err(why) = ppc_sim::config::portable_name(n) {
+                    return Err(invalid(
+                        "name",
+                        format!(
+                            "= \"{}\" {why}\n    fix: use a name such as \"{}\" (letters, digits, `.`, `_`, `-`; it names the output directory runs/sweep-<name>)",
+                            ppc_sim::config::bounded(n),
+                            ppc_sim::config::sanitized(n)
+                        ),
+                    ));
+                }
+                n.clone()
             }
-            Some(n) => n.clone(),
-            None => path
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "sweep".into()),
+            None => ppc_sim::config::sanitized(
+                &path
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "sweep".into()),
+            ),
         };
 
         // The base scenario, with `set`.

@@ -164,7 +164,10 @@ impl RangeSpec {
                 Some(x) => Err((k.to_string(), format!("= {}: must be finite", short(x)))),
                 None => Err((
                     k.to_string(),
-                    format!("= {}: must be a number", ppc_sim::config::bounded(&v.to_string())),
+                    format!(
+                        "= {}: must be a number",
+                        ppc_sim::config::bounded(&v.to_string())
+                    ),
                 )),
             }
         };

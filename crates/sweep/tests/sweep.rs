@@ -594,7 +594,13 @@ fn run_counts_are_exact_and_bounded_even_with_force() {
     // Five axes of 65,536 values: 65536^5 = 2^80 runs, reported exactly, refused even forced,
     // before any value of a run is built.
     let axis = "[[axis]]\nkey = \"KEY\"\nrange = { start = 0, stop = 65535, step = 1 }\n";
-    let keys = ["noise.seed", "sim.record_every", "observer.alpha1", "observer.alpha2", "observer.alpha3"];
+    let keys = [
+        "noise.seed",
+        "sim.record_every",
+        "observer.alpha1",
+        "observer.alpha2",
+        "observer.alpha3",
+    ];
     let body: String = keys.iter().map(|k| axis.replace("KEY", k)).collect();
     for force in [false, true] {
         let e = sweep_forced(&body, force).unwrap_err();
@@ -608,7 +614,11 @@ fn run_counts_are_exact_and_bounded_even_with_force() {
         true,
     )
     .unwrap_err();
-    assert!(e.to_string().contains("more than the limit of 1000000 values"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("more than the limit of 1000000 values"),
+        "{e}"
+    );
     // Integer ranges spanning all of i64 do not overflow.
     let e = sweep_forced(
         "[[axis]]\nkey = \"noise.seed\"\nrange = { start = -9223372036854775808, stop = 9223372036854775807, step = 1 }\n",

@@ -32,8 +32,18 @@ impl Validator<'_> {
             "the paper: k_velocity = [25, 10]",
         );
         let earliest = delays.map(|d| -d.max_state).unwrap_or(0.0);
-        let pf = self.funnel("controller.position_funnel", &c.position_funnel, n, earliest);
-        let vf = self.funnel("controller.velocity_funnel", &c.velocity_funnel, n, earliest);
+        let pf = self.funnel(
+            "controller.position_funnel",
+            &c.position_funnel,
+            n,
+            earliest,
+        );
+        let vf = self.funnel(
+            "controller.velocity_funnel",
+            &c.velocity_funnel,
+            n,
+            earliest,
+        );
         if c.sign != 1.0 && c.sign != -1.0 {
             self.push(
                 Problem::new("controller.sign", fmt(c.sign), "must be 1 or -1")

@@ -67,7 +67,10 @@ impl Validator<'_> {
                 Problem::new(
                     "delay.input.bound",
                     fmt(bound),
-                    format!("is exceeded: tau_u reaches {} s in [0, t_end]", fmt(max_input)),
+                    format!(
+                        "is exceeded: tau_u reaches {} s in [0, t_end]",
+                        fmt(max_input)
+                    ),
                 )
                 .fix(format!(
                     "raise delay.input.bound to at least {}",

@@ -117,8 +117,13 @@ impl Validator<'_> {
                     .fix("use a period shorter than sim.t_end, e.g. 0.005"),
                 ),
                 _ if !(cp > 0.0 && cp.is_finite()) => self.push(
-                    Problem::new("sim.control_period", fmt(cp), "must be a finite number > 0")
-                        .fix(format!("use a whole multiple of sim.dt = {}, e.g. {}", fmt(dt), fmt(50.0 * dt))),
+                    Problem::new("sim.control_period", fmt(cp), "must be a finite number > 0").fix(
+                        format!(
+                            "use a whole multiple of sim.dt = {}, e.g. {}",
+                            fmt(dt),
+                            fmt(50.0 * dt)
+                        ),
+                    ),
                 ),
                 _ => self.push(
                     Problem::new(

@@ -361,11 +361,21 @@ pub fn portable_name(name: &str) -> Result<(), String> {
 pub fn sanitized(name: &str) -> String {
     let mut s: String = name
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || "._-".contains(c) { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "._-".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
         .take(MAX_NAME_LEN)
         .collect();
     while s.starts_with('.') || s.starts_with('-') {
         s.remove(0);
     }
-    if s.is_empty() { "scenario".to_string() } else { s }
+    if s.is_empty() {
+        "scenario".to_string()
+    } else {
+        s
+    }
 }

@@ -339,7 +339,10 @@ impl Validator<'_> {
     ) -> Option<Model> {
         let mut found: Vec<(usize, Problem)> = Vec::new();
         if !g.is_finite() {
-            found.push((0, Problem::new(format!("{table}.g"), fmt(g), "must be a finite number")));
+            found.push((
+                0,
+                Problem::new(format!("{table}.g"), fmt(g), "must be a finite number"),
+            ));
         }
         for (slot, key, x) in [
             (1, "mass", mass),
@@ -415,7 +418,11 @@ impl Validator<'_> {
         }
         for probe in &probes {
             if let Some(worst) = indefinite(model, &mut data, probe) {
-                let at = if probe == q { "q(0)".to_string() } else { format!("q = {}", list(probe)) };
+                let at = if probe == q {
+                    "q(0)".to_string()
+                } else {
+                    format!("q = {}", list(probe))
+                };
                 self.push(
                     Problem::new(
                         key,
@@ -432,9 +439,7 @@ impl Validator<'_> {
             }
         }
     }
-
 }
-
 
 /// The model a `[robot]` or `[nominal]` table names.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

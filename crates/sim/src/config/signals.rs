@@ -73,10 +73,17 @@ impl Validator<'_> {
                     )
                     .fix("use a smaller amplitude or frequency"),
                 );
-            } else if !(offset[i].abs() + a.abs()).is_finite() && offset[i].is_finite() && a.is_finite() {
+            } else if !(offset[i].abs() + a.abs()).is_finite()
+                && offset[i].is_finite()
+                && a.is_finite()
+            {
                 self.push(
-                    Problem::new(format!("{key}.offset[{j}]"), fmt(offset[i]), "plus the amplitude overflows")
-                        .fix("use smaller values"),
+                    Problem::new(
+                        format!("{key}.offset[{j}]"),
+                        fmt(offset[i]),
+                        "plus the amplitude overflows",
+                    )
+                    .fix("use smaller values"),
                 );
             }
         }

@@ -4,9 +4,7 @@
 use super::check::{Validator, fmt};
 use super::delays::Delays;
 use super::grid::Grid;
-use super::limits::{
-    CSV_BYTES_PER_VALUE, MAX_HISTORY_BYTES, MAX_TRAJECTORY_BYTES, RECORD_COLUMNS,
-};
+use super::limits::{CSV_BYTES_PER_VALUE, MAX_HISTORY_BYTES, MAX_TRAJECTORY_BYTES, RECORD_COLUMNS};
 use crate::error::Problem;
 
 /// Capacities of the delay histories \[samples\].
