@@ -59,8 +59,11 @@ pub use config::{Config, ControllerConfig, NoiseConfig, ObserverConfig};
 pub use error::{Problem, ScenarioError};
 pub use load::Source;
 pub use metrics::{JointMetrics, MetricsProbe, RunMetrics};
-pub use output::{RunResult, simulate, trajectory_csv, write_atomic, write_run};
+pub use output::{
+    RunIntoError, RunResult, StreamedRun, run_into, simulate, trajectory_csv, write_atomic,
+    write_run,
+};
 pub use plant::Plant;
-pub use recorder::{Recorder, column_names};
+pub use recorder::{CsvRecorder, Recorder, column_names};
 pub use scenario::Scenario;
 pub use simulator::{Outcome, Probe, RunStatus, Simulator, TickView, ViolationRecord};

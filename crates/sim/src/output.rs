@@ -2,7 +2,6 @@
 //! name in its directory and renamed into place, so that a failed or interrupted run never
 //! leaves a half-written file.
 
-use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -36,6 +35,118 @@ pub fn simulate(cfg: &Config) -> Result<RunResult, BuildError> {
     })
 }
 
+/// What [`run_into`] returns about a finished run (its trajectory is on disk).
+#[derive(Debug, Clone)]
+pub struct StreamedRun {
+    /// How it ended.
+    pub outcome: Outcome,
+    /// `metrics.json`.
+    pub metrics: RunMetrics,
+    /// Rows written to `trajectory.csv`.
+    pub rows: u64,
+}
+
+/// Why [`run_into`] did not finish.
+#[derive(Debug, thiserror::Error)]
+pub enum RunIntoError {
+    /// The simulator could not be built (a bug: the config was validated).
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    /// Writing a file failed (e.g. a full disk).
+    #[error("writing {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// The cancel flag was set; the files are incomplete.
+    #[error("interrupted")]
+    Cancelled,
+}
+
+/// Ticks between two checks of the cancel flag in [`run_into`].
+pub const CANCEL_EVERY: u64 = 4096;
+
+/// Runs `cfg` and writes its files into the existing directory `dir` (typically a staging
+/// directory that is published whole afterwards): `trajectory.csv` streamed while the run
+/// goes (memory stays bounded whatever the horizon), then `metrics.json` and `scenario.toml`.
+/// Every tick is also shown to `extra` probes (e.g. a decimated recorder for the plots), after
+/// the trajectory and the metrics. A set `cancel` flag stops the run at its next check.
+pub fn run_into(
+    dir: &Path,
+    cfg: &Config,
+    extra: &mut [&mut dyn crate::simulator::Probe],
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Result<StreamedRun, RunIntoError> {
+    use crate::simulator::Probe as _;
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| RunIntoError::Io { path, source }
+    };
+    let mut sim = Simulator::new(cfg)?;
+    let csv_path = dir.join("trajectory.csv");
+    let file = std::fs::File::create(&csv_path).map_err(io(&csv_path))?;
+    let mut csv = crate::recorder::CsvRecorder::new(
+        cfg.dof(),
+        cfg.record_every,
+        std::io::BufWriter::with_capacity(1 << 16, file),
+    );
+    let mut probe = MetricsProbe::new(cfg.dof());
+    let mut ticks = 0u64;
+    let outcome = loop {
+        let end = sim.tick();
+        let view = sim.view();
+        csv.observe(&view);
+        probe.observe(&view);
+        for p in extra.iter_mut() {
+            p.observe(&view);
+        }
+        if let Some(outcome) = end {
+            break outcome;
+        }
+        ticks += 1;
+        if ticks.is_multiple_of(CANCEL_EVERY)
+            && cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+        {
+            return Err(RunIntoError::Cancelled);
+        }
+    };
+    let rows = csv.rows();
+    let file = csv
+        .finish()
+        .and_then(|w| w.into_inner().map_err(|e| e.into_error()))
+        .map_err(io(&csv_path))?;
+    file.sync_all().map_err(io(&csv_path))?;
+    let metrics = RunMetrics::new(&cfg.scenario.name, cfg.t_end(), &outcome, &probe);
+    write_metadata(dir, cfg, &metrics)?;
+    Ok(StreamedRun {
+        outcome,
+        metrics,
+        rows,
+    })
+}
+
+/// Writes `metrics.json` and `scenario.toml` (the resolved scenario) into `dir`.
+fn write_metadata(dir: &Path, cfg: &Config, metrics: &RunMetrics) -> Result<(), RunIntoError> {
+    let scenario = toml::to_string(&cfg.scenario).map_err(|e| RunIntoError::Io {
+        path: dir.join("scenario.toml"),
+        source: std::io::Error::other(e),
+    })?;
+    let metrics = serde_json::to_string_pretty(metrics).map_err(|e| RunIntoError::Io {
+        path: dir.join("metrics.json"),
+        source: std::io::Error::other(e),
+    })?;
+    for (name, text) in [
+        ("metrics.json", metrics + "\n"),
+        ("scenario.toml", scenario),
+    ] {
+        let p = dir.join(name);
+        write_atomic(&p, text.as_bytes()).map_err(|source| RunIntoError::Io { path: p, source })?;
+    }
+    Ok(())
+}
+
 /// The trajectory as CSV text: a header row, then one row per recorded tick, numbers in
 /// shortest round-trip form.
 pub fn trajectory_csv(rec: &Recorder) -> String {
@@ -43,13 +154,7 @@ pub fn trajectory_csv(rec: &Recorder) -> String {
     s.push_str(&rec.columns().join(","));
     s.push('\n');
     for r in 0..rec.rows() {
-        for (j, x) in rec.row(r).iter().enumerate() {
-            if j > 0 {
-                s.push(',');
-            }
-            let _ = write!(s, "{x:?}");
-        }
-        s.push('\n');
+        crate::recorder::csv_line(rec.row(r), &mut s);
     }
     s
 }
@@ -81,18 +186,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 /// `dir` (created if needed). Returns the paths written.
 pub fn write_run(dir: &Path, cfg: &Config, run: &RunResult) -> std::io::Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir)?;
-    let scenario = toml::to_string(&cfg.scenario).map_err(std::io::Error::other)?;
-    let metrics = serde_json::to_string_pretty(&run.metrics).map_err(std::io::Error::other)?;
-    let files = [
-        ("trajectory.csv", trajectory_csv(&run.recorder)),
-        ("metrics.json", metrics + "\n"),
-        ("scenario.toml", scenario),
-    ];
-    let mut written = Vec::new();
-    for (name, text) in files {
-        let p = dir.join(name);
-        write_atomic(&p, text.as_bytes())?;
-        written.push(p);
-    }
-    Ok(written)
+    let p = dir.join("trajectory.csv");
+    write_atomic(&p, trajectory_csv(&run.recorder).as_bytes())?;
+    write_metadata(dir, cfg, &run.metrics).map_err(|e| match e {
+        RunIntoError::Io { source, .. } => source,
+        other => std::io::Error::other(other.to_string()),
+    })?;
+    Ok(["trajectory.csv", "metrics.json", "scenario.toml"]
+        .iter()
+        .map(|n| dir.join(n))
+        .collect())
 }
