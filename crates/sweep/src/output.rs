@@ -21,7 +21,7 @@ pub const SWEEP_FILE: &str = "sweep.toml";
 pub const RUNS_DIR: &str = "runs";
 
 /// Per-joint columns of `results.csv`, each suffixed `_<joint>` (1-based).
-pub const JOINT_COLUMNS: [&str; 7] = [
+pub const JOINT_COLUMNS: [&str; 8] = [
     "rmse",
     "max_abs_error",
     "max_error_over_bound",
@@ -29,6 +29,7 @@ pub const JOINT_COLUMNS: [&str; 7] = [
     "final_abs_error",
     "observer_rmse",
     "max_abs_torque",
+    "max_abs_command",
 ];
 
 /// The status written for a run whose simulator could not be built (or that panicked).
@@ -197,8 +198,9 @@ struct ResolvedRun<'a> {
 
 impl Sweep {
     /// The columns of `results.csv`: `run`, one per axis key, `seed`, `status`,
-    /// `violation_t`, `violation_joint`, `violation_stage`, then [`JOINT_COLUMNS`] for each
-    /// joint `i` as `<name>_<i>`.
+    /// `violation_t`, `violation_joint`, `violation_stage`, `message` (why a run diverged or
+    /// could not be built; empty otherwise), then [`JOINT_COLUMNS`] for each joint `i` as
+    /// `<name>_<i>`.
     pub fn columns(&self) -> Vec<String> {
         let mut c = vec!["run".to_string()];
         c.extend(self.axes.iter().map(|a| a.key.clone()));
@@ -208,6 +210,7 @@ impl Sweep {
             "violation_t",
             "violation_joint",
             "violation_stage",
+            "message",
         ] {
             c.push(k.into());
         }
@@ -222,15 +225,18 @@ impl Sweep {
     /// text (`[2.2, 0.25]`, `0.002`, quoted by CSV rules), `seed` the run's `noise.seed`,
     /// `status` `completed` / `funnel_violated` / `diverged` / `error`, numbers in shortest
     /// round-trip form, empty cells for null.
-    pub fn results_csv(&self, records: &[RunRecord]) -> String {
+    pub fn results_csv(&self, records: &[RunRecord]) -> Result<String, SweepError> {
         let mut w = csv::WriterBuilder::new()
             .terminator(csv::Terminator::Any(b'\n'))
             .from_writer(Vec::new());
         let n = self.dof();
         let num = |x: f64| format!("{x:?}");
         let opt = |x: Option<f64>| x.map(num).unwrap_or_default();
-        // Writing into a Vec cannot fail.
-        let _ = w.write_record(self.columns());
+        let fail = |e: csv::Error| SweepError::Io {
+            path: RESULTS_FILE.to_string(),
+            message: e.to_string(),
+        };
+        w.write_record(self.columns()).map_err(fail)?;
         for (run, record) in self.runs.iter().zip(records) {
             let Some(record) = record else { continue };
             let mut row: Vec<String> = vec![run.index.to_string()];
@@ -252,6 +258,7 @@ impl Sweep {
                         }
                         None => row.extend([String::new(), String::new(), String::new()]),
                     }
+                    row.push(m.message.clone().unwrap_or_default());
                     for i in 0..n {
                         match m.joints.get(i) {
                             Some(j) => row.extend([
@@ -262,27 +269,36 @@ impl Sweep {
                                 num(j.final_abs_error),
                                 opt(j.observer_rmse),
                                 num(j.max_abs_torque),
+                                num(j.max_abs_command),
                             ]),
                             None => row.extend((0..JOINT_COLUMNS.len()).map(|_| String::new())),
                         }
                     }
                 }
-                Err(_) => {
+                Err(message) => {
                     row.push(ERROR_STATUS.to_string());
-                    row.extend((0..3 + n * JOINT_COLUMNS.len()).map(|_| String::new()));
+                    row.extend((0..3).map(|_| String::new()));
+                    row.push(message.clone());
+                    row.extend((0..n * JOINT_COLUMNS.len()).map(|_| String::new()));
                 }
             }
-            let _ = w.write_record(&row);
+            w.write_record(&row).map_err(fail)?;
         }
-        let bytes = w.into_inner().unwrap_or_default();
-        String::from_utf8(bytes).unwrap_or_default()
+        let bytes = w.into_inner().map_err(|e| SweepError::Io {
+            path: RESULTS_FILE.to_string(),
+            message: e.to_string(),
+        })?;
+        String::from_utf8(bytes).map_err(|e| SweepError::Io {
+            path: RESULTS_FILE.to_string(),
+            message: e.to_string(),
+        })
     }
 
     /// `sweep.toml`: the sweep file with `base` made absolute (when it can be resolved) and
     /// every range expanded into `values`, so that `ppc sweep DIR/sweep.toml` reruns it from
     /// anywhere; then a `[resolved]` table (ignored when read back) noting the sweep file,
     /// the base as written and as resolved, and every run's index, seed and overrides.
-    pub fn resolved_toml(&self) -> String {
+    pub fn resolved_toml(&self) -> Result<String, SweepError> {
         let absolute = std::fs::canonicalize(&self.base_path)
             .or_else(|_| std::path::absolute(&self.base_path))
             .unwrap_or_else(|_| self.base_path.clone())
@@ -325,11 +341,14 @@ impl Sweep {
                     .collect(),
             },
         };
-        let body = toml::to_string(&doc).unwrap_or_default();
-        format!(
+        let body = toml::to_string(&doc).map_err(|e| SweepError::Io {
+            path: SWEEP_FILE.to_string(),
+            message: e.to_string(),
+        })?;
+        Ok(format!(
             "# Written by `ppc sweep` from {}: the sweep as resolved (base made absolute, ranges\n# expanded). `ppc sweep` on this file reruns it; the [resolved] table is ignored when read.\n{body}",
             self.path.display()
-        )
+        ))
     }
 
     /// Writes `sweep.toml` and `results.csv` (for `records`) into `dir`, atomically.
@@ -337,8 +356,8 @@ impl Sweep {
         std::fs::create_dir_all(dir).map_err(io_err(dir))?;
         let mut written = Vec::new();
         for (name, text) in [
-            (SWEEP_FILE, self.resolved_toml()),
-            (RESULTS_FILE, self.results_csv(records)),
+            (SWEEP_FILE, self.resolved_toml()?),
+            (RESULTS_FILE, self.results_csv(records)?),
         ] {
             let p = dir.join(name);
             ppc_sim::write_atomic(&p, text.as_bytes()).map_err(io_err(&p))?;
@@ -360,7 +379,7 @@ impl Sweep {
     pub fn run(&self, dir: &Path, options: &RunOptions) -> Result<Report, SweepError> {
         std::fs::create_dir_all(dir).map_err(io_err(dir))?;
         let plan = dir.join(SWEEP_FILE);
-        ppc_sim::write_atomic(&plan, self.resolved_toml().as_bytes()).map_err(io_err(&plan))?;
+        ppc_sim::write_atomic(&plan, self.resolved_toml()?.as_bytes()).map_err(io_err(&plan))?;
         let save_errors = Mutex::new(Vec::new());
         let trajectory = if options.save_runs {
             Trajectory::Keep

@@ -153,12 +153,12 @@ values = [[25.0, 10.0], [30.0, 10.0]]
     .unwrap();
     assert!(s.configs.iter().all(|c| c.noise.seed == 5));
     assert!(s.runs.iter().all(|r| r.seed.is_none()));
-    let csv = s.results_csv(&vec![None; 2]);
+    let csv = s.results_csv(&vec![None; 2]).unwrap();
     assert_eq!(
         csv,
-        "run,controller.k_velocity,seed,status,violation_t,violation_joint,violation_stage,\
-rmse_1,max_abs_error_1,max_error_over_bound_1,bound_exceeded_at_1,final_abs_error_1,observer_rmse_1,max_abs_torque_1,\
-rmse_2,max_abs_error_2,max_error_over_bound_2,bound_exceeded_at_2,final_abs_error_2,observer_rmse_2,max_abs_torque_2\n"
+        "run,controller.k_velocity,seed,status,violation_t,violation_joint,violation_stage,message,\
+rmse_1,max_abs_error_1,max_error_over_bound_1,bound_exceeded_at_1,final_abs_error_1,observer_rmse_1,max_abs_torque_1,max_abs_command_1,\
+rmse_2,max_abs_error_2,max_error_over_bound_2,bound_exceeded_at_2,final_abs_error_2,observer_rmse_2,max_abs_torque_2,max_abs_command_2\n"
     );
 }
 
@@ -332,11 +332,19 @@ values = [[2.0, 0.25], [20.0, 2.5]]
 fn a_run_that_cannot_be_built_is_an_error_row() {
     let s = sweep("set = [\"sim.t_end=0.5\"]\nseeds = 1\n").unwrap();
     let records: Vec<RunRecord> = vec![Some(Err("boom".into()))];
-    let r = rows(&s.results_csv(&records));
+    let r = rows(&s.results_csv(&records).unwrap());
     assert_eq!(r.len(), 2);
     assert_eq!(&r[0][..3], ["run", "seed", "status"]);
     assert_eq!(r[1][2], "error");
-    assert!(r[1][3..].iter().all(|c| c.is_empty()));
+    // The message says why; every metric cell is empty.
+    let message = r[0].iter().position(|c| c == "message").unwrap();
+    assert_eq!(r[1][message], "boom");
+    assert!(
+        r[1][3..]
+            .iter()
+            .enumerate()
+            .all(|(j, c)| j + 3 == message || c.is_empty())
+    );
     assert_eq!(r[1].len(), r[0].len());
 }
 
@@ -381,8 +389,8 @@ range = { start = 0.0001, stop = 0.0002, step = 0.0001 }
     assert_eq!(again.name, "saved");
     assert_eq!(again.runs, s.runs);
     assert_eq!(
-        again.results_csv(&report.records),
-        s.results_csv(&report.records)
+        again.results_csv(&report.records).unwrap(),
+        s.results_csv(&report.records).unwrap()
     );
     // The directory now holds only a sweep's outputs: it may be written again.
     check_out_dir(dir.path(), false).unwrap();
@@ -446,7 +454,7 @@ values = [[25.0, 10.0], [26.0, 10.0], [27.0, 10.0], [28.0, 10.0], [29.0, 10.0], 
         .filter_map(|(i, r)| r.as_ref().map(|_| i))
         .collect();
     assert_eq!(finished, vec![0, 1, 2]);
-    let r = rows(&s.results_csv(&records));
+    let r = rows(&s.results_csv(&records).unwrap());
     let runs: Vec<&str> = r[1..].iter().map(|row| row[0].as_str()).collect();
     assert_eq!(runs, vec!["0", "1", "2"]);
     assert_eq!(r[3][1], "[27.0, 10.0]");
