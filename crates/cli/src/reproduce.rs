@@ -1,6 +1,6 @@
 //! `ppc reproduce`: every figure and table of the paper, with the report.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -9,12 +9,8 @@ use ppc_reproduce::{Options, ReproduceError};
 
 use crate::Failure;
 
-/// The manifest shipped with the repository (used when `scenarios/paper/reproduce.toml` is
-/// not found from the working directory).
-const SHIPPED_MANIFEST: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../../scenarios/paper/reproduce.toml"
-);
+/// The local manifest, used when it exists in the working directory.
+const LOCAL_MANIFEST: &str = "scenarios/paper/reproduce.toml";
 
 /// Arguments of `ppc reproduce`.
 #[derive(clap::Args)]
@@ -31,21 +27,37 @@ pub(crate) struct Args {
     /// Write into an output directory that holds other files.
     #[arg(long)]
     force: bool,
-    /// The manifest of runs [default: scenarios/paper/reproduce.toml].
+    /// The manifest of runs [default: scenarios/paper/reproduce.toml if it exists here, else
+    /// the paper's files built into ppc].
     #[arg(long)]
     manifest: Option<PathBuf>,
 }
 
 pub(crate) fn reproduce(args: &Args) -> Result<(), Failure> {
-    let manifest = match &args.manifest {
-        Some(m) => m.clone(),
+    // The built-in copy is extracted into a temporary directory removed on return.
+    let mut builtin: Option<TempDir> = None;
+    let (manifest, label) = match &args.manifest {
+        Some(m) => (m.clone(), None),
+        None if Path::new(LOCAL_MANIFEST).is_file() => (PathBuf::from(LOCAL_MANIFEST), None),
         None => {
-            let local = PathBuf::from("scenarios/paper/reproduce.toml");
-            if local.is_file() {
-                local
-            } else {
-                PathBuf::from(SHIPPED_MANIFEST)
-            }
+            let dir = TempDir::new().map_err(|e| {
+                Failure::internal(format!("cannot extract the built-in scenario files: {e}"))
+            })?;
+            let m = ppc_reproduce::embedded::extract(&dir.0).map_err(|e| {
+                Failure::internal(format!("cannot extract the built-in scenario files: {e}"))
+            })?;
+            builtin = Some(dir);
+            eprintln!(
+                "no {LOCAL_MANIFEST} here: using the paper's scenario files built into ppc {} (pass --manifest to use your own)",
+                env!("CARGO_PKG_VERSION")
+            );
+            (
+                m,
+                Some(format!(
+                    "{LOCAL_MANIFEST} as built into ppc {}",
+                    env!("CARGO_PKG_VERSION")
+                )),
+            )
         }
     };
     let cancel = Arc::new(AtomicBool::new(false));
@@ -56,8 +68,11 @@ pub(crate) fn reproduce(args: &Args) -> Result<(), Failure> {
     opts.quick = args.quick;
     opts.force = args.force;
     opts.cancel = Some(cancel);
+    opts.manifest_label = label;
     let started = Instant::now();
-    let summary = ppc_reproduce::reproduce(&opts).map_err(|e| match e {
+    let summary = ppc_reproduce::reproduce(&opts);
+    drop(builtin);
+    let summary = summary.map_err(|e| match e {
         ReproduceError::Input(m) => Failure::input(m),
         ReproduceError::Internal(m) => Failure::internal(m),
         ReproduceError::Interrupted => Failure {
@@ -128,5 +143,26 @@ fn print_table(t: &ppc_reproduce::tables::TextTable) {
     println!("{}", line(&t.header));
     for r in &t.rows {
         println!("{}", line(r));
+    }
+}
+
+/// A uniquely named directory under the system's temporary directory, removed when dropped.
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new() -> std::io::Result<TempDir> {
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.subsec_nanos())
+            .unwrap_or(0);
+        let dir = std::env::temp_dir().join(format!("ppc-paper-{}-{nanos}", std::process::id()));
+        std::fs::create_dir(&dir)?;
+        Ok(TempDir(dir))
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
     }
 }

@@ -432,3 +432,30 @@ fn missing_scenario_file_is_invalid_input() {
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("nope.toml"));
 }
+
+#[test]
+fn reproduce_runs_from_any_directory_with_the_built_in_files() {
+    // An installed `ppc` run where there is no scenarios/paper/: the paper's files built into
+    // the binary are used, and the report says so.
+    let tmp = tempfile::tempdir().unwrap();
+    let o = ppc(&["reproduce", "--quick", "--out", "rep"], tmp.path());
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("built into ppc"),
+        "{}",
+        text(&o.stderr)
+    );
+    let md = std::fs::read_to_string(tmp.path().join("rep/report.md")).unwrap();
+    assert!(
+        md.contains("as built into ppc"),
+        "the report names its source"
+    );
+    assert!(tmp.path().join("rep/table2.csv").is_file());
+    // Nothing but the output directory was written here.
+    let entries: Vec<String> = std::fs::read_dir(tmp.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(entries, vec!["rep".to_string()]);
+}
