@@ -5,7 +5,8 @@ use crate::ReproduceError;
 use crate::paper::{self, TOLERANCE};
 use crate::report::Doc;
 use crate::runner::Results;
-use crate::tables::{TextTable, num, rmse, sampling, seed_stats, status};
+use crate::tables::{TextTable, completed, num, rmse, sampling, seed_stats, status};
+use ppc_sim::config::fmt as short;
 
 /// One difference, for the closing summary.
 #[derive(Debug, Clone)]
@@ -37,6 +38,192 @@ fn crossing(x: &[f64], y: &[f64], target: f64) -> Option<f64> {
         }
     }
     None
+}
+
+/// The share of joint `joint`'s (1-based) summed squared tracking error that accumulates in
+/// the first `seconds` of a run, from its recorded trajectory (`None` without one).
+fn early_share(run: &ppc_sim::RunResult, joint: usize, seconds: f64) -> Option<f64> {
+    let t = run.recorder.column("t")?;
+    let e = run.recorder.column(&format!("e_{joint}"))?;
+    let total: f64 = e.iter().map(|x| x * x).sum();
+    let early: f64 = t
+        .iter()
+        .zip(&e)
+        .filter(|(t, _)| **t < seconds)
+        .map(|(_, x)| x * x)
+        .sum();
+    (total > 0.0).then(|| early / total)
+}
+
+/// `|q_d,j(0) - q_j(0)|` of joint `j` (0-based): how far a run starts from its reference.
+fn initial_offset(cfg: &ppc_sim::Config, j: usize) -> f64 {
+    let mut r = vec![0.0; cfg.dof()];
+    cfg.reference.value(0.0, &mut r);
+    (r[j] - cfg.q0[j]).abs()
+}
+
+/// Table 3's stable/unstable pattern, ours against the paper's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table3Pattern {
+    /// Entries whose status agrees.
+    pub agree: usize,
+    /// Entries compared.
+    pub total: usize,
+    /// Entries unstable in both, e.g. `k11 x1.5`.
+    pub unstable_both: Vec<String>,
+    /// Entries that disagree, with which side is unstable.
+    pub disagree: Vec<String>,
+    /// Median of ours / paper over the entries stable in both.
+    pub median_ratio: f64,
+}
+
+/// Compares every entry of Table 3: ours unstable when any seed left the funnel.
+pub fn table3_pattern(r: &Results) -> Result<Table3Pattern, ReproduceError> {
+    let mut p = Table3Pattern {
+        agree: 0,
+        total: 0,
+        unstable_both: Vec::new(),
+        disagree: Vec::new(),
+        median_ratio: f64::NAN,
+    };
+    let mut ratios = Vec::new();
+    for (gain, id, row) in paper::TABLE3 {
+        let sw = r.sweep(id)?;
+        for (((_, pts), paper), factor) in
+            sw.groups().into_iter().zip(row).zip(paper::TABLE3_FACTORS)
+        {
+            let (mean, _, ok) = seed_stats(&pts);
+            let ours_unstable = ok < pts.len();
+            let entry = format!("{gain} x{}", num_short(factor));
+            p.total += 1;
+            match (ours_unstable, paper.is_none()) {
+                (true, true) => {
+                    p.agree += 1;
+                    p.unstable_both.push(entry);
+                }
+                (false, false) => p.agree += 1,
+                (true, false) => p.disagree.push(format!("{entry} (unstable in ours only)")),
+                (false, true) => p
+                    .disagree
+                    .push(format!("{entry} (unstable in the paper only)")),
+            }
+            if let (Some(pv), false) = (paper, ours_unstable) {
+                ratios.push(mean / pv);
+            }
+        }
+    }
+    ratios.sort_by(|a, b| a.total_cmp(b));
+    p.median_ratio = ratios.get(ratios.len() / 2).copied().unwrap_or(f64::NAN);
+    Ok(p)
+}
+
+/// The closing summary's finding for Table 3, from the pattern.
+pub fn table3_finding(t: &Table3Pattern, same_factor: bool) -> String {
+    let mut parts = Vec::new();
+    if same_factor {
+        parts.push("the same gravity transient as Table 2".to_string());
+    }
+    if t.unstable_both.is_empty() {
+        parts.push("no entry is unstable in both".to_string());
+    } else {
+        parts.push(format!(
+            "instability of {} reproduced",
+            t.unstable_both.join(", ")
+        ));
+    }
+    if !t.disagree.is_empty() {
+        parts.push(format!("status differs at {}", t.disagree.join(", ")));
+    }
+    parts.join("; ")
+}
+
+/// `prefix + items joined + suffix`, or nothing for no items.
+fn listed(prefix: &str, items: &[String], suffix: &str) -> String {
+    if items.is_empty() {
+        String::new()
+    } else {
+        format!("{prefix}{}{suffix}", items.join(", "))
+    }
+}
+
+/// A factor such as 1.25 as `1.25`, 2.0 as `2.0`.
+fn num_short(x: f64) -> String {
+    format!("{x:?}")
+}
+
+/// The sampling sweeps tried, default first; `sampling_no_integral` is the only one without
+/// the integral term.
+pub const SAMPLING_VARIANTS: [&str; 5] = [
+    "sampling",
+    "sampling_sampled_observer",
+    "sampling_zoh_state",
+    "sampling_no_integral",
+    "sampling_g0",
+];
+
+/// How close a first failing period must come to the paper's 8 ms to count \[s\].
+const SAMPLING_MATCH: f64 = 1.5e-3;
+
+/// The sampling verdict from each variant's first failing period (`None`: none failed).
+pub fn sampling_verdict(default_fail: Option<f64>, fails: &[(&str, Option<f64>)]) -> String {
+    let paper = paper::SAMPLING_UNSTABLE_FROM;
+    let close = |f: &Option<f64>| f.is_some_and(|f| (f - paper).abs() <= SAMPLING_MATCH);
+    if close(&default_fail) {
+        return format!(
+            "Reproduced: the default first fails at {} ms.",
+            short(1e3 * default_fail.unwrap_or(f64::NAN))
+        );
+    }
+    let near: Vec<String> = fails
+        .iter()
+        .filter(|(_, f)| close(f))
+        .map(|(id, f)| {
+            format!(
+                "`{id}` (first failure at {} ms)",
+                short(1e3 * f.unwrap_or(f64::NAN))
+            )
+        })
+        .collect();
+    let default = default_fail
+        .map(|v| format!("{} ms", short(1e3 * v)))
+        .unwrap_or_else(|| "no tested period".into());
+    if near.is_empty() {
+        return format!(
+            "Not explained: the default first fails at {default}, the paper's loop at 8 ms, and none of the tested changes makes the loop fail within {} ms of 8 ms. The integral term accounts for the held output exactly (bin by bin), which is what the delay compensation needs at long periods; the paper does not describe its discretisation.",
+            short(1e3 * SAMPLING_MATCH)
+        );
+    }
+    // The variants that keep the integral term: how much longer they hold than 8 ms.
+    let with_integral: Vec<f64> = fails
+        .iter()
+        .filter(|(id, _)| *id != "sampling_no_integral")
+        .filter_map(|(_, f)| *f)
+        .collect();
+    let integral_part = match (
+        with_integral.iter().copied().reduce(f64::min),
+        with_integral.iter().copied().reduce(f64::max),
+    ) {
+        (Some(lo), Some(hi)) if lo > paper + SAMPLING_MATCH => format!(
+            " The variants that keep the integral term first fail at {}-{} ms, {}-{} times the paper's period.",
+            short(1e3 * lo),
+            short(1e3 * hi),
+            short(lo / paper),
+            short(hi / paper)
+        ),
+        _ => String::new(),
+    };
+    let without_integral = near.iter().all(|n| n.contains("sampling_no_integral"));
+    format!(
+        "The default first fails at {default}, the paper's loop at 8 ms. Of the tested variants, {} come{} within {} ms of 8 ms.{integral_part}{}",
+        near.join(" and "),
+        if near.len() == 1 { "s" } else { "" },
+        short(1e3 * SAMPLING_MATCH),
+        if without_integral {
+            " The paper's threshold is consistent with a loop whose delay compensation does not account for the held output (or is absent); the paper does not describe its discretisation, so this stays a hypothesis that fits, not a proof."
+        } else {
+            " The paper does not describe its discretisation, so this stays a hypothesis that fits, not a proof."
+        }
+    )
 }
 
 /// Writes the section into `doc` and returns the list of differences.
@@ -78,9 +265,16 @@ pub fn section(r: &Results, doc: &mut Doc) -> Result<Vec<Difference>, ReproduceE
                 num(o2 / p2),
                 num(g2 / p2),
                 if within(g2, p2) {
-                    ", also within 10%: the paper's Table 2 is consistent with a gravity-free plant."
+                    ", also within 10%: the paper's Table 2 is consistent with a gravity-free plant.".to_string()
                 } else {
-                    ", so neither setting matches both joints to 10%: gravity explains joint 1; joint 2 is dominated by its initial error q_d2(0) = pi/12 and its funnel in both."
+                    match early_share(d1, 2, 1.0) {
+                        Some(share) => format!(
+                            ", so neither setting matches both joints to 10%: gravity explains joint 1. Joint 2 starts {} rad from its reference (q_d2(0) = pi/12, q2(0) = 0), and {:.0}% of its squared error accumulates in the first second of `delay1`: its RMSE measures that transient in both settings.",
+                            num(d1.metrics.joints[1].max_abs_error),
+                            100.0 * share
+                        ),
+                        None => ", so neither setting matches both joints to 10%: gravity explains joint 1; joint 2 is not explained.".to_string(),
+                    }
                 }
             )
         } else {
@@ -134,10 +328,16 @@ pub fn section(r: &Results, doc: &mut Doc) -> Result<Vec<Difference>, ReproduceE
 
     let chen = r.run("chen_delay1")?;
     let [c1, c2] = rmse(chen, true);
+    let chen_c = match r.config("chen_delay1")?.observer {
+        ppc_sim::ObserverConfig::Chen(ppc_control::ChenGain::Identity(c))
+        | ppc_sim::ObserverConfig::Chen(ppc_control::ChenGain::LowerTriangular(c)) => c,
+        _ => f64::NAN,
+    };
     let [k1, k2] = paper::TABLE2[3].2;
     doc.h(3, "3. Chen's observer (Table 2, Chen's DOB; Figures 11-12)");
     doc.p(format!(
-        "Paper: {k1}, {k2}. Ours with Y = c I, c = 5 (our default: the paper does not give c, SPEC 5.2): d1 {}, d2 {}.",
+        "Paper: {k1}, {k2}. Ours with Y = c I, c = {} (our default: the paper does not give c, SPEC 5.2): d1 {}, d2 {}.",
+        num(chen_c),
         ratio_text(c1, k1),
         ratio_text(c2, k2)
     ));
@@ -172,12 +372,18 @@ pub fn section(r: &Results, doc: &mut Doc) -> Result<Vec<Difference>, ReproduceE
         doc.table(t);
         let fmt_c = |x: Option<f64>| x.map(num).unwrap_or_else(|| "outside the range".into());
         let verdict = match (x1, x2) {
-            (Some(a), Some(b)) if (a / b - 1.0).abs() < 0.5 => format!(
-                "Supported: the paper's d1 value is reached at c = {}, its d2 value at c = {}; one c near {} reproduces both within the spread, so the paper's Chen observer was about 2x slower than our default.",
-                fmt_c(x1),
-                fmt_c(x2),
-                num(0.5 * (a + b))
-            ),
+            (Some(a), Some(b)) if (a / b - 1.0).abs() < 0.5 => {
+                let fit = 0.5 * (a + b);
+                format!(
+                    "Supported: the paper's d1 value is reached at c = {}, its d2 value at c = {}; one c near {} reproduces both within the spread, {} times our default c = {}: the paper's Chen observer was {}x slower than ours (its error decays like exp(-c M^-1 t)).",
+                    fmt_c(x1),
+                    fmt_c(x2),
+                    num(fit),
+                    num(fit / chen_c),
+                    num(chen_c),
+                    num(chen_c / fit)
+                )
+            }
             _ => format!(
                 "Partly: the paper's d1 value is reached at c = {}, its d2 value at c = {}; no single c matches both, so c alone does not explain the paper's numbers.",
                 fmt_c(x1),
@@ -187,7 +393,8 @@ pub fn section(r: &Results, doc: &mut Doc) -> Result<Vec<Difference>, ReproduceE
         doc.p(format!("With Chen's planar choice Y = c [[1, 0], [1, 1]] (`chen_lower_triangular`, c = 5): d1 {}, d2 {}. Verdict: {verdict}", num(l1), num(l2)));
         out.push(Difference {
             what: format!(
-                "Table 2 Chen's DOB: ours (c = 5) {}/{} vs paper {k1}/{k2}",
+                "Table 2 Chen's DOB: ours (c = {}) {}/{} vs paper {k1}/{k2}",
+                num(chen_c),
                 num(c1),
                 num(c2)
             ),
@@ -245,16 +452,16 @@ pub fn section(r: &Results, doc: &mut Doc) -> Result<Vec<Difference>, ReproduceE
         .filter(|k| {
             r.runs
                 .get(&format!("bechlioulis_delay{k}"))
-                .is_some_and(|b| b.metrics.status != "completed")
+                .is_some_and(|b| !completed(&b.metrics))
         })
         .map(|k| format!("Delay {k}"))
         .collect();
     let proposed_all = (0..=4).all(|k| {
         r.runs
             .get(&format!("delay{k}"))
-            .is_some_and(|a| a.metrics.status == "completed")
+            .is_some_and(|a| completed(&a.metrics))
     });
-    let fixed_fails = b1.metrics.status != "completed";
+    let fixed_fails = !completed(&b1.metrics);
     let verdict = format!(
         "Our baseline leaves the funnel under {}{}. {} {}",
         if fails.is_empty() {
@@ -289,25 +496,8 @@ pub fn section(r: &Results, doc: &mut Doc) -> Result<Vec<Difference>, ReproduceE
 
     // D5: Table 3.
     doc.h(3, "5. Gain sensitivity under noise (Table 3)");
-    let mut pattern_ok = 0;
-    let mut pattern_n = 0;
-    let mut ratios = Vec::new();
-    for (_, id, row) in paper::TABLE3 {
-        let sw = r.sweep(id)?;
-        for ((_, pts), paper) in sw.groups().into_iter().zip(row) {
-            let (mean, _, ok) = seed_stats(&pts);
-            let ours_unstable = ok < pts.len();
-            pattern_n += 1;
-            if ours_unstable == paper.is_none() {
-                pattern_ok += 1;
-            }
-            if let (Some(p), false) = (paper, ours_unstable) {
-                ratios.push(mean / p);
-            }
-        }
-    }
-    ratios.sort_by(|a, b| a.total_cmp(b));
-    let med = ratios.get(ratios.len() / 2).copied().unwrap_or(f64::NAN);
+    let t3 = table3_pattern(r)?;
+    let med = t3.median_ratio;
     let k11g = r.sweep("table3_k11_g0")?;
     let g_rows: Vec<String> = k11g
         .groups()
@@ -328,15 +518,24 @@ pub fn section(r: &Results, doc: &mut Doc) -> Result<Vec<Difference>, ReproduceE
             )
         })
         .collect();
+    let [o1, _] = rmse(d1, false);
+    let table2_ratio = o1 / paper::TABLE2[0].2[0];
+    let same_factor = (med / table2_ratio - 1.0).abs() <= 0.2;
     doc.p(format!(
-        "Stable/unstable pattern: {pattern_ok} of {pattern_n} entries agree with the paper (in particular k_11 x 1.5 and x 2.0 leave the funnel in ours too). Where both are stable, our RMSE is a median {}x the paper's, the same factor as Table 2's joint 1: the gravity transient again. Experiment `table3_k11_g0` (robot.g = 0):",
-        num(med)
+        "Stable/unstable pattern: {} of {} entries agree with the paper{}{}. Where both are stable, our RMSE is a median {}x the paper's; Table 2's joint 1 is {}x{}. Experiment `table3_k11_g0` (robot.g = 0):",
+        t3.agree,
+        t3.total,
+        listed(" (unstable in both: ", &t3.unstable_both, ")"),
+        listed("; they differ at ", &t3.disagree, ""),
+        num(med),
+        num(table2_ratio),
+        if same_factor { ": about the same factor, the gravity transient again" } else { "" }
     ));
     doc.list(g_rows);
     let mut sds = Vec::new();
     for (_, id, _) in paper::TABLE3 {
         for (_, pts) in r.sweep(id)?.groups() {
-            if pts.iter().all(|p| p.metrics.status == "completed") {
+            if pts.iter().all(|p| completed(&p.metrics)) {
                 sds.push(seed_stats(&pts).1);
             }
         }
@@ -352,18 +551,21 @@ pub fn section(r: &Results, doc: &mut Doc) -> Result<Vec<Difference>, ReproduceE
         v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
     };
     doc.p(format!(
-        "Verdict: the magnitudes follow the gravity hypothesis of item 1, and the stable/unstable pattern {}. Noise: the seed-to-seed standard deviation of our joint-1 RMSE at variance 1e-6 is {} on average, against a median change of {} between neighbouring entries of the paper's rows; {}",
-        if pattern_ok == pattern_n { "is reproduced entry for entry".to_string() } else { format!("agrees in {pattern_ok} of {pattern_n} entries") },
+        "Verdict: {}the stable/unstable pattern {}. Noise: the seed-to-seed standard deviation of our joint-1 RMSE at variance 1e-6 is {} on average, against a median change of {} between neighbouring entries of the paper's rows; {}",
+        if same_factor { "the magnitudes follow the gravity hypothesis of item 1, and " } else { "" },
+        if t3.agree == t3.total { "is reproduced entry for entry".to_string() } else { format!("agrees in {} of {} entries", t3.agree, t3.total) },
         num(mean_sd),
         num(median_step),
         if mean_sd < 0.1 * median_step { "at this noise level the noise barely moves the RMSE in ours, so the paper's non-monotone rows (e.g. k_12: 0.013124, 0.013097, 0.012446, 0.010172) are not noise in our model: they remain unexplained." } else { "the paper's row-to-row changes are within the noise spread, so single-seed numbers cannot resolve them." }
     ));
     out.push(Difference {
         what: format!(
-            "Table 3: ours a median {}x the paper's; pattern {pattern_ok}/{pattern_n}",
-            num(med)
+            "Table 3: ours a median {}x the paper's; pattern {}/{}",
+            num(med),
+            t3.agree,
+            t3.total
         ),
-        finding: "same gravity transient as Table 2; instability of k11 x1.5, x2 reproduced".into(),
+        finding: table3_finding(&t3, same_factor),
     });
 
     // D6: sampling.
@@ -419,37 +621,14 @@ pub fn section(r: &Results, doc: &mut Doc) -> Result<Vec<Difference>, ReproduceE
             Some(v) => periods.into_iter().find(|&p| p > v + 1e-12),
         }
     };
-    let mut closest: Option<(String, f64)> = None;
-    for id in [
-        "sampling",
-        "sampling_sampled_observer",
-        "sampling_zoh_state",
-        "sampling_no_integral",
-        "sampling_g0",
-    ] {
-        if !r.sweeps.contains_key(id) {
-            continue;
-        }
-        if let Some(f) = first_fail(sampling(r, id)?.1, id) {
-            let d = (f - paper::SAMPLING_UNSTABLE_FROM).abs();
-            if closest
-                .as_ref()
-                .is_none_or(|(_, g)| d < (g - paper::SAMPLING_UNSTABLE_FROM).abs())
-            {
-                closest = Some((id.to_string(), f));
-            }
+    let mut fails: Vec<(&str, Option<f64>)> = Vec::new();
+    for id in SAMPLING_VARIANTS {
+        if r.sweeps.contains_key(id) {
+            fails.push((id, first_fail(sampling(r, id)?.1, id)));
         }
     }
     let default_fail = first_fail(largest, "sampling");
-    let sampling_verdict = match (default_fail, &closest) {
-        (Some(f), _) if (f - paper::SAMPLING_UNSTABLE_FROM).abs() <= 1.5e-3 => format!("Reproduced: the default first fails at {} s.", num(f)),
-        (_, Some((id, f))) if (f - paper::SAMPLING_UNSTABLE_FROM).abs() <= 1.5e-3 => format!(
-            "The default first fails at {} ms, the paper's loop at 8 ms. Of the tested variants only `{id}` comes close (first failure at {} ms): every variant that keeps the integral term tolerates several times longer periods. The paper's threshold is consistent with a loop whose delay compensation does not account for the held output (or is absent); the paper does not describe its discretisation, so this stays a hypothesis that fits, not a proof.",
-            default_fail.map(|v| num(1e3 * v)).unwrap_or_else(|| "no tested".into()),
-            num(1e3 * f)
-        ),
-        _ => "Not explained: none of the tested changes makes the loop fail near 8 ms. The integral term accounts for the held output exactly (bin by bin), which is what the delay compensation needs at long periods; the paper does not describe its discretisation.".to_string(),
-    };
+    let sampling_verdict = sampling_verdict(default_fail, &fails);
     doc.p(format!("Verdict: {sampling_verdict}"));
     out.push(Difference {
         what: format!(
@@ -468,13 +647,35 @@ pub fn section(r: &Results, doc: &mut Doc) -> Result<Vec<Difference>, ReproduceE
         status(&both.metrics),
         status(&one.metrics)
     ));
-    let verdict = match (both.metrics.status == "completed", one.metrics.status == "completed") {
+    let verdict = match (completed(&both.metrics), completed(&one.metrics)) {
         (true, _) => "Reproduced with the default.".to_string(),
-        (false, true) => "The paper's statement holds in ours only if case b applies to joint 1: joint 2 starts pi/12 rad from its reference and with k_21 = 0.25 cannot follow a funnel that shrinks at e^(-8t). This supports the joint-1-only reading; the default stays as SPEC says (both joints), and Figure 6 shows both.".to_string(),
+        (false, true) => format!(
+            "The paper's statement holds in ours only if case b applies to joint 1{}. This supports the joint-1-only reading; the default stays as SPEC says (both joints), and Figure 6 shows both.",
+            match &both.metrics.violation {
+                Some(v) if v.joint == 2 => format!(
+                    ": with both joints under it, joint 2 leaves at t = {} s ({} stage): it starts {} rad from its reference and with k_21 = {} cannot follow a funnel that shrinks at e^(-8t)",
+                    num(v.t),
+                    v.stage,
+                    num(initial_offset(r.config("case_b")?, 1)),
+                    num(r
+                        .config("case_b")?
+                        .ppc()
+                        .map(|p| p.k_position[1])
+                        .unwrap_or(f64::NAN))
+                ),
+                Some(v) => format!(
+                    ": with both joints under it, joint {} leaves at t = {} s ({} stage)",
+                    v.joint,
+                    num(v.t),
+                    v.stage
+                ),
+                None => String::new(),
+            }
+        ),
         (false, false) => "Not reproduced under either reading.".to_string(),
     };
     doc.p(format!("Verdict: {verdict}"));
-    if both.metrics.status != "completed" {
+    if !completed(&both.metrics) {
         out.push(Difference {
             what: format!(
                 "Figure 6 case b (both joints): ours {}",
@@ -589,6 +790,70 @@ pub fn switches(r: &Results, doc: &mut Doc) -> Result<(), ReproduceError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_sampling_verdict_follows_the_first_failures() {
+        let variants = |d: f64, ni: f64| {
+            vec![
+                ("sampling", Some(d)),
+                ("sampling_sampled_observer", Some(d + 0.001)),
+                ("sampling_zoh_state", Some(d)),
+                ("sampling_no_integral", Some(ni)),
+                ("sampling_g0", Some(d - 0.001)),
+            ]
+        };
+        // Only the variant without the integral is near 8 ms.
+        let v = sampling_verdict(Some(0.03), &variants(0.03, 0.009));
+        assert!(
+            v.contains("`sampling_no_integral` (first failure at 9 ms)"),
+            "{v}"
+        );
+        assert!(v.contains("comes within"), "{v}");
+        assert!(v.contains("first fail at 29-31 ms, 3.625"), "{v}");
+        assert!(v.contains("does not account for the held output"), "{v}");
+        // Nothing near 8 ms: not explained, and no claim about the integral.
+        let v = sampling_verdict(Some(0.03), &variants(0.03, 0.02));
+        assert!(v.starts_with("Not explained"), "{v}");
+        // The default itself near 8 ms: reproduced.
+        let v = sampling_verdict(Some(0.0085), &variants(0.0085, 0.0085));
+        assert!(
+            v.starts_with("Reproduced: the default first fails at 8.5 ms"),
+            "{v}"
+        );
+        // A variant with the integral near 8 ms: the integral sentence goes, and so does the
+        // hypothesis about the held output.
+        let mut f = variants(0.03, 0.02);
+        f[2].1 = Some(0.008);
+        let v = sampling_verdict(Some(0.03), &f);
+        assert!(
+            v.contains("`sampling_zoh_state`") && !v.contains("integral term first fail"),
+            "{v}"
+        );
+        assert!(!v.contains("held output"), "{v}");
+    }
+
+    #[test]
+    fn the_table3_finding_lists_what_the_runs_gave() {
+        let mut t = Table3Pattern {
+            agree: 20,
+            total: 20,
+            unstable_both: vec!["k11 x1.5".into(), "k11 x2.0".into()],
+            disagree: Vec::new(),
+            median_ratio: 2.1,
+        };
+        assert_eq!(
+            table3_finding(&t, true),
+            "the same gravity transient as Table 2; instability of k11 x1.5, k11 x2.0 reproduced"
+        );
+        t.unstable_both = vec!["k11 x2.0".into()];
+        t.disagree = vec!["k11 x1.5 (unstable in the paper only)".into()];
+        t.agree = 19;
+        let f = table3_finding(&t, false);
+        assert_eq!(
+            f,
+            "instability of k11 x2.0 reproduced; status differs at k11 x1.5 (unstable in the paper only)"
+        );
+    }
 
     #[test]
     fn crossing_interpolates_linearly() {

@@ -46,6 +46,11 @@ pub fn num(x: f64) -> String {
     format!("{x:.digits$}")
 }
 
+/// Whether a run completed with the funnel held (the one place that reads a status).
+pub fn completed(m: &RunMetrics) -> bool {
+    m.status == "completed"
+}
+
 /// "completed", or "funnel_violated at t = 4.42 s (joint 2, velocity stage)", or "diverged ...".
 pub fn status(m: &RunMetrics) -> String {
     match (&m.violation, m.status) {
@@ -173,10 +178,7 @@ pub fn seed_stats(points: &[&Point]) -> (f64, f64, usize) {
     } else {
         0.0
     };
-    let ok = points
-        .iter()
-        .filter(|p| p.metrics.status == "completed")
-        .count();
+    let ok = points.iter().filter(|p| completed(&p.metrics)).count();
     (mean, sd, ok)
 }
 
@@ -241,7 +243,7 @@ pub fn sampling(r: &Results, id: &str) -> Result<(TextTable, Option<f64>), Repro
     for p in &sw.points {
         let period: f64 = p.values[0].parse().unwrap_or(f64::NAN);
         let m = &p.metrics;
-        all_ok &= m.status == "completed";
+        all_ok &= completed(m);
         if all_ok {
             largest = Some(period);
         }
