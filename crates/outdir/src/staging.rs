@@ -8,11 +8,11 @@ use crate::failpoint::{
     COMMIT_AFTER_MARKER, COMMIT_AFTER_PUBLISH, COMMIT_ASIDE_STAGED, COMMIT_BEFORE_MARKER,
     COMMIT_BEFORE_PUBLISH, COMMIT_FALLBACK_BETWEEN, failpoint,
 };
-use crate::fsops::{exchange, nonce, rename_noreplace, sync_dir, sync_tree, write_atomic};
+use crate::fsops::{exchange, rename_noreplace, sync_dir, sync_tree, write_atomic};
 use crate::marker::{Kind, MARKER_FILE, Marker};
 use crate::target::{
-    Policy, Resolved, Role, TargetState, check_resolved, discard, inspect, judge, move_aside,
-    recover_resolved, resolve, sibling,
+    Policy, Resolved, Role, TargetState, check_resolved, discard, empty_or_marked, fresh_sibling,
+    inspect, judge, move_aside, recover_resolved, resolve,
 };
 
 /// The summary of the marker a staging directory holds until it is committed.
@@ -60,7 +60,7 @@ impl Staging {
         check_resolved(&r, kind, policy)?;
         let mut path = PathBuf::new();
         for attempt in 0.. {
-            path = sibling(&r, Role::Staging, std::process::id(), &nonce());
+            path = fresh_sibling(&r, Role::Staging);
             match std::fs::create_dir(&path) {
                 Ok(()) => break,
                 Err(e) if e.kind() == io::ErrorKind::AlreadyExists && attempt < 8 => {}
@@ -173,11 +173,9 @@ impl Staging {
                     self.armed = false;
                     sync_parent(&r, &mut notes);
                     failpoint(COMMIT_AFTER_PUBLISH);
-                    if let Err(e) = discard(&r, &self.path) {
-                        notes.push(leftover_note(&self.path, &e));
-                    }
+                    replaced = drop_previous(&r, &self.path, &mut notes);
                 } else {
-                    let old = sibling(&r, Role::Old, std::process::id(), &nonce());
+                    let old = fresh_sibling(&r, Role::Old);
                     rename_noreplace(&r.path, &old)
                         .map_err(io("moving the previous output aside from", &r.path))?;
                     if let Err(e) = sync_dir(&r.parent) {
@@ -190,13 +188,11 @@ impl Staging {
                     self.armed = false;
                     sync_parent(&r, &mut notes);
                     failpoint(COMMIT_AFTER_PUBLISH);
-                    if let Err(e) = discard(&r, &old) {
-                        notes.push(leftover_note(&old, &e));
-                    }
+                    replaced = drop_previous(&r, &old, &mut notes);
                 }
             }
             TargetState::Foreign { .. } => {
-                let old = sibling(&r, Role::Old, std::process::id(), &nonce());
+                let old = fresh_sibling(&r, Role::Old);
                 rename_noreplace(&self.path, &old)
                     .map_err(io("renaming the staging directory of", &r.path))?;
                 // From here on `self.path` names the new output at its `old` sibling, which
@@ -278,11 +274,38 @@ fn sync_parent(r: &Resolved, notes: &mut Vec<String>) {
     }
 }
 
-fn leftover_note(path: &Path, e: &io::Error) -> String {
-    format!(
-        "could not remove the previous output, now in {} ({e}); the next run removes it, or remove it by hand",
-        path.display()
-    )
+/// Removes the previous output, now in `dir`, after a publish. If it no longer looks like
+/// ours (someone replaced the target between the last check and the publish), it is moved
+/// aside instead, like foreign content under `force`, and its new place returned.
+pub(crate) fn drop_previous(r: &Resolved, dir: &Path, notes: &mut Vec<String>) -> Option<PathBuf> {
+    if empty_or_marked(dir) {
+        if let Err(e) = discard(r, dir) {
+            notes.push(format!(
+                "could not remove the previous output, now in {} ({e}); the next run removes it, or remove it by hand",
+                dir.display()
+            ));
+        }
+        return None;
+    }
+    match move_aside(r, dir) {
+        Ok(to) => {
+            notes.push(format!(
+                "{} changed while the output was being written; what it held then is now in {}",
+                r.path.display(),
+                to.display()
+            ));
+            Some(to)
+        }
+        Err(e) => {
+            notes.push(format!(
+                "{} changed while the output was being written; what it held then is in {} (moving it to `{}.replaced-N` failed: {e})",
+                r.path.display(),
+                dir.display(),
+                r.name.to_string_lossy()
+            ));
+            Some(dir.to_path_buf())
+        }
+    }
 }
 
 impl Drop for Staging {

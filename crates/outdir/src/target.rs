@@ -11,6 +11,8 @@ use crate::OutDirError;
 use crate::failpoint::{RECOVER_AFTER_RESTORE, failpoint};
 use crate::fsops::{nonce, pid_alive, rename_noreplace, sync_dir};
 use crate::marker::{Kind, MARKER_FILE, Marker, command, read_marker};
+use std::collections::BTreeSet;
+use std::sync::Mutex;
 
 /// What may be done to a target that holds something else than an output of the same kind.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -262,7 +264,7 @@ pub(crate) fn check_resolved(
     if state == TargetState::Absent
         && let Some(old) = leftovers(r)?
             .into_iter()
-            .find(|l| l.role == Role::Old && !pid_alive(l.pid))
+            .find(|l| l.role == Role::Old && !l.is_live())
     {
         state = inspect(&old.path)?;
     }
@@ -299,17 +301,48 @@ pub(crate) fn sibling(r: &Resolved, role: Role, pid: u32, nonce: &str) -> PathBu
     r.parent.join(s)
 }
 
+/// The nonces of the siblings this process created: a sibling with this process's pid and
+/// another nonce was left by an earlier process that had the same pid (pids are reused, and
+/// in containers the same small pids come back at every start).
+static CREATED: Mutex<BTreeSet<String>> = Mutex::new(BTreeSet::new());
+
+/// A new sibling name of this process, `<parent>/.<name>.ppc-<role>-<our pid>-<fresh nonce>`.
+pub(crate) fn fresh_sibling(r: &Resolved, role: Role) -> PathBuf {
+    let n = nonce();
+    CREATED
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .insert(n.clone());
+    sibling(r, role, std::process::id(), &n)
+}
+
 /// A hidden sibling found on disk.
 #[derive(Debug, Clone)]
 pub(crate) struct Leftover {
     pub path: PathBuf,
     pub role: Role,
     pub pid: u32,
+    pub nonce: String,
+}
+
+impl Leftover {
+    /// Whether the process that created it may still be using it: its pid exists, and if
+    /// that pid is ours, this process created it.
+    fn is_live(&self) -> bool {
+        if self.pid == std::process::id() {
+            CREATED
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .contains(&self.nonce)
+        } else {
+            pid_alive(self.pid)
+        }
+    }
 }
 
 /// Parses `.<name>.ppc-<role>-<pid>-<nonce>` (pid: 1 to 10 digits; nonce: 16 lower-case hex
 /// digits).
-fn parse_sibling(entry: &OsStr, name: &OsStr) -> Option<(Role, u32)> {
+fn parse_sibling(entry: &OsStr, name: &OsStr) -> Option<(Role, u32, String)> {
     let mut prefix = b".".to_vec();
     prefix.extend_from_slice(name.as_bytes());
     prefix.extend_from_slice(b".ppc-");
@@ -328,7 +361,7 @@ fn parse_sibling(entry: &OsStr, name: &OsStr) -> Option<(Role, u32)> {
     {
         return None;
     }
-    Some((role, pid.parse().ok()?))
+    Some((role, pid.parse().ok()?, nonce.to_string()))
 }
 
 /// The hidden sibling directories of the target, sorted by name.
@@ -341,7 +374,7 @@ pub(crate) fn leftovers(r: &Resolved) -> Result<Vec<Leftover>, OutDirError> {
     let mut found = Vec::new();
     for entry in entries {
         let entry = entry.map_err(|e| OutDirError::io("listing", &r.parent, e))?;
-        let Some((role, pid)) = parse_sibling(&entry.file_name(), &r.name) else {
+        let Some((role, pid, nonce)) = parse_sibling(&entry.file_name(), &r.name) else {
             continue;
         };
         if entry.file_type().is_ok_and(|t| t.is_dir()) {
@@ -349,6 +382,7 @@ pub(crate) fn leftovers(r: &Resolved) -> Result<Vec<Leftover>, OutDirError> {
                 path: entry.path(),
                 role,
                 pid,
+                nonce,
             });
         }
     }
@@ -357,7 +391,7 @@ pub(crate) fn leftovers(r: &Resolved) -> Result<Vec<Leftover>, OutDirError> {
 }
 
 /// Whether `dir` is empty or holds a marker that parses.
-fn empty_or_marked(dir: &Path) -> bool {
+pub(crate) fn empty_or_marked(dir: &Path) -> bool {
     match std::fs::read_dir(dir) {
         Ok(mut d) => d.next().is_none() || read_marker(dir).is_ok(),
         Err(_) => false,
@@ -383,7 +417,7 @@ fn staging_is_ours(dir: &Path) -> bool {
 /// Deletes a directory of ours: renamed to a `trash` sibling first (atomic), so that a kill
 /// in the middle of the deletion leaves something the next cleanup recognises.
 pub(crate) fn discard(r: &Resolved, dir: &Path) -> io::Result<()> {
-    let trash = sibling(r, Role::Trash, std::process::id(), &nonce());
+    let trash = fresh_sibling(r, Role::Trash);
     rename_noreplace(dir, &trash)?;
     std::fs::remove_dir_all(&trash)
 }
@@ -424,7 +458,9 @@ pub(crate) fn move_aside(r: &Resolved, dir: &Path) -> io::Result<PathBuf> {
 /// 4. other `old` siblings are deleted if ours (empty or marked), otherwise (the foreign
 ///    content of a forced publish) moved aside to `<name>.replaced-<N>`, never deleted.
 ///
-/// Siblings of live processes are left alone: a concurrent run is not disturbed.
+/// Siblings of live processes are left alone: a concurrent run is not disturbed. A sibling
+/// with this process's pid that this process did not create is from an earlier process that
+/// had the same pid, and is stale.
 /// [`Staging::begin`](crate::Staging::begin) calls it; a reader may call it before reading
 /// a target that a killed run may have left missing.
 pub fn recover(target: &Path) -> Result<Vec<String>, OutDirError> {
@@ -434,10 +470,7 @@ pub fn recover(target: &Path) -> Result<Vec<String>, OutDirError> {
 /// [`recover`] of a resolved target.
 pub(crate) fn recover_resolved(r: &Resolved) -> Result<Vec<String>, OutDirError> {
     let mut notes = Vec::new();
-    let dead: Vec<Leftover> = leftovers(r)?
-        .into_iter()
-        .filter(|l| !pid_alive(l.pid))
-        .collect();
+    let dead: Vec<Leftover> = leftovers(r)?.into_iter().filter(|l| !l.is_live()).collect();
     if dead.is_empty() {
         return Ok(notes);
     }
@@ -445,17 +478,27 @@ pub(crate) fn recover_resolved(r: &Resolved) -> Result<Vec<String>, OutDirError>
     if matches!(std::fs::symlink_metadata(&r.path), Err(e) if e.kind() == io::ErrorKind::NotFound)
         && let Some(old) = dead.iter().find(|l| l.role == Role::Old)
     {
-        rename_noreplace(&old.path, &r.path)
-            .and_then(|()| sync_dir(&r.parent))
-            .map_err(|e| OutDirError::io("restoring an interrupted output into", &r.path, e))?;
-        notes.push(format!(
-            "restored {} from {}, left by an interrupted publish (process {})",
-            r.path.display(),
-            old.path.display(),
-            old.pid
-        ));
-        restored = Some(old.path.clone());
-        failpoint(RECOVER_AFTER_RESTORE);
+        match rename_noreplace(&old.path, &r.path).and_then(|()| sync_dir(&r.parent)) {
+            Ok(()) => {
+                notes.push(format!(
+                    "restored {} from {}, left by an interrupted publish (process {})",
+                    r.path.display(),
+                    old.path.display(),
+                    old.pid
+                ));
+                restored = Some(old.path.clone());
+                failpoint(RECOVER_AFTER_RESTORE);
+            }
+            // Another process recovering at the same time did it.
+            Err(e) if e.kind() == io::ErrorKind::NotFound => restored = Some(old.path.clone()),
+            Err(e) => {
+                return Err(OutDirError::io(
+                    "restoring an interrupted output into",
+                    &r.path,
+                    e,
+                ));
+            }
+        }
     }
     for l in dead {
         if restored.as_ref() == Some(&l.path) {
@@ -472,7 +515,9 @@ pub(crate) fn recover_resolved(r: &Resolved) -> Result<Vec<String>, OutDirError>
             } else {
                 discard(r, &l.path)
             };
-            if let Err(e) = removed {
+            if let Err(e) = removed
+                && e.kind() != io::ErrorKind::NotFound
+            {
                 notes.push(format!(
                     "could not remove {}, left by an interrupted run (process {}): {e}; remove it by hand",
                     l.path.display(),
@@ -480,13 +525,17 @@ pub(crate) fn recover_resolved(r: &Resolved) -> Result<Vec<String>, OutDirError>
                 ));
             }
         } else if l.role == Role::Old {
-            let to = move_aside(r, &l.path).map_err(|e| {
-                OutDirError::io(
-                    "moving aside the previous content left by an interrupted run in",
-                    &l.path,
-                    e,
-                )
-            })?;
+            let to = match move_aside(r, &l.path) {
+                Ok(to) => to,
+                Err(e) if e.kind() == io::ErrorKind::NotFound => continue,
+                Err(e) => {
+                    return Err(OutDirError::io(
+                        "moving aside the previous content left by an interrupted run in",
+                        &l.path,
+                        e,
+                    ));
+                }
+            };
             notes.push(format!(
                 "moved the previous content of {}, left hidden by an interrupted run (process {}), to {}",
                 r.path.display(),

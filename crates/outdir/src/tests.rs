@@ -83,6 +83,30 @@ fn publish(
     s.commit(summary, true).unwrap()
 }
 
+/// A live process (`sleep 60`), killed and reaped on drop.
+struct Sleeper(std::process::Child);
+
+impl Sleeper {
+    fn start() -> Sleeper {
+        Sleeper(
+            std::process::Command::new("sleep")
+                .arg("60")
+                .spawn()
+                .unwrap(),
+        )
+    }
+    fn pid(&self) -> u32 {
+        self.0.id()
+    }
+}
+
+impl Drop for Sleeper {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
 /// The pid of a process that has exited and been reaped.
 fn dead_pid() -> u32 {
     let mut child = std::process::Command::new("true").spawn().unwrap();
@@ -420,6 +444,9 @@ fn stale_leftovers_of_dead_processes_are_cleaned_live_ones_kept() {
     let r = resolve(&out).unwrap();
     let dead = dead_pid();
     let me = std::process::id();
+    let live = Sleeper::start();
+    // Created by this process (a live staging of ours): kept.
+    let mine = Staging::begin(&out, Kind::Run, Policy::default()).unwrap();
     let mk = |role, pid, nonce: &str, files: &[(&str, &str)], marked: bool| {
         let p = sibling(&r, role, pid, nonce);
         fs::create_dir(&p).unwrap();
@@ -450,8 +477,11 @@ fn stale_leftovers_of_dead_processes_are_cleaned_live_ones_kept() {
     );
     let dead_odd = mk(Role::Staging, dead, "0000000000000005", USER, false);
     let dead_old_foreign = mk(Role::Old, dead, "0000000000000006", USER, false);
-    let live_staging = mk(Role::Staging, me, "0000000000000007", NEW, true);
-    let live_old = mk(Role::Old, me, "0000000000000008", USER, false);
+    let live_staging = mk(Role::Staging, live.pid(), "0000000000000007", NEW, true);
+    let live_old = mk(Role::Old, live.pid(), "0000000000000008", USER, false);
+    // Our pid, but not created by this process: an earlier process had the same pid.
+    let reused = mk(Role::Staging, me, "000000000000000a", NEW, true);
+
     // Named like ours but for another target, or not quite our pattern: untouched.
     let other = tmp
         .path()
@@ -462,6 +492,7 @@ fn stale_leftovers_of_dead_processes_are_cleaned_live_ones_kept() {
     }
     let notes = recover(&out).unwrap();
     for gone in [
+        &reused,
         &dead_staging,
         &dead_empty,
         &dead_tmp,
@@ -470,7 +501,15 @@ fn stale_leftovers_of_dead_processes_are_cleaned_live_ones_kept() {
     ] {
         assert!(!gone.exists(), "{gone:?} should be gone");
     }
-    for kept in [&dead_odd, &live_staging, &live_old, &other, &short] {
+    let mine_path = mine.path().to_path_buf();
+    for kept in [
+        &dead_odd,
+        &live_staging,
+        &live_old,
+        &other,
+        &short,
+        &mine_path,
+    ] {
         assert!(kept.exists(), "{kept:?} should be kept");
     }
     assert_eq!(content(&out), expect(OLD), "the target is untouched");
@@ -765,4 +804,33 @@ fn available_bytes_of_a_missing_path_is_that_of_its_ancestor() {
         matches!(e, OutDirError::NoSpace { .. }) && e.to_string().contains("free some space"),
         "{e}"
     );
+}
+
+#[test]
+fn a_previous_output_that_is_no_longer_ours_is_moved_aside_not_deleted() {
+    // What commit does with the previous content after the exchange: ours is removed;
+    // foreign content (the target was replaced between the last check and the exchange)
+    // goes to `.replaced-N`.
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let r = resolve(&out).unwrap();
+    let mut notes = Vec::new();
+    let ours = tmp.path().join("previous-ours");
+    put(&ours, OLD);
+    put(
+        &ours,
+        &[(MARKER_FILE, &Marker::new(Kind::Run, "o", true).to_toml())],
+    );
+    assert_eq!(crate::staging::drop_previous(&r, &ours, &mut notes), None);
+    assert!(!ours.exists() && notes.is_empty(), "{notes:?}");
+    let theirs = tmp.path().join("previous-theirs");
+    put(&theirs, USER);
+    let to = crate::staging::drop_previous(&r, &theirs, &mut notes).unwrap();
+    assert_eq!(to, tmp.path().join("out.replaced-1"));
+    assert_eq!(tree(&to), expect(USER));
+    assert!(
+        notes.len() == 1 && notes[0].contains("changed while"),
+        "{notes:?}"
+    );
+    assert_eq!(names(tmp.path()), ["out.replaced-1"]);
 }

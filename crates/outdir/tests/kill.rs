@@ -24,7 +24,9 @@ use ppc_outdir::{
 const CHILD_ENV: &str = "PPC_OUTDIR_KILL_CHILD";
 /// A child that has not finished by then is a hang: killed, and the test fails.
 const CHILD_TIMEOUT: Duration = Duration::from_secs(60);
-/// The random-kill phase stops after this many iterations or this long, whichever first.
+/// The random-kill phase runs at least `RANDOM_MIN_ITERATIONS`, then stops after
+/// `RANDOM_ITERATIONS` or `RANDOM_BUDGET`, whichever comes first.
+const RANDOM_MIN_ITERATIONS: usize = 8;
 const RANDOM_ITERATIONS: usize = 40;
 const RANDOM_BUDGET: Duration = Duration::from_secs(3);
 
@@ -422,7 +424,7 @@ fn random_kills(root: &Path) -> (usize, usize, usize) {
     println!("kill: begin+write {t1:.1?} commit {:.1?}", t.elapsed() - t1);
     let (mut runs, mut killed, mut killed_old) = (0, 0, 0);
     for i in 0..RANDOM_ITERATIONS {
-        if start.elapsed() > RANDOM_BUDGET {
+        if i >= RANDOM_MIN_ITERATIONS && start.elapsed() > RANDOM_BUDGET {
             break;
         }
         let mode = MODES[i % MODES.len()];
@@ -433,7 +435,11 @@ fn random_kills(root: &Path) -> (usize, usize, usize) {
             let (status, _) = run_child(&target, 11, mode, Some(COMMIT_FALLBACK_BETWEEN), None);
             assert_eq!(status.signal(), Some(6), "{status:?}");
         }
-        let after = Duration::from_micros(rng.next() % span.max(1));
+        // The first kill lands before the child can have done anything.
+        let after = match i {
+            0 => Duration::ZERO,
+            _ => Duration::from_micros(rng.next() % span.max(1)),
+        };
         let (status, _) = run_child(&target, 11, mode, None, Some(after));
         runs += 1;
         if status.signal() == Some(9) {
@@ -449,7 +455,6 @@ fn random_kills(root: &Path) -> (usize, usize, usize) {
         }
         publish_and_check(&target, 12, mode);
     }
-    assert!(runs >= 8, "only {runs} random-kill runs in the time budget");
     assert!(killed >= 1, "no run was killed before it finished");
     (runs, killed, killed_old)
 }
