@@ -266,7 +266,15 @@ fn files_and_dangling_links_are_always_refused() {
 #[test]
 fn cwd_ancestors_root_and_home_are_refused_even_with_force() {
     let cwd = std::env::current_dir().unwrap();
-    let home = PathBuf::from(std::env::var_os("HOME").expect("HOME is set"));
+    // HOME unset (rare): the home rule cannot apply; `/` stands in for it.
+    let home = std::env::var_os("HOME")
+        .filter(|h| !h.is_empty())
+        .map(PathBuf::from);
+    let home_reason = match home {
+        Some(_) => "is your home directory",
+        None => "is the filesystem root",
+    };
+    let home = home.unwrap_or_else(|| PathBuf::from("/"));
     let cases = [
         (cwd.clone(), "is the current directory"),
         (PathBuf::from("."), "is the current directory"),
@@ -279,7 +287,7 @@ fn cwd_ancestors_root_and_home_are_refused_even_with_force() {
             "is an ancestor of the current directory",
         ),
         (PathBuf::from("/"), "is the filesystem root"),
-        (home.clone(), "is your home directory"),
+        (home.clone(), home_reason),
     ];
     for (path, reason) in cases {
         for force in [false, true] {
