@@ -41,6 +41,10 @@ enum Command {
         /// Skip the plots.
         #[arg(long)]
         no_plots: bool,
+        /// Replace an output directory that holds files other than an earlier ppc output
+        /// (they are moved aside to <DIR>.replaced-N, never deleted).
+        #[arg(long)]
+        force: bool,
     },
     /// Validate a scenario and print it resolved (every default filled in).
     Check {
@@ -98,7 +102,8 @@ fn main() -> ExitCode {
             out,
             set,
             no_plots,
-        } => run::run(scenario.as_deref(), out, &set, !no_plots),
+            force,
+        } => run::run(scenario.as_deref(), out, &set, !no_plots, force),
         Command::Check { scenario, set } => run::check(&scenario, &set),
         Command::Plot { run_dir } => run::plot(&run_dir),
         Command::Sweep(args) => sweep::sweep(&args),

@@ -80,6 +80,9 @@ pub(crate) fn reproduce(args: &Args) -> Result<(), Failure> {
             message: e.to_string(),
         },
     })?;
+    for note in &summary.notes {
+        eprintln!("note: {note}");
+    }
     println!(
         "reproduced the paper: {} runs in {:.1} s{}",
         summary.runs,

@@ -3,7 +3,10 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use ppc_sim::{Config, RunResult, Source};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use ppc_sim::{Config, Probe, Recorder, Source};
 
 use crate::Failure;
 
@@ -15,62 +18,143 @@ pub(crate) fn source(path: Option<&Path>, set: &[String]) -> Result<Source, Fail
     Ok(src.with_overrides(set))
 }
 
-/// `runs/<name>` with the name made safe as a single path component.
+/// `runs/<name>`: the scenario's name is a portable file name (checked at validation).
 pub(crate) fn default_out(name: &str) -> PathBuf {
-    let safe: String = name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    Path::new("runs").join(if safe.is_empty() {
-        "scenario".into()
-    } else {
-        safe
-    })
+    Path::new("runs").join(name)
 }
+
+/// Most rows of a trajectory drawn in a plot (longer runs are decimated for the plots only;
+/// `trajectory.csv` keeps every recorded row).
+const MAX_PLOT_ROWS: u64 = 20_000;
+/// The estimate of the twelve plot files and the small files of a run \[bytes\].
+const PLOTS_BYTES: u64 = 16 * 1024 * 1024;
+
+/// An output-directory error as a failure: the file system's own errors are internal, every
+/// other (a foreign directory, no space, ...) is the user's input.
+pub(crate) fn outdir_failure(e: ppc_outdir::OutDirError) -> Failure {
+    match e {
+        ppc_outdir::OutDirError::Io { .. } => Failure::internal(e),
+        _ => Failure::input(e),
+    }
+}
+
+/// Installs the Ctrl-C handler of a long command: the first Ctrl-C sets the returned flag
+/// (the command stops and publishes nothing, or a marked-partial output), a second exits.
+pub(crate) fn cancel_on_ctrl_c(what: &'static str) -> Result<Arc<AtomicBool>, Failure> {
+    let cancel = Arc::new(AtomicBool::new(false));
+    let flag = cancel.clone();
+    ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            std::process::exit(i32::from(INTERRUPTED));
+        }
+        eprintln!("\ninterrupt: stopping the {what} (Ctrl-C again to abort)");
+    })
+    .map_err(|e| Failure::internal(format!("cannot install the Ctrl-C handler: {e}")))?;
+    Ok(cancel)
+}
+
+/// Exit code of an interrupted command (128 + SIGINT).
+pub(crate) const INTERRUPTED: u8 = 130;
 
 pub(crate) fn run(
     path: Option<&Path>,
     out: Option<PathBuf>,
     set: &[String],
     plots: bool,
+    force: bool,
 ) -> Result<(), Failure> {
     let src = source(path, set)?;
     let cfg = Config::load(&src)?;
     let out = out.unwrap_or_else(|| default_out(&cfg.scenario.name));
-    if out.exists() && !out.is_dir() {
-        return Err(Failure::input(format!(
-            "--out {}: exists and is not a directory; choose another path",
-            out.display()
-        )));
-    }
+    // Before anything runs: the output directory may be used, and the run fits on its disk.
+    let policy = ppc_outdir::Policy { force };
+    ppc_outdir::check_target(&out, ppc_outdir::Kind::Run, policy).map_err(outdir_failure)?;
+    let needed = cfg.trajectory_bytes() as u64 + PLOTS_BYTES;
+    ppc_outdir::check_space(&out, needed).map_err(outdir_failure)?;
+    let cancel = cancel_on_ctrl_c("run")?;
+
     let started = Instant::now();
-    let run = ppc_sim::simulate(&cfg).map_err(Failure::internal)?;
+    let staging =
+        ppc_outdir::Staging::begin(&out, ppc_outdir::Kind::Run, policy).map_err(outdir_failure)?;
+    for note in staging.notes() {
+        eprintln!("note: {note}");
+    }
+    let n = cfg.dof();
+    let plot_every = cfg.record_every.max(cfg.steps.div_ceil(MAX_PLOT_ROWS));
+    let mut plot_rec = Recorder::new(n, if plots { plot_every } else { cfg.steps + 1 }, cfg.steps);
+    let mut failpoints = Failpoints::new(cfg.steps);
+    let mut extra: Vec<&mut dyn Probe> = vec![&mut plot_rec];
+    if failpoints.armed {
+        extra.push(&mut failpoints);
+    }
+    let run =
+        ppc_sim::run_into(staging.path(), &cfg, &mut extra, Some(&cancel)).map_err(
+            |e| match e {
+                ppc_sim::RunIntoError::Cancelled => Failure {
+                    code: INTERRUPTED,
+                    message: format!(
+                        "interrupted: nothing was written ({} is as it was)",
+                        out.display()
+                    ),
+                },
+                other => Failure::internal(other),
+            },
+        )?;
     let sim_time = started.elapsed();
-    let mut written = ppc_sim::write_run(&out, &cfg, &run)
-        .map_err(|e| Failure::internal(format!("writing {}: {e}", out.display())))?;
+    ppc_outdir::failpoint("run.before_plots");
+    let mut files = 3;
     if plots {
-        written.extend(render_plots(&run, cfg.dof(), &out)?);
+        files += render_plots(&plot_rec, n, staging.path())?.len();
+    }
+    let committed = staging
+        .commit(&format!("scenario {}", cfg.scenario.name), true)
+        .map_err(outdir_failure)?;
+    for note in &committed.notes {
+        eprintln!("note: {note}");
+    }
+    if let Some(r) = &committed.replaced {
+        eprintln!(
+            "note: the directory's previous content (not a ppc output) was moved to {}",
+            r.display()
+        );
     }
     print_summary(
         &src,
         &cfg,
-        &run,
+        &run.metrics,
         sim_time,
         started.elapsed(),
         &out,
-        written.len(),
+        files,
     );
     Ok(())
 }
 
-pub(crate) fn render_plots(run: &RunResult, n: usize, out: &Path) -> Result<Vec<PathBuf>, Failure> {
-    let rec = &run.recorder;
+/// Test hooks: with `PPC_FAILPOINT=run.mid_trajectory` the process aborts halfway through
+/// the run (the trajectory half written into the staging directory), like a kill.
+struct Failpoints {
+    armed: bool,
+    at: u64,
+}
+
+impl Failpoints {
+    fn new(steps: u64) -> Failpoints {
+        Failpoints {
+            armed: std::env::var(ppc_outdir::FAILPOINT_ENV).is_ok(),
+            at: steps / 2,
+        }
+    }
+}
+
+impl Probe for Failpoints {
+    fn observe(&mut self, v: &ppc_sim::TickView<'_>) {
+        if v.k == self.at {
+            ppc_outdir::failpoint("run.mid_trajectory");
+        }
+    }
+}
+
+pub(crate) fn render_plots(rec: &Recorder, n: usize, out: &Path) -> Result<Vec<PathBuf>, Failure> {
     let columns: Vec<Vec<f64>> = (0..rec.width())
         .map(|j| (0..rec.rows()).map(|r| rec.row(r)[j]).collect())
         .collect();
@@ -81,13 +165,12 @@ pub(crate) fn render_plots(run: &RunResult, n: usize, out: &Path) -> Result<Vec<
 fn print_summary(
     src: &Source,
     cfg: &Config,
-    run: &RunResult,
+    m: &ppc_sim::RunMetrics,
     sim: std::time::Duration,
     total: std::time::Duration,
     out: &Path,
     files: usize,
 ) {
-    let m = &run.metrics;
     println!("scenario {} ({})", cfg.scenario.name, src.name);
     let ended = match &m.violation {
         Some(v) if m.clamped => format!(
@@ -164,7 +247,17 @@ pub(crate) fn plot(dir: &Path) -> Result<(), Failure> {
             dir.display()
         )));
     }
-    let table = ppc_plot::Table::read_csv(&csv).map_err(Failure::input)?;
+    // A directory of ours must be a complete run (a user's own directory with a
+    // trajectory.csv is drawn too).
+    if dir.join(ppc_outdir::MARKER_FILE).exists() {
+        ppc_outdir::require_output(dir, ppc_outdir::Kind::Run).map_err(outdir_failure)?;
+    }
+    // Long trajectories are decimated for the plots, as `ppc run` does.
+    let rows = count_lines(&csv)
+        .map_err(|e| Failure::input(format!("{}: {e}", csv.display())))?
+        .saturating_sub(1);
+    let every = rows.div_ceil(MAX_PLOT_ROWS).max(1) as usize;
+    let table = ppc_plot::Table::read_csv_every(&csv, every).map_err(Failure::input)?;
     let n = (1..)
         .take_while(|i| table.column(&format!("q_{i}")).is_some())
         .count();
@@ -180,16 +273,29 @@ pub(crate) fn plot(dir: &Path) -> Result<(), Failure> {
             csv.display()
         )));
     }
-    let written = ppc_plot::render_run(&table, n, dir).map_err(|e| match e {
-        ppc_plot::PlotError::MissingColumn { .. }
-        | ppc_plot::PlotError::Invalid(_)
-        | ppc_plot::PlotError::Csv { .. }
-        | ppc_plot::PlotError::NotNumeric { .. } => Failure::input(format!(
+    // Check every column before any plot file is written.
+    ppc_plot::run_figures(&table, n).map_err(|e| {
+        Failure::input(format!(
             "{e}; `ppc plot` needs a trajectory.csv written by `ppc run` (columns: {})",
             ppc_sim::column_names(n).join(", ")
-        )),
-        other => Failure::internal(other),
+        ))
     })?;
+    let written = ppc_plot::render_run(&table, n, dir).map_err(Failure::internal)?;
     println!("redrew {} plot files in {}", written.len(), dir.display());
     Ok(())
+}
+
+/// Lines of a text file, counted in bounded memory.
+fn count_lines(path: &Path) -> std::io::Result<u64> {
+    use std::io::Read as _;
+    let mut f = std::fs::File::open(path)?;
+    let mut buf = vec![0u8; 1 << 16];
+    let mut lines = 0u64;
+    loop {
+        let n = f.read(&mut buf)?;
+        if n == 0 {
+            return Ok(lines);
+        }
+        lines += buf[..n].iter().filter(|b| **b == b'\n').count() as u64;
+    }
 }

@@ -6,16 +6,11 @@
 
 use std::io::Write as _;
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use ppc_sweep::{ExecOptions, RunOptions, Sweep, SweepError, check_out_dir};
 
 use crate::Failure;
-
-/// Exit code of an interrupted sweep (128 + SIGINT).
-const INTERRUPTED: i32 = 130;
 
 /// Arguments of `ppc sweep`.
 #[derive(clap::Args)]
@@ -56,16 +51,8 @@ pub(crate) fn sweep(args: &Args) -> Result<(), Failure> {
         .unwrap_or_else(|| crate::run::default_out(&format!("sweep-{}", sweep.name)));
     check_out_dir(&out, args.force).map_err(failure)?;
 
-    let cancel = Arc::new(AtomicBool::new(false));
-    let flag = cancel.clone();
-    ctrlc::set_handler(move || {
-        if flag.swap(true, Ordering::SeqCst) {
-            // A second Ctrl-C: stop now.
-            std::process::exit(INTERRUPTED);
-        }
-        eprintln!("\ninterrupt: finishing the runs in flight (Ctrl-C again to abort)");
-    })
-    .map_err(|e| Failure::internal(format!("cannot install the Ctrl-C handler: {e}")))?;
+    let cancel =
+        crate::run::cancel_on_ctrl_c("sweep: the runs in flight stop at their next check")?;
 
     let jobs = if args.jobs == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
@@ -79,8 +66,12 @@ pub(crate) fn sweep(args: &Args) -> Result<(), Failure> {
             cancel: Some(cancel),
         },
         save_runs: args.save_runs,
+        force: args.force,
     };
     let report = sweep.run(&out, &options).map_err(failure)?;
+    for note in &report.notes {
+        eprintln!("note: {note}");
+    }
     let c = report.counts;
     let results = out.join(ppc_sweep::RESULTS_FILE);
 
@@ -149,7 +140,7 @@ pub(crate) fn sweep(args: &Args) -> Result<(), Failure> {
             c.total,
             results.display()
         );
-        std::process::exit(INTERRUPTED);
+        std::process::exit(i32::from(crate::run::INTERRUPTED));
     }
     Ok(())
 }

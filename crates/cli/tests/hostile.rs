@@ -158,7 +158,7 @@ fn class1_names_that_would_leave_the_output_root() {
         "sweep name",
         &[("w.toml", sweep.as_str())],
         &["sweep", "w.toml"],
-        &["name", "contains '/'", "fix:"],
+        &["name", "cannot name the output directory", "fix:"],
     ));
     refused(&cases);
 }

@@ -204,9 +204,20 @@ fn a_foreign_output_directory_needs_force() {
     );
     assert!(o.status.success(), "{}", text(&o.stderr));
     assert!(out.join("results.csv").is_file());
+    // Forced, the user's directory is moved aside whole, never deleted or mixed.
+    assert!(
+        !out.join("notes.txt").exists(),
+        "no mixing of old and new files"
+    );
+    let aside = tmp.path().join("mine.replaced-1");
     assert_eq!(
-        std::fs::read_to_string(out.join("notes.txt")).unwrap(),
+        std::fs::read_to_string(aside.join("notes.txt")).unwrap(),
         "keep me"
+    );
+    assert!(
+        text(&o.stderr).contains("mine.replaced-1"),
+        "{}",
+        text(&o.stderr)
     );
 }
 
@@ -236,15 +247,24 @@ fn ctrl_c_writes_partial_results_and_exits_130() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    // sweep.toml is written after the Ctrl-C handler is installed, just before the runs.
+    // The staging directory appears after the Ctrl-C handler is installed, just before the
+    // runs; the output directory itself only when the sweep is published.
     let started = Instant::now();
-    while !out.join("sweep.toml").exists() {
+    let staging = || {
+        std::fs::read_dir(tmp.path()).unwrap().flatten().any(|e| {
+            e.file_name()
+                .to_string_lossy()
+                .starts_with(".out.ppc-staging-")
+        })
+    };
+    while !staging() {
         assert!(
             started.elapsed() < Duration::from_secs(60),
             "the sweep did not start"
         );
         std::thread::sleep(Duration::from_millis(20));
     }
+    assert!(!out.exists(), "nothing is published before the sweep ends");
     std::thread::sleep(Duration::from_millis(100));
     let kill = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
@@ -265,4 +285,8 @@ fn ctrl_c_writes_partial_results_and_exits_130() {
         "{csv}"
     );
     assert!(csv.lines().count() < 5, "{csv}");
+    // The published output says it is partial.
+    let marker = ppc_outdir::read_marker(&out).unwrap();
+    assert!(!marker.complete && marker.kind == "sweep", "{marker:?}");
+    assert!(!staging(), "no staging directory is left behind");
 }

@@ -25,12 +25,29 @@ fn parent_of(path: &Path) -> &Path {
         .unwrap_or(Path::new("."))
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file `.<name>.<pid>.<nonce>.tmp` in the same
-/// directory, written and fsynced, renamed over `path`, then the directory fsynced. A reader
-/// sees the old file or the whole new one, never a part. On error the temporary file is
+/// Writes `bytes` to `path` atomically: a temporary file `.<name>.<pid>.<nonce>.tmp.<ext>` in
+/// the same directory, written and fsynced, renamed over `path`, then the directory fsynced. A
+/// reader sees the old file or the whole new one, never a part. On error the temporary file is
 /// removed; a kill can leave it behind, so write inside a [`crate::Staging`] directory, which is
 /// removed as a whole.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    write_atomic_with(path, |tmp| {
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(tmp)?;
+        f.write_all(bytes)
+    })
+}
+
+/// [`write_atomic`] for a writer that needs a path (an image encoder, say): `write` creates and
+/// fills the temporary file it is given (its name keeps `path`'s extension, which some
+/// encoders read), which is then fsynced and renamed over `path`. The single implementation
+/// of atomic file writes in the workspace.
+pub fn write_atomic_with(
+    path: &Path,
+    write: impl FnOnce(&Path) -> io::Result<()>,
+) -> io::Result<()> {
     let dir = parent_of(path);
     let name = path.file_name().ok_or_else(|| {
         io::Error::new(
@@ -41,15 +58,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     let mut tmp_name = std::ffi::OsString::from(".");
     tmp_name.push(name);
     tmp_name.push(format!(".{}.{}.tmp", std::process::id(), nonce()));
+    if let Some(ext) = path.extension() {
+        tmp_name.push(".");
+        tmp_name.push(ext);
+    }
     let tmp = dir.join(tmp_name);
     let result = (|| {
-        let mut f = std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        drop(f);
+        write(&tmp)?;
+        std::fs::File::open(&tmp)?.sync_all()?;
         std::fs::rename(&tmp, path)?;
         sync_dir(dir)
     })();

@@ -56,7 +56,7 @@ pub use failpoint::{
     COMMIT_BEFORE_PUBLISH, COMMIT_FALLBACK_BETWEEN, FAILPOINT_ENV, FAILPOINTS,
     RECOVER_AFTER_RESTORE, failpoint,
 };
-pub use fsops::{available_bytes, write_atomic};
+pub use fsops::{available_bytes, write_atomic, write_atomic_with};
 pub use marker::{Kind, MARKER_FILE, Marker, TOOL, read_marker, require_output};
 pub use name::{NAME_MAX, NameError, NameRule, portable_name};
 pub use staging::{Committed, Staging};

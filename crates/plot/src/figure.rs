@@ -29,11 +29,8 @@
 //!
 //! Output is deterministic: the same figure gives byte-identical files.
 
-use std::fs;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::Ranged;
@@ -242,18 +239,17 @@ pub fn render(figure: &Figure, stem: &Path) -> Result<(), PlotError> {
     let prepared = prepare(figure)?;
     let (png_path, svg_path) = output_paths(stem);
     let svg = svg_string(figure, &prepared, &svg_path)?;
-    write_atomically(&svg_path, |tmp| {
-        let mut file = fs::File::create(tmp).map_err(|e| io_err(&svg_path, e))?;
-        file.write_all(svg.as_bytes())
-            .map_err(|e| io_err(&svg_path, e))?;
-        file.sync_all().map_err(|e| io_err(&svg_path, e))
-    })?;
-    write_atomically(&png_path, |tmp| {
-        draw_png(figure, &prepared, tmp, &png_path)?;
-        fs::File::open(tmp)
-            .and_then(|f| f.sync_all())
-            .map_err(|e| io_err(&png_path, e))
+    ppc_outdir::write_atomic(&svg_path, svg.as_bytes()).map_err(|e| io_err(&svg_path, e))?;
+    // The PNG encoder writes to a path: draw into the temporary file, keep a drawing error.
+    let mut draw_error = None;
+    ppc_outdir::write_atomic_with(&png_path, |tmp| {
+        draw_png(figure, &prepared, tmp, &png_path).map_err(|e| {
+            let message = e.to_string();
+            draw_error = Some(e);
+            std::io::Error::other(message)
+        })
     })
+    .map_err(|e| draw_error.take().unwrap_or_else(|| io_err(&png_path, e)))
 }
 
 /// Renders `figure` as an SVG document in memory (what [`render`] writes to
@@ -280,40 +276,6 @@ fn io_err(path: &Path, source: std::io::Error) -> PlotError {
         path: path.to_path_buf(),
         source,
     }
-}
-
-/// Hidden temporary sibling of `path`, unique per process and call; it keeps
-/// the extension of `path` (the PNG encoder picks its format from it).
-fn temp_path(path: &Path) -> PathBuf {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let ext = path
-        .extension()
-        .map(|e| format!(".{}", e.to_string_lossy()))
-        .unwrap_or_default();
-    let tmp_name = format!(".{name}.{}-{n}.tmp{ext}", std::process::id());
-    match path.parent() {
-        Some(dir) => dir.join(tmp_name),
-        None => PathBuf::from(tmp_name),
-    }
-}
-
-/// Runs `write` on a temporary path, then renames it to `path`; removes the
-/// temporary file if either step fails.
-pub(crate) fn write_atomically(
-    path: &Path,
-    write: impl FnOnce(&Path) -> Result<(), PlotError>,
-) -> Result<(), PlotError> {
-    let tmp = temp_path(path);
-    let result = write(&tmp).and_then(|()| fs::rename(&tmp, path).map_err(|e| io_err(path, e)));
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result
 }
 
 // ---------------------------------------------------------------------------

@@ -4,7 +4,6 @@
 use std::path::{Path, PathBuf};
 
 use crate::PlotError;
-use crate::figure::write_atomically;
 
 /// Named numeric columns of equal length (stored column-major).
 #[derive(Debug, Clone, PartialEq)]
@@ -65,6 +64,16 @@ impl Table {
     /// [`PlotError::Csv`] for a malformed file (e.g. a row with the wrong
     /// number of cells, or a repeated column name).
     pub fn read_csv(path: impl AsRef<Path>) -> Result<Self, PlotError> {
+        Self::read_csv_every(path, 1)
+    }
+
+    /// [`Table::read_csv`] keeping every `every`-th data row and the last one (for plotting
+    /// a long trajectory in bounded memory); `every = 1` keeps every row.
+    ///
+    /// # Errors
+    /// As [`Table::read_csv`]; every row is still checked.
+    pub fn read_csv_every(path: impl AsRef<Path>, every: usize) -> Result<Self, PlotError> {
+        let every = every.max(1);
         let path = path.as_ref();
         let file = std::fs::File::open(path).map_err(|source| PlotError::Io {
             path: path.to_path_buf(),
@@ -90,14 +99,18 @@ impl Table {
         })?;
         let mut data = vec![Vec::new(); columns.len()];
         let mut record = csv::StringRecord::new();
-        loop {
+        // The last row read, kept until it is known whether it is the last of the file.
+        let mut last: Vec<f64> = Vec::with_capacity(columns.len());
+        let mut last_kept = true;
+        for index in 0.. {
             match reader.read_record(&mut record) {
                 Ok(true) => {}
                 Ok(false) => break,
                 Err(e) => return Err(csv_err(e)),
             }
             let line = record.position().map_or(0, csv::Position::line);
-            for (j, (cell, col)) in record.iter().zip(data.iter_mut()).enumerate() {
+            last.clear();
+            for (j, cell) in record.iter().enumerate() {
                 let value = if cell.is_empty() {
                     f64::NAN
                 } else {
@@ -109,7 +122,18 @@ impl Table {
                         value: cell.to_string(),
                     })?
                 };
-                col.push(value);
+                last.push(value);
+            }
+            last_kept = index % every == 0;
+            if last_kept {
+                for (col, v) in data.iter_mut().zip(&last) {
+                    col.push(*v);
+                }
+            }
+        }
+        if !last_kept {
+            for (col, v) in data.iter_mut().zip(&last) {
+                col.push(*v);
             }
         }
         Ok(Self {
@@ -132,11 +156,11 @@ impl Table {
             source,
         };
         let csv_io = |e: csv::Error| match e.into_kind() {
-            csv::ErrorKind::Io(source) => io(source),
-            other => io(std::io::Error::other(format!("{other:?}"))),
+            csv::ErrorKind::Io(source) => source,
+            other => std::io::Error::other(format!("{other:?}")),
         };
-        write_atomically(path, |tmp| {
-            let file = std::fs::File::create(tmp).map_err(io)?;
+        ppc_outdir::write_atomic_with(path, |tmp| {
+            let file = std::fs::File::create(tmp)?;
             let mut writer = csv::Writer::from_writer(std::io::BufWriter::new(file));
             writer.write_record(&self.columns).map_err(csv_io)?;
             let mut row = Vec::with_capacity(self.columns.len());
@@ -145,10 +169,11 @@ impl Table {
                 row.extend(self.data.iter().map(|c| c[i].to_string()));
                 writer.write_record(&row).map_err(csv_io)?;
             }
-            let buf = writer.into_inner().map_err(|e| io(e.into_error()))?;
-            let file = buf.into_inner().map_err(|e| io(e.into_error()))?;
-            file.sync_all().map_err(io)
+            let buf = writer.into_inner().map_err(|e| e.into_error())?;
+            buf.into_inner().map_err(|e| e.into_error())?;
+            Ok(())
         })
+        .map_err(io)
     }
 
     /// The column names, in file order.

@@ -110,3 +110,29 @@ fn from_columns_checks_shapes() {
     let err = t.require("t").unwrap_err();
     assert!(matches!(&err, PlotError::MissingColumn { column, .. } if column == "t"));
 }
+
+#[test]
+fn decimated_reading_keeps_every_kth_row_and_the_last() {
+    let dir = tempfile::tempdir().unwrap();
+    for (rows, every, want) in [
+        (7usize, 3usize, vec![0.0, 3.0, 6.0]),
+        (8, 3, vec![0.0, 3.0, 6.0, 7.0]),
+        (5, 1, vec![0.0, 1.0, 2.0, 3.0, 4.0]),
+        (1, 10, vec![0.0]),
+    ] {
+        let p = dir.path().join(format!("t{rows}-{every}.csv"));
+        let mut text = String::from("t,x\n");
+        for i in 0..rows {
+            text.push_str(&format!("{i},{}\n", 2 * i));
+        }
+        std::fs::write(&p, text).unwrap();
+        let t = ppc_plot::Table::read_csv_every(&p, every).unwrap();
+        assert_eq!(
+            t.column("t").unwrap(),
+            want.as_slice(),
+            "{rows} rows every {every}"
+        );
+        let x: Vec<f64> = want.iter().map(|v| 2.0 * v).collect();
+        assert_eq!(t.column("x").unwrap(), x.as_slice());
+    }
+}

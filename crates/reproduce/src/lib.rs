@@ -32,14 +32,11 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use ppc_sim::write_atomic;
+use ppc_outdir::write_atomic;
 
 use crate::manifest::Plan;
 use crate::report::{Block, Doc};
 use crate::tables::{TextTable, num, rmse, status};
-
-/// Marker file that identifies an output directory written by `ppc reproduce`.
-pub const MARKER: &str = ".ppc-reproduce";
 
 /// Why the reproduction could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -111,29 +108,27 @@ pub struct Summary {
     pub differences: Vec<differences::Difference>,
     /// Wall time of each phase \[s\] (validation, simulation, figures, tables and report).
     pub timings: Vec<(&'static str, f64)>,
+    /// What publishing the output repaired or moved aside, one sentence each (to print).
+    pub notes: Vec<String>,
 }
 
-/// Refuses an output directory that holds anything but an earlier reproduction.
+/// Checks, before anything runs, that `dir` may take a reproduction: the policy of every
+/// command ([`ppc_outdir::check_target`]): absent, empty, or an earlier output of ours;
+/// another directory only with `force` (it is then moved aside, never deleted).
 pub fn check_out_dir(dir: &Path, force: bool) -> Result<(), ReproduceError> {
-    if !dir.exists() || force {
-        return Ok(());
-    }
-    if !dir.is_dir() {
-        return Err(ReproduceError::Input(format!(
-            "--out {}: exists and is not a directory; choose another path",
-            dir.display()
-        )));
-    }
-    let empty = std::fs::read_dir(dir)
-        .map(|mut d| d.next().is_none())
-        .unwrap_or(false);
-    if empty || dir.join(MARKER).exists() {
-        Ok(())
-    } else {
-        Err(ReproduceError::Input(format!(
-            "--out {}: holds files not written by `ppc reproduce`; choose another directory or pass --force",
-            dir.display()
-        )))
+    ppc_outdir::check_target(
+        dir,
+        ppc_outdir::Kind::Reproduce,
+        ppc_outdir::Policy { force },
+    )
+    .map(|_| ())
+    .map_err(outdir_error)
+}
+
+fn outdir_error(e: ppc_outdir::OutDirError) -> ReproduceError {
+    match e {
+        ppc_outdir::OutDirError::Io { .. } => ReproduceError::Internal(e.to_string()),
+        other => ReproduceError::Input(other.to_string()),
     }
 }
 
@@ -165,10 +160,17 @@ pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
     let io = |p: &Path, e: std::io::Error| {
         ReproduceError::Internal(format!("writing {}: {e}", p.display()))
     };
-    let figdir = opts.out.join("figures");
+    // Everything goes into a staging directory published whole at the end.
+    let staging = ppc_outdir::Staging::begin(
+        &opts.out,
+        ppc_outdir::Kind::Reproduce,
+        ppc_outdir::Policy { force: opts.force },
+    )
+    .map_err(outdir_error)?;
+    let mut notes: Vec<String> = staging.notes().to_vec();
+    let dir = staging.path().to_path_buf();
+    let figdir = dir.join("figures");
     std::fs::create_dir_all(&figdir).map_err(|e| io(&figdir, e))?;
-    write_atomic(&opts.out.join(MARKER), b"written by ppc reproduce\n")
-        .map_err(|e| io(&opts.out, e))?;
     let mut files = Vec::new();
 
     let mut doc = Doc::default();
@@ -219,7 +221,7 @@ pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
         ("sampling.csv", &ts),
         ("runs.csv", &runs_table),
     ] {
-        let p = opts.out.join(name);
+        let p = dir.join(name);
         write_atomic(&p, t.to_csv().as_bytes()).map_err(|e| io(&p, e))?;
         files.push(p);
     }
@@ -315,9 +317,9 @@ pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
     doc.p(format!("{} simulations from `{}`: the single runs below (every scenario file and override) and {} sweeps ({}), each point of a sweep a run of its own. Per-run metrics: runs.csv.", plan.size(), manifest_name, plan.sweeps.len(), plan.sweeps.values().map(|s| format!("`{}` = {} ({} runs)", s.id, s.file.display(), s.points.len())).collect::<Vec<_>>().join(", ")));
     doc.table(runs_table);
 
-    let md = opts.out.join("report.md");
+    let md = dir.join("report.md");
     write_atomic(&md, doc.markdown().as_bytes()).map_err(|e| io(&md, e))?;
-    let html = opts.out.join("report.html");
+    let html = dir.join("report.html");
     write_atomic(
         &html,
         doc.html("ppc: reproduction of Wang et al. 2025").as_bytes(),
@@ -325,10 +327,25 @@ pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
     .map_err(|e| io(&html, e))?;
     files.push(md);
     files.push(html);
+    let committed = staging
+        .commit(&format!("reproduction from {manifest_name}"), true)
+        .map_err(outdir_error)?;
+    notes.extend(committed.notes);
+    if let Some(r) = &committed.replaced {
+        notes.push(format!(
+            "the directory's previous content (not a ppc output) was moved to {}",
+            r.display()
+        ));
+    }
+    let files = files
+        .iter()
+        .map(|f| committed.path.join(f.strip_prefix(&dir).unwrap_or(f)))
+        .collect();
     lap("tables and report", &mut timings);
     Ok(Summary {
         runs: plan.size(),
         files,
+        notes,
         table2: t2,
         table3: t3,
         largest_stable_period: largest,

@@ -60,8 +60,7 @@ pub use error::{Problem, ScenarioError};
 pub use load::Source;
 pub use metrics::{JointMetrics, MetricsProbe, RunMetrics};
 pub use output::{
-    RunIntoError, RunResult, StreamedRun, run_into, simulate, trajectory_csv, write_atomic,
-    write_run,
+    RunIntoError, RunResult, StreamedRun, run_into, simulate, trajectory_csv, write_run,
 };
 pub use plant::Plant;
 pub use recorder::{CsvRecorder, Recorder, column_names};

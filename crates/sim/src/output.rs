@@ -1,9 +1,10 @@
-//! Running a scenario end to end and writing its files. Every file is written to a temporary
-//! name in its directory and renamed into place, so that a failed or interrupted run never
-//! leaves a half-written file.
+//! Running a scenario end to end and writing its files into a directory, normally a
+//! [`ppc_outdir::Staging`] directory that is published whole (a run directory is one whole
+//! run or untouched).
 
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
+
+use ppc_outdir::write_atomic;
 
 use crate::config::Config;
 use crate::metrics::{MetricsProbe, RunMetrics};
@@ -157,29 +158,6 @@ pub fn trajectory_csv(rec: &Recorder) -> String {
         crate::recorder::csv_line(rec.row(r), &mut s);
     }
     s
-}
-
-/// Writes `bytes` to `path` through a temporary file in the same directory and a rename.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
 }
 
 /// Writes `trajectory.csv`, `metrics.json` and `scenario.toml` (the resolved scenario) into

@@ -121,11 +121,9 @@ pub enum SweepError {
         /// Every invalid run, in index order.
         invalid: Vec<InvalidRun>,
     },
-    /// The output directory cannot be used.
-    #[error("--out {dir}: {message}")]
+    /// The output directory cannot be used (the message names it and says what to do).
+    #[error("{message}")]
     OutDir {
-        /// The directory.
-        dir: String,
         /// Why, and what to do.
         message: String,
     },

@@ -84,7 +84,7 @@
 //! assert_eq!(sweep.runs[1].overrides[1], "sim.control_period=0.0002");
 //!
 //! let out = dir.path().join("out");
-//! let options = RunOptions { exec: ExecOptions { jobs: 2, ..ExecOptions::default() }, save_runs: false };
+//! let options = RunOptions { exec: ExecOptions { jobs: 2, ..ExecOptions::default() }, save_runs: false, force: false };
 //! let report = sweep.run(&out, &options).unwrap();
 //! assert_eq!(report.counts.completed, 6);
 //! let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();

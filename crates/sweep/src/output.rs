@@ -47,6 +47,9 @@ pub struct RunOptions {
     /// Also write each run's `metrics.json`, `trajectory.csv` and `scenario.toml` under
     /// `runs/NNNN/` (NNNN = the run index, zero-padded to 4 digits or more).
     pub save_runs: bool,
+    /// Replace an output directory that holds files other than an earlier ppc output (they
+    /// are moved aside to `<dir>.replaced-N`, never deleted).
+    pub force: bool,
 }
 
 /// Counts of a finished (or interrupted) sweep.
@@ -102,6 +105,8 @@ pub struct Report {
     pub files: Vec<PathBuf>,
     /// Per-run directories that could not be written (`--save-runs`), as messages.
     pub save_errors: Vec<String>,
+    /// What publishing the output repaired or moved aside, one sentence each (to print).
+    pub notes: Vec<String>,
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SweepError + '_ {
@@ -111,51 +116,26 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SweepError + '_ {
     }
 }
 
-/// Checks that `dir` can take a sweep's outputs: it does not exist, or is a directory that
-/// holds nothing but a previous sweep's outputs (`results.csv`, `sweep.toml`, `runs/`);
-/// other content is refused unless `force`. A path that is not a directory is always refused.
+/// Checks, before anything runs, that `dir` may take a sweep's outputs: the policy of every
+/// command ([`ppc_outdir::check_target`]): absent, empty, or an earlier output of ours;
+/// another directory only with `force` (it is then moved aside, never deleted).
 pub fn check_out_dir(dir: &Path, force: bool) -> Result<(), SweepError> {
-    let err = |message: String| SweepError::OutDir {
-        dir: dir.display().to_string(),
-        message,
-    };
-    if !dir.exists() {
-        return Ok(());
+    ppc_outdir::check_target(dir, ppc_outdir::Kind::Sweep, ppc_outdir::Policy { force })
+        .map(|_| ())
+        .map_err(outdir_error)
+}
+
+/// An output-directory error as a sweep error.
+fn outdir_error(e: ppc_outdir::OutDirError) -> SweepError {
+    match e {
+        ppc_outdir::OutDirError::Io { ref path, .. } => SweepError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        },
+        other => SweepError::OutDir {
+            message: other.to_string(),
+        },
     }
-    if !dir.is_dir() {
-        return Err(err(
-            "exists and is not a directory; choose another path".into()
-        ));
-    }
-    let entries = std::fs::read_dir(dir).map_err(|e| err(format!("cannot be listed: {e}")))?;
-    let mut foreign: Vec<String> = Vec::new();
-    for entry in entries.flatten() {
-        let name = entry.file_name().to_string_lossy().into_owned();
-        let is_dir = entry.path().is_dir();
-        let ours = match name.as_str() {
-            RESULTS_FILE | SWEEP_FILE => !is_dir,
-            RUNS_DIR => is_dir,
-            // A temporary file left by an interrupted atomic write.
-            n => {
-                n.ends_with(".tmp")
-                    && (n.starts_with(&format!(".{RESULTS_FILE}."))
-                        || n.starts_with(&format!(".{SWEEP_FILE}.")))
-            }
-        };
-        if !ours {
-            foreign.push(name);
-        }
-    }
-    if foreign.is_empty() || force {
-        return Ok(());
-    }
-    foreign.sort();
-    let shown: Vec<String> = foreign.iter().take(5).map(|n| format!("`{n}`")).collect();
-    Err(err(format!(
-        "holds files that are not a sweep's outputs ({}{}); choose another --out, or pass --force to write into it anyway",
-        shown.join(", "),
-        if foreign.len() > 5 { ", ..." } else { "" }
-    )))
 }
 
 /// `sweep.toml`: the sweep file as resolved.
@@ -360,7 +340,7 @@ impl Sweep {
             (RESULTS_FILE, self.results_csv(records)?),
         ] {
             let p = dir.join(name);
-            ppc_sim::write_atomic(&p, text.as_bytes()).map_err(io_err(&p))?;
+            ppc_outdir::write_atomic(&p, text.as_bytes()).map_err(io_err(&p))?;
             written.push(p);
         }
         Ok(written)
@@ -372,14 +352,23 @@ impl Sweep {
         dir.join(RUNS_DIR).join(format!("{index:0width$}"))
     }
 
-    /// Runs every run ([`execute_map`], metrics only unless `options.save_runs`) and writes
-    /// the outputs into `dir`: `sweep.toml` first, each run's directory as it finishes
-    /// (`save_runs`), `results.csv` at the end, with the finished runs only when cancelled.
-    /// Check `dir` with [`check_out_dir`] first.
+    /// Runs every run ([`execute_map`], metrics only unless `options.save_runs`) and publishes
+    /// the outputs as one directory `dir` ([`ppc_outdir::Staging`]): each run's directory as it
+    /// finishes (`save_runs`), then `sweep.toml` and `results.csv`, with the finished runs only
+    /// when cancelled (the output's marker then says `complete = false`). Nothing of `dir` is
+    /// touched until the whole sweep is published; an earlier sweep there is replaced whole
+    /// (no stale `runs/NNNN` survive). Check `dir` with [`check_out_dir`] first.
     pub fn run(&self, dir: &Path, options: &RunOptions) -> Result<Report, SweepError> {
-        std::fs::create_dir_all(dir).map_err(io_err(dir))?;
-        let plan = dir.join(SWEEP_FILE);
-        ppc_sim::write_atomic(&plan, self.resolved_toml()?.as_bytes()).map_err(io_err(&plan))?;
+        let staging = ppc_outdir::Staging::begin(
+            dir,
+            ppc_outdir::Kind::Sweep,
+            ppc_outdir::Policy {
+                force: options.force,
+            },
+        )
+        .map_err(outdir_error)?;
+        let notes: Vec<String> = staging.notes().to_vec();
+        let stage = staging.path().to_path_buf();
         let save_errors = Mutex::new(Vec::new());
         let trajectory = if options.save_runs {
             Trajectory::Keep
@@ -388,7 +377,7 @@ impl Sweep {
         };
         let records = execute_map(&self.configs, &options.exec, trajectory, |i, cfg, run| {
             if options.save_runs {
-                let d = self.run_dir(dir, i);
+                let d = self.run_dir(&stage, i);
                 if let Err(e) = ppc_sim::write_run(&d, cfg, &run)
                     && let Ok(mut v) = save_errors.lock()
                 {
@@ -397,14 +386,36 @@ impl Sweep {
             }
             Ok(run.metrics)
         });
-        let files = self.write(dir, &records)?;
+        self.write(&stage, &records)?;
+        let counts = Counts::of(&records);
+        let committed = staging
+            .commit(
+                &format!(
+                    "sweep {}: {} of {} runs",
+                    self.name, counts.finished, counts.total
+                ),
+                !counts.interrupted(),
+            )
+            .map_err(outdir_error)?;
+        let mut notes = notes;
+        notes.extend(committed.notes);
+        if let Some(r) = &committed.replaced {
+            notes.push(format!(
+                "the directory's previous content (not a ppc output) was moved to {}",
+                r.display()
+            ));
+        }
         let mut save_errors = save_errors.into_inner().unwrap_or_default();
         save_errors.sort();
         Ok(Report {
-            counts: Counts::of(&records),
+            counts,
             records,
-            files,
+            files: [SWEEP_FILE, RESULTS_FILE]
+                .iter()
+                .map(|f| committed.path.join(f))
+                .collect(),
             save_errors,
+            notes,
         })
     }
 }

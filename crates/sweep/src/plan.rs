@@ -203,24 +203,29 @@ impl Sweep {
         // portable file name (the file stem, made portable, when omitted).
         let name = match &file.name {
             Some(n) => {
-                if let Err(why) = ppc_sim::config::portable_name(n) {
+                if let Err(e) = ppc_outdir::portable_name(n, ppc_sim::config::MAX_NAME_LEN) {
                     return Err(invalid(
                         "name",
                         format!(
-                            "= \"{}\" {why}\n    fix: use a name such as \"{}\" (letters, digits, `.`, `_`, `-`; it names the output directory runs/sweep-<name>)",
-                            ppc_sim::config::bounded(n),
-                            ppc_sim::config::sanitized(n)
+                            "= \"{}\" cannot name the output directory runs/sweep-<name>: {}\n    fix: use a plain name such as \"{}\" (letters, digits, `.`, `_`, `-`)",
+                            ppc_sim::config::bounded(&n.escape_debug().to_string()),
+                            e.rule,
+                            e.suggestion
                         ),
                     ));
                 }
                 n.clone()
             }
-            None => ppc_sim::config::sanitized(
-                &path
+            None => {
+                let stem = path
                     .file_stem()
                     .map(|s| s.to_string_lossy().into_owned())
-                    .unwrap_or_else(|| "sweep".into()),
-            ),
+                    .unwrap_or_else(|| "sweep".into());
+                match ppc_outdir::portable_name(&stem, ppc_sim::config::MAX_NAME_LEN) {
+                    Ok(()) => stem,
+                    Err(e) => e.suggestion,
+                }
+            }
         };
 
         // The base scenario, with `set`.

@@ -46,6 +46,7 @@ fn opts(jobs: usize) -> RunOptions {
             ..ExecOptions::default()
         },
         save_runs: false,
+        force: false,
     }
 }
 
@@ -413,6 +414,7 @@ fn cancel_before_the_start_runs_nothing() {
                     ..ExecOptions::default()
                 },
                 save_runs: false,
+                force: false,
             },
         )
         .unwrap();

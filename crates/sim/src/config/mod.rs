@@ -321,61 +321,18 @@ impl Validator<'_> {
     /// `name`: it becomes the default output directory `runs/<name>`, so it must be a plain,
     /// bounded, portable file name.
     fn name(&mut self, name: &str) {
-        if let Err(why) = portable_name(name) {
+        if let Err(e) = ppc_outdir::portable_name(name, MAX_NAME_LEN) {
             self.push(
-                Problem::new("name", format!("\"{}\"", bounded(name)), why)
-                    .fix(format!("use a name such as \"{}\" (letters, digits, `.`, `_`, `-`; it names the output directory runs/<name>)", sanitized(name))),
+                Problem::new(
+                    "name",
+                    format!("\"{}\"", bounded(&name.escape_debug().to_string())),
+                    format!("cannot name the output directory runs/<name>: {}", e.rule),
+                )
+                .fix(format!(
+                    "use a plain name such as \"{}\" (letters, digits, `.`, `_`, `-`)",
+                    e.suggestion
+                )),
             );
         }
-    }
-}
-
-/// Whether `name` is a plain, portable file name of at most [`MAX_NAME_LEN`] bytes: letters,
-/// digits, `.`, `_` and `-`, not starting with `.` or `-`. `Err` says which rule fails.
-pub fn portable_name(name: &str) -> Result<(), String> {
-    if name.is_empty() {
-        return Err("is empty".into());
-    }
-    if name.len() > MAX_NAME_LEN {
-        return Err(format!(
-            "is {} bytes long, more than the limit of {MAX_NAME_LEN}",
-            name.len()
-        ));
-    }
-    if let Some(c) = name
-        .chars()
-        .find(|c| !(c.is_ascii_alphanumeric() || "._-".contains(*c)))
-    {
-        return Err(format!(
-            "contains {c:?}: a name that becomes a directory may hold only letters, digits, `.`, `_` and `-`"
-        ));
-    }
-    if name.starts_with('.') || name.starts_with('-') {
-        return Err("starts with `.` or `-` (a hidden file, `.`/`..`, or an option)".into());
-    }
-    Ok(())
-}
-
-/// `name` with every character a portable name may not hold replaced by `_`, cut to
-/// [`MAX_NAME_LEN`], never empty nor starting with `.` or `-`.
-pub fn sanitized(name: &str) -> String {
-    let mut s: String = name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || "._-".contains(c) {
-                c
-            } else {
-                '_'
-            }
-        })
-        .take(MAX_NAME_LEN)
-        .collect();
-    while s.starts_with('.') || s.starts_with('-') {
-        s.remove(0);
-    }
-    if s.is_empty() {
-        "scenario".to_string()
-    } else {
-        s
     }
 }
