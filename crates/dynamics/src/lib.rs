@@ -50,6 +50,75 @@ pub use two_link::{InertiaConvention, TwoLinkParams};
 
 use chain::{Chain, ChainData};
 use nalgebra::Vector3;
+use std::collections::BTreeMap;
+
+/// The largest URDF accepted, bytes (32 MiB): [`Model::from_urdf_file`] refuses a larger file
+/// before reading it (and reads at most this much plus one byte, so a file growing meanwhile
+/// is still refused); [`Model::from_urdf_str`] refuses a longer text.
+pub const MAX_URDF_BYTES: u64 = 32 * 1024 * 1024;
+
+/// The most `<link>` elements a URDF may have, counted before the tree is built.
+pub const MAX_URDF_LINKS: usize = 1000;
+
+/// The most `<joint>` elements a URDF may have, counted before the tree is built.
+pub const MAX_URDF_JOINTS: usize = 1000;
+
+/// The most degrees of freedom a chain may have (the workspace holds `n x n` matrices).
+pub const MAX_DOF: usize = 64;
+
+/// Relative tolerance of the link-inertia checks: each principal moment must be
+/// `>= -INERTIA_REL_TOL * trace` (0 is allowed: positive semi-definite) and the largest must not
+/// exceed the sum of the other two by more than `INERTIA_REL_TOL * trace` (rounding in the
+/// printed tensor).
+pub const INERTIA_REL_TOL: f64 = 1e-6;
+
+/// [`Model::is_mass_matrix_positive_definite`] requires every pivot of the Cholesky
+/// factorisation of `M(q)` to exceed this times the largest diagonal entry of `M(q)`.
+pub const MASS_MATRIX_PD_REL_TOL: f64 = 1e-12;
+
+/// How to cut a serial chain out of a URDF tree ([`Model::from_urdf_file_with`],
+/// [`Model::from_urdf_str_with`]); the default is no tip and no locked joint.
+///
+/// The model is the chain of joints from the root link to [`tip`](Self::tip). A revolute,
+/// continuous or prismatic joint is a degree of freedom iff it is on that chain, is not in
+/// [`locked`](Self::locked) and has no `<mimic>`; every other one is locked (made fixed, the
+/// links it carries merged into the chain body they hang from, mass included) at
+///
+/// ```text
+/// q_j = locked[j]                          if named in `locked` (must be within its limits)
+/// q_j = multiplier * q_master + offset     if it has <mimic> (q_master: the master's locked value)
+/// q_j = clamp(0, lower_j, upper_j)         otherwise
+/// ```
+///
+/// Without a tip the chain ends at the one leaf reached through joints that move (joints in
+/// `locked`, and mimic joints of locked joints, do not count); a tree that branches into
+/// several such chains is an error listing the candidate tips ([`ModelError::AmbiguousTip`]),
+/// a tree whose other branches hang on fixed joints loads as one chain. A mimic joint whose
+/// master is a degree of freedom is refused ([`ModelError::MimicJoint`]): coupled degrees of
+/// freedom are not supported, lock the master or choose a tip before it. This is the reduced
+/// model of Pinocchio's `buildReducedModel` with the same joints locked at the same values.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct UrdfOptions {
+    /// The link the chain ends at (a URDF link name); `None`: the unique leaf (see above).
+    pub tip: Option<String>,
+    /// Joints held at a value (rad or m), by URDF joint name: off-chain joints at another value
+    /// than the default, on-chain joints to remove them from the model.
+    pub locked: BTreeMap<String, f64>,
+}
+
+impl UrdfOptions {
+    /// These options with the chain's tip link `tip`.
+    pub fn with_tip(mut self, tip: &str) -> UrdfOptions {
+        self.tip = Some(tip.to_string());
+        self
+    }
+
+    /// These options with joint `joint` locked at `value` (rad or m).
+    pub fn with_locked(mut self, joint: &str, value: f64) -> UrdfOptions {
+        self.locked.insert(joint.to_string(), value);
+        self
+    }
+}
 
 /// Why a model cannot be built. Every message names what is wrong (file, link or joint), why,
 /// and what to do instead.
@@ -104,19 +173,19 @@ pub enum ModelError {
         /// The missing link.
         link: String,
     },
-    /// The moving joints do not form one serial chain.
+    /// Without a tip, the joints that move branch into several chains.
     #[error(
-        "`{source_name}`: joint `{joint}` branches the chain at link `{link}`, which already carries moving joint `{other}`; branching trees are not supported (yet): keep one serial chain (make one branch's joints fixed, or remove it)"
+        "`{source_name}`: the moving joints branch at link `{branch}` into {count} chains, ending at links {candidates}; name the chain's tip (robot.tip = \"...\"): one of those links, or `{branch}` to lock every branch (joints off the chain are locked at their robot.lock value, else at 0, or at the limit nearest to 0)"
     )]
-    Branching {
+    AmbiguousTip {
         /// The file name.
         source_name: String,
-        /// The second moving joint found on the body.
-        joint: String,
-        /// The first one.
-        other: String,
-        /// The link (body) where the chain branches.
-        link: String,
+        /// The deepest link common to every branch.
+        branch: String,
+        /// How many chains there are.
+        count: usize,
+        /// The candidate tip links, quoted and comma-separated, in file order.
+        candidates: String,
     },
     /// A joint type other than revolute, continuous, prismatic or fixed.
     #[error(
@@ -130,10 +199,9 @@ pub enum ModelError {
         /// Its URDF type.
         kind: String,
     },
-    /// A mimic joint.
-    #[error(
-        "`{source_name}`: joint `{joint}` mimics joint `{leader}`; mimic joints are not supported (yet): remove the <mimic> element (the joint then moves independently) or make the joint fixed"
-    )]
+    /// A `<mimic>` that cannot be honoured: an unknown or fixed master, a cycle, or a master
+    /// that is a degree of freedom (coupled degrees of freedom are not supported).
+    #[error("`{source_name}`: joint `{joint}` mimics joint `{leader}`: {why}")]
     MimicJoint {
         /// The file name.
         source_name: String,
@@ -141,10 +209,112 @@ pub enum ModelError {
         joint: String,
         /// The joint it follows.
         leader: String,
+        /// What is wrong and how to fix it.
+        why: String,
     },
-    /// A moving link has no inertial (or a zero mass with a zero tensor).
+    /// [`UrdfOptions::tip`] names no link of the robot.
     #[error(
-        "`{source_name}`: link `{link}` is moved by a joint but has no <inertial> (or mass 0 and inertia 0); give it an <inertial> with a positive mass and inertia tensor"
+        "`{source_name}`: the tip `{tip}` is not a link of this robot; valid links (closest first): {valid}"
+    )]
+    UnknownTip {
+        /// The file name.
+        source_name: String,
+        /// The tip asked for.
+        tip: String,
+        /// The link names, closest first, quoted and comma-separated.
+        valid: String,
+    },
+    /// [`UrdfOptions::locked`] names no joint of the robot.
+    #[error(
+        "`{source_name}`: robot.lock names joint `{joint}`, which is not a joint of this robot; valid movable joints (closest first): {valid}"
+    )]
+    UnknownLockedJoint {
+        /// The file name.
+        source_name: String,
+        /// The joint asked for.
+        joint: String,
+        /// The movable joint names, closest first, quoted and comma-separated.
+        valid: String,
+    },
+    /// A joint cannot be locked at the value asked (a fixed or mimic joint, a value outside
+    /// its limits, a non-finite value).
+    #[error("`{source_name}`: cannot lock joint `{joint}` at {value}: {why}")]
+    BadLock {
+        /// The file name.
+        source_name: String,
+        /// The joint.
+        joint: String,
+        /// The value asked for (or computed, for a mimic joint).
+        value: f64,
+        /// Why not, and what to do instead.
+        why: String,
+    },
+    /// A number in the URDF is malformed, missing, of the wrong count or not finite.
+    #[error(
+        "`{source_name}`: {element} = \"{value}\": {why}; write finite decimal numbers (e.g. 0.5, -1e-3)"
+    )]
+    BadNumber {
+        /// The file name.
+        source_name: String,
+        /// The element and attribute, e.g. `joint "panda_joint3" <origin rpy>`.
+        element: String,
+        /// The attribute's text (shortened past 80 characters).
+        value: String,
+        /// What is wrong with it.
+        why: String,
+    },
+    /// The URDF file (or text) is larger than [`MAX_URDF_BYTES`].
+    #[error(
+        "`{path}` is {bytes} bytes or more, over the URDF size limit of {limit} bytes (MAX_URDF_BYTES, 32 MiB); a URDF this large is not a robot description (meshes belong in separate files)"
+    )]
+    TooLarge {
+        /// The path (or source name).
+        path: String,
+        /// Its size as far as known, bytes.
+        bytes: u64,
+        /// [`MAX_URDF_BYTES`].
+        limit: u64,
+    },
+    /// The path is not a regular file (a directory, FIFO, device or socket).
+    #[error("`{path}` is a {kind}, not a regular file; give the path of a .urdf file")]
+    NotRegularFile {
+        /// The path as given.
+        path: String,
+        /// What it is.
+        kind: &'static str,
+    },
+    /// More `<link>` or `<joint>` elements than [`MAX_URDF_LINKS`] / [`MAX_URDF_JOINTS`].
+    #[error(
+        "`{source_name}` has {count} <{element}> elements, over the limit of {limit}; a manipulator description needs far fewer (remove unused {element}s or split the file)"
+    )]
+    TooManyElements {
+        /// The file name.
+        source_name: String,
+        /// `"link"` or `"joint"`.
+        element: &'static str,
+        /// How many the file has.
+        count: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// The chain has more degrees of freedom than [`MAX_DOF`].
+    #[error(
+        "`{source_name}`: the chain to `{tip}` has {dof} moving joints, over the limit of {limit} (MAX_DOF); choose an earlier tip (robot.tip) or lock joints (robot.lock)"
+    )]
+    TooManyDof {
+        /// The file name.
+        source_name: String,
+        /// The chain's tip link.
+        tip: String,
+        /// Its degrees of freedom.
+        dof: usize,
+        /// [`MAX_DOF`].
+        limit: usize,
+    },
+    /// A moving body without mass: neither the link moved by the joint nor any link fixed or
+    /// locked to it has an `<inertial>` with a positive mass.
+    #[error(
+        "`{source_name}`: link `{link}` is moved by a joint but neither it nor any link fixed (or locked) to it has mass; give it an <inertial> with a positive mass and inertia tensor"
     )]
     MissingInertial {
         /// The file name.
@@ -188,9 +358,9 @@ pub enum ModelError {
         /// The axis as given.
         axis: [f64; 3],
     },
-    /// The URDF has no revolute, continuous or prismatic joint.
+    /// The chain has no degree of freedom.
     #[error(
-        "`{source_name}` has no moving joint; a model needs at least one revolute, continuous or prismatic joint"
+        "`{source_name}` has no moving joint on the chain; a model needs at least one revolute, continuous or prismatic joint between the root and the tip (robot.tip) that is not locked (robot.lock) and not a mimic joint"
     )]
     NoMovingJoints {
         /// The file name.
@@ -295,6 +465,8 @@ pub struct Model {
     kind: Kind,
     name: String,
     joints: Vec<JointInfo>,
+    tip: Option<String>,
+    locked: Vec<(String, f64)>,
 }
 
 /// The workspace of a [`Model`]: outputs of the algorithms and scratch space, allocated once.
@@ -402,38 +574,66 @@ impl Model {
                 JointInfo::unlimited("joint1", "base", "link1"),
                 JointInfo::unlimited("joint2", "link1", "link2"),
             ],
+            tip: None,
+            locked: Vec::new(),
         })
     }
 
-    /// A serial chain from URDF text; `source_name` (e.g. the file name) is used in error
+    /// A serial chain from URDF text with the default [`UrdfOptions`] (no tip: the tree's
+    /// movable joints must form one chain); `source_name` (e.g. the file name) is used in error
     /// messages. Revolute, continuous, prismatic and fixed joints; links attached by fixed
     /// joints are merged into the moving body they hang from (centre of mass and inertia
     /// composed with the parallel-axis theorem). The root link is the world frame (a fixed
     /// base) and its inertial, like those of links fixed to it, does not enter the dynamics.
     /// Gravity is `(0, 0, -9.81)` in the root frame; change it with [`Model::with_gravity`].
     ///
-    /// Errors ([`ModelError`]): malformed XML (naming `source_name`); branching trees, mimic,
-    /// floating, planar and spherical joints (naming the joint); a moving link without
-    /// inertial, a non-positive mass, a tensor that is not positive definite or violates the
-    /// triangle inequality (naming the link); a zero axis; no moving joint.
+    /// Errors ([`ModelError`]): a text over [`MAX_URDF_BYTES`], more than [`MAX_URDF_LINKS`]
+    /// links or [`MAX_URDF_JOINTS`] joints, a chain over [`MAX_DOF`]; malformed XML (naming
+    /// `source_name`); a malformed or non-finite number (naming the element); a tree that
+    /// branches into several moving chains (listing the candidate tips); mimic joints that
+    /// follow a degree of freedom; floating, planar and spherical joints (naming the joint); a
+    /// moving body without mass, a non-positive mass, a tensor that is not positive
+    /// semi-definite or violates the triangle inequality (naming the link); a zero axis; no
+    /// moving joint.
     pub fn from_urdf_str(text: &str, source_name: &str) -> Result<Model, ModelError> {
-        let l = chain::urdf::load(text, source_name)?;
+        Model::from_urdf_str_with(text, source_name, &UrdfOptions::default())
+    }
+
+    /// [`Model::from_urdf_str`] with a chosen tip and locked joints (see [`UrdfOptions`]). An
+    /// unknown tip or locked joint is an error listing the valid names, closest first.
+    pub fn from_urdf_str_with(
+        text: &str,
+        source_name: &str,
+        options: &UrdfOptions,
+    ) -> Result<Model, ModelError> {
+        let l = chain::urdf::load(text, source_name, options)?;
         Ok(Model {
             kind: Kind::Chain(Box::new(l.chain)),
             name: l.name,
             joints: l.joints,
+            tip: Some(l.tip),
+            locked: l.locked,
         })
     }
 
     /// [`Model::from_urdf_str`] on the contents of the file at `path` (named in errors).
     pub fn from_urdf_file(path: impl AsRef<std::path::Path>) -> Result<Model, ModelError> {
+        Model::from_urdf_file_with(path, &UrdfOptions::default())
+    }
+
+    /// [`Model::from_urdf_str_with`] on the contents of the file at `path` (named in errors).
+    /// The path must be a regular file (not a directory, FIFO or device: checked before it is
+    /// opened, so that a FIFO cannot block) of at most [`MAX_URDF_BYTES`] (checked before
+    /// reading; at most that plus one byte is read, so a file growing meanwhile is refused
+    /// too). Invalid UTF-8 is an [`ModelError::Io`] error.
+    pub fn from_urdf_file_with(
+        path: impl AsRef<std::path::Path>,
+        options: &UrdfOptions,
+    ) -> Result<Model, ModelError> {
         let path = path.as_ref();
         let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io {
-            path: shown.clone(),
-            message: e.to_string(),
-        })?;
-        Model::from_urdf_str(&text, &shown)
+        let text = read_bounded(path, &shown)?;
+        Model::from_urdf_str_with(&text, &shown, options)
     }
 
     /// A built-in robot by name (see [`builtin_names`]): `"two_link"` is
@@ -596,6 +796,17 @@ impl Model {
         }
     }
 
+    /// The chain's tip link (the URDF link it ends at), `None` for the closed-form arm.
+    pub fn tip_link(&self) -> Option<&str> {
+        self.tip.as_deref()
+    }
+
+    /// The locked joints of a URDF chain and the values they are held at (rad or m), in URDF
+    /// file order: every movable joint that is not a degree of freedom (see [`UrdfOptions`]).
+    pub fn locked_joints(&self) -> &[(String, f64)] {
+        &self.locked
+    }
+
     /// The moving joints, from the base outwards (index `i` is joint `i` of `q`).
     pub fn joints(&self) -> &[JointInfo] {
         &self.joints
@@ -701,10 +912,41 @@ impl Model {
         aba(self, data, q, qd, tau)
     }
 
-    /// `out = M(q) v`; also leaves `M(q)` in `data.mass`.
+    /// `out = M(q) v`. For chains in O(n) without forming `M`: inverse dynamics at zero
+    /// velocity and zero gravity with acceleration `v` (`M(q) v = rnea(q, 0, v)` with `g = 0`,
+    /// see `src/chain/rnea.rs`); `data.mass` is not changed. For the closed-form arm, the
+    /// closed-form `M(q)` times `v`, and `M(q)` is left in `data.mass`.
     pub fn mass_times(&self, data: &mut Data, q: &[f64], v: &[f64], out: &mut [f64]) {
+        match &self.kind {
+            Kind::TwoLink(_) => {
+                self.compute_mass_matrix(data, q);
+                linalg::mat_vec(&data.mass, v, out);
+            }
+            Kind::Chain(c) => chain::rnea::mass_times(c, &mut data.chain, q, v, out),
+        }
+    }
+
+    /// The smallest pivot `d_j` of the Cholesky factorisation `M(q) = L diag(d) L^T` (each
+    /// `d_j` the Schur complement of the leading block: all are > 0 iff `M(q)` is positive
+    /// definite), or the first pivot that is not positive and finite, where the factorisation
+    /// stops. Leaves `M(q)` in `data.mass`. Allocation-free.
+    pub fn mass_matrix_min_pivot(&self, data: &mut Data, q: &[f64]) -> f64 {
+        let n = self.dof();
         self.compute_mass_matrix(data, q);
-        linalg::mat_vec(&data.mass, v, out);
+        data.factor.copy_from_slice(&data.mass);
+        linalg::cholesky_min_pivot(&mut data.factor, n)
+    }
+
+    /// Whether `M(q)` is numerically positive definite: every Cholesky pivot exceeds
+    /// [`MASS_MATRIX_PD_REL_TOL`] times the largest diagonal entry of `M(q)`. A model whose
+    /// `M(q)` is not (e.g. a last body that is a point mass on its joint axis, or whose every
+    /// inertia is zero about it) is not a physical plant: forward dynamics would divide by
+    /// zero. Leaves `M(q)` in `data.mass`. Allocation-free.
+    pub fn is_mass_matrix_positive_definite(&self, data: &mut Data, q: &[f64]) -> bool {
+        let pivot = self.mass_matrix_min_pivot(data, q);
+        let n = self.dof();
+        let scale = (0..n).map(|i| data.mass[i * n + i]).fold(0.0, f64::max);
+        pivot.is_finite() && scale.is_finite() && pivot > MASS_MATRIX_PD_REL_TOL * scale
     }
 
     /// `out = M(q)^-1 v` by Cholesky; also leaves `M(q)` in `data.mass`. Writes NaN if `M(q)` is
@@ -739,6 +981,73 @@ impl Model {
             Kind::TwoLink(p) => p.potential_energy([q[0], q[1]]),
             Kind::Chain(c) => chain::kinematics::potential_energy(c, q),
         }
+    }
+}
+
+/// Reads a URDF file for [`Model::from_urdf_file_with`]: a regular file of at most
+/// [`MAX_URDF_BYTES`], checked on the path before opening (a FIFO would block `open`) and on
+/// the open handle (in case the path was replaced), read through `take(MAX_URDF_BYTES + 1)`.
+fn read_bounded(path: &std::path::Path, shown: &str) -> Result<String, ModelError> {
+    use std::io::Read;
+    let io = |e: std::io::Error| ModelError::Io {
+        path: shown.to_string(),
+        message: e.to_string(),
+    };
+    let check = |meta: &std::fs::Metadata| -> Result<(), ModelError> {
+        if !meta.is_file() {
+            return Err(ModelError::NotRegularFile {
+                path: shown.to_string(),
+                kind: file_kind(&meta.file_type()),
+            });
+        }
+        if meta.len() > MAX_URDF_BYTES {
+            return Err(ModelError::TooLarge {
+                path: shown.to_string(),
+                bytes: meta.len(),
+                limit: MAX_URDF_BYTES,
+            });
+        }
+        Ok(())
+    };
+    check(&std::fs::metadata(path).map_err(io)?)?;
+    let file = std::fs::File::open(path).map_err(io)?;
+    check(&file.metadata().map_err(io)?)?;
+    let mut text = String::new();
+    file.take(MAX_URDF_BYTES + 1)
+        .read_to_string(&mut text)
+        .map_err(io)?;
+    if text.len() as u64 > MAX_URDF_BYTES {
+        return Err(ModelError::TooLarge {
+            path: shown.to_string(),
+            bytes: text.len() as u64,
+            limit: MAX_URDF_BYTES,
+        });
+    }
+    Ok(text)
+}
+
+/// What a non-regular file is, for [`ModelError::NotRegularFile`].
+fn file_kind(t: &std::fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return "FIFO (named pipe)";
+        }
+        if t.is_char_device() {
+            return "character device";
+        }
+        if t.is_block_device() {
+            return "block device";
+        }
+        if t.is_socket() {
+            return "socket";
+        }
+    }
+    if t.is_dir() {
+        "directory"
+    } else {
+        "special file"
     }
 }
 

@@ -38,6 +38,35 @@ pub fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
     true
 }
 
+/// In-place Cholesky factorisation like [`cholesky_in_place`], returning the smallest pivot
+/// `d_j = A_jj - sum_k L_jk^2` (the squared diagonal of `L`; `M = L diag(1) L^T` with
+/// `L_jj = sqrt(d_j)`). The factorisation stops at the first pivot that is not strictly
+/// positive and finite and returns it (so the result is `<= 0` or NaN iff `A` is not
+/// numerically positive definite). `n = 0` gives `+inf`.
+pub fn cholesky_min_pivot(a: &mut [f64], n: usize) -> f64 {
+    let mut min = f64::INFINITY;
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for k in 0..j {
+            d -= a[j * n + k] * a[j * n + k];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return d;
+        }
+        min = min.min(d);
+        let ljj = d.sqrt();
+        a[j * n + j] = ljj;
+        for i in (j + 1)..n {
+            let mut s = a[i * n + j];
+            for k in 0..j {
+                s -= a[i * n + k] * a[j * n + k];
+            }
+            a[i * n + j] = s / ljj;
+        }
+    }
+    min
+}
+
 /// Solves `L L^T x = b` in place (`b` becomes `x`), with `l` the factor written by
 /// [`cholesky_in_place`].
 pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
@@ -76,6 +105,19 @@ mod tests {
         for (x, t) in b.iter().zip(x_true) {
             assert!((x - t).abs() < 1e-14, "{x} vs {t}");
         }
+    }
+
+    #[test]
+    fn min_pivot_is_the_schur_complement() {
+        // [[4, 2], [2, 5]]: pivots 4 and 5 - 2^2 / 4 = 4.
+        let mut a = [4.0, 2.0, 2.0, 5.0];
+        assert_eq!(cholesky_min_pivot(&mut a, 2), 4.0);
+        // [[1, 1], [1, 1]] is singular: the second pivot is exactly 0.
+        let mut a = [1.0, 1.0, 1.0, 1.0];
+        assert_eq!(cholesky_min_pivot(&mut a, 2), 0.0);
+        // [[1, 2], [2, 1]] is indefinite: the second pivot is 1 - 4 = -3.
+        let mut a = [1.0, 2.0, 2.0, 1.0];
+        assert_eq!(cholesky_min_pivot(&mut a, 2), -3.0);
     }
 
     #[test]

@@ -80,7 +80,7 @@ fn a_missing_file_names_the_path() {
 }
 
 #[test]
-fn a_branching_tree_is_refused_naming_both_joints() {
+fn a_branching_tree_without_a_tip_is_refused_listing_the_candidate_tips() {
     let body = format!(
         "<link name=\"base\"/>{}{}{}{}",
         link("l1", GOOD),
@@ -89,14 +89,14 @@ fn a_branching_tree_is_refused_naming_both_joints() {
         revolute("j2", "base", "l2")
     );
     let e = err(&robot(&body));
-    assert!(matches!(e, ModelError::Branching { .. }), "{e:?}");
+    assert!(matches!(e, ModelError::AmbiguousTip { .. }), "{e:?}");
     assert_mentions(
         &e,
         &[
-            "joint `j2` branches",
-            "link `base`",
-            "moving joint `j1`",
-            "not supported (yet)",
+            "branch at link `base`",
+            "2 chains",
+            "`l1`, `l2`",
+            "robot.tip = \"...\"",
         ],
     );
 }
@@ -113,15 +113,12 @@ fn a_branch_hidden_behind_a_fixed_joint_is_refused() {
         revolute("j3", "f", "l3")
     );
     let e = err(&robot(&body));
-    assert!(matches!(e, ModelError::Branching { .. }), "{e:?}");
-    assert_mentions(
-        &e,
-        &["joint `j3` branches", "link `l1`", "moving joint `j2`"],
-    );
+    assert!(matches!(e, ModelError::AmbiguousTip { .. }), "{e:?}");
+    assert_mentions(&e, &["branch at link `l1`", "`l2`, `l3`", "robot.tip"]);
 }
 
 #[test]
-fn mimic_joints_are_refused_naming_the_joint() {
+fn a_mimic_joint_following_a_joint_on_the_chain_is_refused_saying_how_to_lock_it() {
     let body = format!(
         r#"<link name="base"/>{}{}{}<joint name="finger" type="revolute"><parent link="l1"/><child link="l2"/>
         <axis xyz="0 0 1"/><limit lower="0" upper="1" effort="1" velocity="1"/><mimic joint="j1" multiplier="2"/></joint>"#,
@@ -131,7 +128,15 @@ fn mimic_joints_are_refused_naming_the_joint() {
     );
     let e = err(&robot(&body));
     assert!(matches!(e, ModelError::MimicJoint { .. }), "{e:?}");
-    assert_mentions(&e, &["finger", "j1", "mimic"]);
+    assert_mentions(
+        &e,
+        &[
+            "joint `finger` mimics joint `j1`",
+            "both are on the chain to `l2`",
+            "robot.lock = { j1 = value }",
+            "robot.tip = \"l1\"",
+        ],
+    );
 }
 
 #[test]
@@ -148,7 +153,7 @@ fn floating_and_planar_joints_are_refused_naming_the_joint() {
 }
 
 #[test]
-fn a_moving_link_without_inertial_is_refused_naming_it() {
+fn a_moving_body_without_mass_is_refused_naming_its_link() {
     let e = err(&one_link(""));
     assert!(matches!(e, ModelError::MissingInertial { .. }), "{e:?}");
     assert_mentions(&e, &["l1", "<inertial>", "test.urdf"]);
@@ -178,11 +183,12 @@ fn zero_and_negative_masses_are_refused_naming_the_link() {
 }
 
 #[test]
-fn a_non_positive_definite_inertia_is_refused_naming_the_link() {
+fn a_non_positive_semi_definite_inertia_is_refused_naming_the_link() {
     for tensor in [
         r#"ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="-0.01""#,
-        r#"ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0""#,
         r#"ixx="0.01" ixy="0.02" ixz="0" iyy="0.01" iyz="0" izz="0.01""#,
+        // Smallest moment -1e-5 against a trace of 0.03: beyond the 1e-6 relative tolerance.
+        r#"ixx="0.015" ixy="0" ixz="0" iyy="0.015" iyz="0" izz="-0.00001""#,
     ] {
         let inertial = format!(r#"<inertial><mass value="1"/><inertia {tensor}/></inertial>"#);
         let e = err(&one_link(&inertial));
@@ -190,7 +196,7 @@ fn a_non_positive_definite_inertia_is_refused_naming_the_link() {
             matches!(e, ModelError::BadInertia { .. }),
             "{tensor}: {e:?}"
         );
-        assert_mentions(&e, &["l1", "positive definite"]);
+        assert_mentions(&e, &["l1", "positive semi-definite"]);
     }
 }
 

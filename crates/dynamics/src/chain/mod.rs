@@ -29,6 +29,7 @@ pub(crate) mod kinematics;
 pub(crate) mod rnea;
 pub(crate) mod spatial;
 pub(crate) mod urdf;
+pub(crate) mod urdf_scan;
 
 use nalgebra::{Matrix3, Vector3};
 use spatial::{ArticulatedInertia, Force, Motion, RigidInertia};

@@ -14,6 +14,14 @@
 //! ```
 //!
 //! `rnea(q, qd, 0)` is the nonlinear-effects vector `C qd + G`, and `rnea(q, 0, 0)` is `G`.
+//!
+//! [`mass_times`] is the same recursion at zero velocity and zero gravity, which leaves only
+//! `M(q) x`, in O(n) without forming `M`:
+//!
+//! ```text
+//! forward,  i = 0..n-1:  a_i = X_i a_{i-1} + S_i x_i  (a_{-1} = 0),   f_i = I_i a_i
+//! backward, i = n-1..0:  (M x)_i = S_i^T f_i,   f_{i-1} += X_i^T f_i
+//! ```
 
 use super::spatial::{Motion, force_to_parent, motion_to_child};
 use super::{Chain, ChainData};
@@ -60,6 +68,31 @@ pub(crate) fn rnea(
     for i in (0..n).rev() {
         let f = ws.f[i];
         tau[i] = chain.bodies[i].s_dot(&f);
+        if i > 0 {
+            ws.f[i - 1] += force_to_parent(&ws.rot[i], &ws.pos[i], &f);
+        }
+    }
+}
+
+/// Writes `out = M(q) x` (all slices of length `n`), the recursion in the module docs.
+pub(crate) fn mass_times(chain: &Chain, ws: &mut ChainData, q: &[f64], x: &[f64], out: &mut [f64]) {
+    let n = chain.bodies.len();
+    let mut a = Motion::ZERO;
+    for i in 0..n {
+        let b = &chain.bodies[i];
+        let (r, p) = b.placement(q[i]);
+        a = if i == 0 {
+            b.s_times(x[i])
+        } else {
+            motion_to_child(&r, &p, &a) + b.s_times(x[i])
+        };
+        ws.f[i] = b.inertia.mul_motion(&a);
+        ws.rot[i] = r;
+        ws.pos[i] = p;
+    }
+    for i in (0..n).rev() {
+        let f = ws.f[i];
+        out[i] = chain.bodies[i].s_dot(&f);
         if i > 0 {
             ws.f[i - 1] += force_to_parent(&ws.rot[i], &ws.pos[i], &f);
         }
