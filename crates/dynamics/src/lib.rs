@@ -90,8 +90,9 @@ pub const MASS_MATRIX_PD_REL_TOL: f64 = 1e-12;
 /// q_j = clamp(0, lower_j, upper_j)         otherwise
 /// ```
 ///
-/// Without a tip the chain ends at the one leaf reached through joints that move (joints in
-/// `locked`, and mimic joints of locked joints, do not count); a tree that branches into
+/// Without a tip the chain ends at the child link of the last joint that moves, if the joints
+/// that move (joints in `locked`, and mimic joints of locked joints, do not count) lie on one
+/// path from the root (links beyond it and on other branches are merged as above); a tree that branches into
 /// several such chains is an error listing the candidate tips ([`ModelError::AmbiguousTip`]),
 /// a tree whose other branches hang on fixed joints loads as one chain. A mimic joint whose
 /// master is a degree of freedom is refused ([`ModelError::MimicJoint`]): coupled degrees of

@@ -54,6 +54,30 @@ fn the_allocator_counts() {
 }
 
 #[test]
+fn mass_times_allocates_nothing_on_the_real_files() {
+    // The observer's path: d_hat = beta M(q) phi_hat by the O(n) recursion.
+    for (case, _, m) in common::real_cases() {
+        let n = m.dof();
+        let mut d = m.new_data();
+        let mut rng = common::Rng(3);
+        let (q, v) = (rng.vec(n, -3.0, 3.0), rng.vec(n, -1.0, 1.0));
+        let mut out = vec![0.0; n];
+        let mut sink = 0.0;
+        let before = allocations();
+        for _ in 0..CALLS {
+            m.mass_times(&mut d, &q, &v, &mut out);
+            sink += out[0];
+        }
+        let used = allocations() - before;
+        assert_eq!(
+            used, 0,
+            "{case}: mass_times allocated {used} times in {CALLS} calls"
+        );
+        assert!(sink.is_finite());
+    }
+}
+
+#[test]
 fn no_algorithm_allocates_after_new_data() {
     for m in common::all_models() {
         let n = m.dof();
@@ -128,6 +152,14 @@ fn no_algorithm_allocates_after_new_data() {
                 Box::new(|d, _| m.kinetic_energy(d, &q, &qd)),
             ),
             ("potential_energy", Box::new(|_, _| m.potential_energy(&q))),
+            (
+                "is_mass_matrix_positive_definite",
+                Box::new(|d, _| f64::from(u8::from(m.is_mass_matrix_positive_definite(d, &q)))),
+            ),
+            (
+                "mass_matrix_min_pivot",
+                Box::new(|d, _| m.mass_matrix_min_pivot(d, &q)),
+            ),
         ];
         for (name, step) in &steps {
             let before = allocations();

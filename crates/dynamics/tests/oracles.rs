@@ -37,6 +37,27 @@ fn each_mass_matrix_column_is_an_rnea_difference() {
 }
 
 #[test]
+fn mass_times_equals_the_mass_matrix_times_the_vector() {
+    // The O(n) recursion against CRBA's M(q) times v, on every model (the closed form
+    // included) and every real file of tests/fixtures/real.
+    let mut rng = Rng(5);
+    let mut models: Vec<Model> = all_models();
+    models.extend(common::real_cases().into_iter().map(|c| c.2));
+    for m in models {
+        let n = m.dof();
+        let mut d = m.new_data();
+        let (mut out, mut want) = (vec![0.0; n], vec![0.0; n]);
+        for _ in 0..50 {
+            let (q, v) = (rng.vec(n, -3.0, 3.0), rng.vec(n, -5.0, 5.0));
+            m.compute_mass_matrix(&mut d, &q);
+            ppc_dynamics::linalg::mat_vec(&d.mass, &v, &mut want);
+            m.mass_times(&mut d, &q, &v, &mut out);
+            assert_close(&format!("{} mass_times", m.name()), &out, &want, 1e-12);
+        }
+    }
+}
+
+#[test]
 fn mass_matrix_is_symmetric_positive_definite() {
     let mut rng = Rng(2);
     for m in all_models() {

@@ -57,3 +57,46 @@ pub fn assert_close(what: &str, a: &[f64], b: &[f64], tol: f64) {
         );
     }
 }
+
+/// The directory of the real robot files and their Pinocchio fixtures.
+pub fn real_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/real")
+}
+
+/// The options a real-file fixture (`tests/fixtures/real/<case>.json`) was made with.
+pub fn real_options(doc: &serde_json::Value) -> ppc_dynamics::UrdfOptions {
+    let mut o = ppc_dynamics::UrdfOptions::default();
+    if let Some(t) = doc["tip"].as_str() {
+        o = o.with_tip(t);
+    }
+    if let Some(m) = doc["locked"].as_object() {
+        for (k, v) in m {
+            o = o.with_locked(k, v.as_f64().unwrap());
+        }
+    }
+    o
+}
+
+/// Every real-file case: its name, its fixture document and the model loaded with its options.
+pub fn real_cases() -> Vec<(String, serde_json::Value, Model)> {
+    let mut paths: Vec<_> = std::fs::read_dir(real_dir())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    paths.sort();
+    paths
+        .into_iter()
+        .map(|p| {
+            let doc: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+            let urdf = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../..")
+                .join(doc["urdf"].as_str().unwrap());
+            let model = Model::from_urdf_file_with(&urdf, &real_options(&doc))
+                .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            let case = doc["case"].as_str().unwrap().to_string();
+            (case, doc, model)
+        })
+        .collect()
+}
