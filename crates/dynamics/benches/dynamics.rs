@@ -96,3 +96,112 @@ fn gravity(b: Bencher, robot: &str) {
         black_box(d.gravity[0]);
     });
 }
+
+/// `M(q) v` by the O(n) recursion (`Model::mass_times`), what the super-twisting observer
+/// calls every tick.
+#[divan::bench(args = ROBOTS)]
+fn mass_times(b: Bencher, robot: &str) {
+    let m = Model::builtin(robot).unwrap();
+    let mut d = m.new_data();
+    let (q, _, v) = state(m.dof());
+    let mut out = vec![0.0; m.dof()];
+    b.bench_local(|| {
+        m.mass_times(&mut d, black_box(&q), black_box(&v), &mut out);
+        black_box(out[0]);
+    });
+}
+
+/// `M(q) v` the old way: CRBA, then the dense product (for comparison with `mass_times`).
+#[divan::bench(args = ROBOTS)]
+fn crba_then_mat_vec(b: Bencher, robot: &str) {
+    let m = Model::builtin(robot).unwrap();
+    let mut d = m.new_data();
+    let (q, _, v) = state(m.dof());
+    let mut out = vec![0.0; m.dof()];
+    b.bench_local(|| {
+        m.compute_mass_matrix(&mut d, black_box(&q));
+        ppc_dynamics::linalg::mat_vec(&d.mass, black_box(&v), &mut out);
+        black_box(out[0]);
+    });
+}
+
+/// The method of `tools/pinocchio_bench.cpp`, for a like-for-like comparison with Pinocchio's
+/// C++: each call takes the next of 64 states drawn uniformly in `[-1, 1]` (configuration,
+/// velocity and acceleration or torque), cycling.
+mod like_pinocchio {
+    use super::{Bencher, Model, aba, black_box, rnea};
+
+    const STATES: usize = 64;
+    const ROBOTS: [&str; 3] = ["two_link_urdf", "ur5", "panda"];
+
+    fn states(n: usize) -> Vec<[Vec<f64>; 3]> {
+        let mut x = 0x9E37_79B9_7F4A_7C15_u64;
+        let mut u = move || {
+            x ^= x >> 12;
+            x ^= x << 25;
+            x ^= x >> 27;
+            let r = x.wrapping_mul(0x2545_F491_4F6C_DD1D);
+            2.0 * ((r >> 11) as f64 / (1u64 << 53) as f64) - 1.0
+        };
+        (0..STATES)
+            .map(|_| {
+                [
+                    (0..n).map(|_| u()).collect(),
+                    (0..n).map(|_| u()).collect(),
+                    (0..n).map(|_| u()).collect(),
+                ]
+            })
+            .collect()
+    }
+
+    #[divan::bench(args = ROBOTS)]
+    fn crba(b: Bencher, robot: &str) {
+        let m = Model::builtin(robot).unwrap();
+        let mut d = m.new_data();
+        let s = states(m.dof());
+        let mut k = 0;
+        b.bench_local(|| {
+            k = (k + 1) % STATES;
+            m.compute_mass_matrix(&mut d, black_box(&s[k][0]));
+            black_box(d.mass[0]);
+        });
+    }
+
+    #[divan::bench(args = ROBOTS)]
+    fn mass_times(b: Bencher, robot: &str) {
+        let m = Model::builtin(robot).unwrap();
+        let mut d = m.new_data();
+        let s = states(m.dof());
+        let mut out = vec![0.0; m.dof()];
+        let mut k = 0;
+        b.bench_local(|| {
+            k = (k + 1) % STATES;
+            m.mass_times(&mut d, black_box(&s[k][0]), black_box(&s[k][2]), &mut out);
+            black_box(out[0]);
+        });
+    }
+
+    #[divan::bench(args = ROBOTS)]
+    fn rnea_inverse_dynamics(b: Bencher, robot: &str) {
+        let m = Model::builtin(robot).unwrap();
+        let mut d = m.new_data();
+        let s = states(m.dof());
+        let mut k = 0;
+        b.bench_local(|| {
+            k = (k + 1) % STATES;
+            black_box(rnea(&m, &mut d, black_box(&s[k][0]), &s[k][1], &s[k][2])[0]);
+        });
+    }
+
+    #[divan::bench(args = ROBOTS)]
+    fn aba_forward_dynamics(b: Bencher, robot: &str) {
+        let m = Model::builtin(robot).unwrap();
+        let mut d = m.new_data();
+        let s = states(m.dof());
+        let mut k = 0;
+        b.bench_local(|| {
+            k = (k + 1) % STATES;
+            black_box(aba(&m, &mut d, black_box(&s[k][0]), &s[k][1], &s[k][2])[0]);
+        });
+    }
+}

@@ -14,8 +14,9 @@
 //! A world-coordinates variant (composites as plain sums, `M_ij = oS_j^T IC_i oS_i`) was
 //! measured as fast on the 6- and 7-DOF arms and slower on the 2-link; this one is kept.
 
-use super::spatial::force_to_parent;
-use super::{Chain, ChainData};
+use super::spatial::{Force, force_to_parent};
+use super::{Axis, Chain, ChainData};
+use nalgebra::Vector3;
 
 /// Writes `M(q)` (row-major `n x n`) into `mass`.
 pub(crate) fn crba(chain: &Chain, ws: &mut ChainData, q: &[f64], mass: &mut [f64]) {
@@ -29,7 +30,19 @@ pub(crate) fn crba(chain: &Chain, ws: &mut ChainData, q: &[f64], mass: &mut [f64
     for i in (0..n).rev() {
         let b = &chain.bodies[i];
         // ws.f[k], k > i, hold F_k = IC_k S_k already carried into body i's coordinates.
-        ws.f[i] = ws.oi[i].mul_motion(&b.s_times(1.0));
+        // F_i = IC_i S_i: (ibar e_z, -h x e_z) (revolute) or (h x e_z, m e_z) (prismatic).
+        let ic = &ws.oi[i];
+        let h = ic.h;
+        ws.f[i] = match b.axis {
+            Axis::Revolute => Force {
+                n: ic.ibar.column(2).into_owned(),
+                f: Vector3::new(-h.y, h.x, 0.0),
+            },
+            Axis::Prismatic => Force {
+                n: Vector3::new(h.y, -h.x, 0.0),
+                f: Vector3::new(0.0, 0.0, ic.m),
+            },
+        };
         for k in i..n {
             let mik = b.s_dot(&ws.f[k]);
             mass[i * n + k] = mik;
