@@ -677,3 +677,96 @@ fn class8_plot_refuses_what_it_cannot_draw() {
         assert_eq!(snapshot(&d), before, "{what}: files written");
     }
 }
+
+#[test]
+fn class9_real_robot_files_are_accepted() {
+    // The other side of bad input: the URDFs real users load (example-robot-data), in
+    // crates/dynamics/tests/fixtures/real/.
+    let real = repo().join("crates/dynamics/tests/fixtures/real");
+    let robots = repo().join("scenarios/robots");
+    let tmp = tempfile::tempdir().unwrap();
+    let urdf = |f: &str| format!("robot.urdf=\"{}\"", real.join(f).display());
+    // The real Franka panda.urdf (two finger branches, one finger a mimic of the other):
+    // refused without a tip, with a message that lists the tips; accepted with one, the
+    // fingers locked and listed in the resolved scenario.
+    let panda = robots.join("panda.toml").display().to_string();
+    let base = ["robot.kind=urdf".to_string(), urdf("panda.urdf")];
+    let mut args: Vec<String> = vec!["check".into(), panda.clone()];
+    for s in &base {
+        args.extend(["--set".into(), s.clone()]);
+    }
+    let a: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = ppc(&a, tmp.path());
+    assert_eq!(o.status.code(), Some(2));
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("robot.tip") && err.contains("panda_leftfinger") && err.contains("panda_hand"),
+        "{err}"
+    );
+    args.extend(["--set".into(), "robot.tip=panda_hand".into()]);
+    let a: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = ppc(&a, tmp.path());
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let resolved: toml::Table = text(&o.stdout).parse().unwrap();
+    assert_eq!(resolved["robot"]["tip"].as_str(), Some("panda_hand"));
+    let lock = resolved["robot"]["lock"].as_table().unwrap();
+    assert!(
+        lock.contains_key("panda_finger_joint1") && !lock.contains_key("panda_finger_joint2"),
+        "the mimic follows its master: {lock:?}"
+    );
+    // It runs (the Panda-kind arm's gains), and the resolved scenario reruns it bit for bit.
+    args[0] = "run".into();
+    args.extend([
+        "--set".into(),
+        "sim.t_end=0.2".into(),
+        "--no-plots".into(),
+        "--out".into(),
+        "a".into(),
+    ]);
+    let a: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = ppc(&a, tmp.path());
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let again = ppc(
+        &["run", "a/scenario.toml", "--no-plots", "--out", "b"],
+        tmp.path(),
+    );
+    assert!(again.status.success(), "{}", text(&again.stderr));
+    assert_eq!(
+        std::fs::read(tmp.path().join("a/trajectory.csv")).unwrap(),
+        std::fs::read(tmp.path().join("b/trajectory.csv")).unwrap()
+    );
+    // finger_edu (a link inertia with a zero principal moment, which Pinocchio accepts) and
+    // UR10 load as 3- and 6-joint robots.
+    let planar3 = robots.join("planar3.toml").display().to_string();
+    let o = ppc(
+        &[
+            "check",
+            &planar3,
+            "--set",
+            "robot.kind=urdf",
+            "--set",
+            &urdf("finger_edu.urdf"),
+        ],
+        tmp.path(),
+    );
+    assert!(o.status.success(), "finger_edu: {}", text(&o.stderr));
+    let o = ppc(
+        &[
+            "dynamics",
+            real.join("ur10_robot.urdf").to_str().unwrap(),
+            "--q",
+            "0,-1,1,0,1,0",
+            "--qd",
+            "0,0,0,0,0,0",
+        ],
+        tmp.path(),
+    );
+    assert!(o.status.success(), "ur10: {}", text(&o.stderr));
+    // A lock on the closed-form arm, or a tip on it, is refused with a fix.
+    refused(&[case(
+        "tip on the closed-form arm",
+        &[],
+        &["check", &paper("delay1"), "--set", "robot.tip=link2"],
+        &["robot.tip", "two_link_urdf"],
+    )]);
+}

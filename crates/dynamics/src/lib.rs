@@ -468,6 +468,7 @@ pub struct Model {
     joints: Vec<JointInfo>,
     tip: Option<String>,
     locked: Vec<(String, f64)>,
+    mimics: Vec<String>,
 }
 
 /// The workspace of a [`Model`]: outputs of the algorithms and scratch space, allocated once.
@@ -577,6 +578,7 @@ impl Model {
             ],
             tip: None,
             locked: Vec::new(),
+            mimics: Vec::new(),
         })
     }
 
@@ -614,6 +616,7 @@ impl Model {
             joints: l.joints,
             tip: Some(l.tip),
             locked: l.locked,
+            mimics: l.mimics,
         })
     }
 
@@ -641,11 +644,23 @@ impl Model {
     /// `Model::two_link(TwoLinkParams::PAPER)`; the others are the URDF files of `robots/`.
     /// An unknown name is an error listing the valid ones.
     pub fn builtin(name: &str) -> Result<Model, ModelError> {
+        Model::builtin_with(name, &UrdfOptions::default())
+    }
+
+    /// [`Model::builtin`] with loading options (a tip, locked joints) for the URDF robots; the
+    /// closed-form `two_link` takes only the default options.
+    pub fn builtin_with(name: &str, options: &UrdfOptions) -> Result<Model, ModelError> {
         if name == "two_link" {
+            if *options != UrdfOptions::default() {
+                return Err(ModelError::Unsupported {
+                    what: "a tip or locked joints for `two_link`".to_string(),
+                    why: "the closed-form arm has no URDF tree; use `two_link_urdf` to lock a joint",
+                });
+            }
             return Model::two_link(TwoLinkParams::PAPER);
         }
         match ROBOT_FILES.iter().find(|(n, _, _)| *n == name) {
-            Some((_, file, text)) => Model::from_urdf_str(text, file),
+            Some((_, file, text)) => Model::from_urdf_str_with(text, file, options),
             None => Err(ModelError::UnknownBuiltin {
                 name: name.to_string(),
                 valid: builtin_names().join(", "),
@@ -806,6 +821,12 @@ impl Model {
     /// file order: every movable joint that is not a degree of freedom (see [`UrdfOptions`]).
     pub fn locked_joints(&self) -> &[(String, f64)] {
         &self.locked
+    }
+
+    /// The locked joints whose value follows a master through `<mimic>`: the options that
+    /// reproduce this model lock every other locked joint and none of these.
+    pub fn mimic_joints(&self) -> &[String] {
+        &self.mimics
     }
 
     /// The moving joints, from the base outwards (index `i` is joint `i` of `q`).

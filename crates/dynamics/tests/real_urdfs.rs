@@ -206,9 +206,14 @@ fn the_panda_hand_and_fingers_add_their_mass_to_the_last_body() {
 fn the_real_talos_arm_and_finger_edu_load_with_default_options_when_present() {
     let m = Model::from_urdf_file(real("finger_edu.urdf")).unwrap();
     assert_eq!(m.dof(), 3);
-    if real("talos_left_arm.urdf").exists() {
-        let m = Model::from_urdf_file(real("talos_left_arm.urdf")).unwrap();
-        assert_eq!(m.dof(), 7);
-        assert_eq!(m.joints()[6].name, "gripper_left_joint");
+    match common::locate(&real("talos_left_arm.urdf")) {
+        Some(talos) => {
+            let m = Model::from_urdf_file(talos).unwrap();
+            assert_eq!(m.dof(), 7);
+            assert_eq!(m.joints()[6].name, "gripper_left_joint");
+        }
+        None => common::skipped(
+            "the real Talos arm: set PPC_EXAMPLE_ROBOT_DATA to an installed example-robot-data's robots directory",
+        ),
     }
 }

@@ -79,6 +79,17 @@ pub struct RobotSpec {
     /// scenario holds it as an absolute path, so that it reruns from any directory.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub urdf: Option<String>,
+    /// (URDF robots) The link the serial chain ends at, for a branching tree (e.g. the real
+    /// Franka `panda.urdf`: `"panda_hand"`, its fingers locked). Omitted: inferred when the
+    /// tree has one moving branch. The resolved scenario names it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tip: Option<String>,
+    /// (URDF robots) Joints locked at a value, `{ <joint name> = value }` (rad or m), as in a
+    /// reduced model: every joint off the chain is locked anyway (at 0 clamped into its
+    /// limits unless given here; a mimic joint follows its locked master), its subtree's mass
+    /// kept. The resolved scenario lists every locked joint with its value.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lock: Option<BTreeMap<String, f64>>,
     /// Gravitational acceleration \[m/s^2\]; 0 switches gravity off (SPEC 8, item 5). URDF robots
     /// get gravity `(0, 0, -g)` in their base frame; the two-link arm acts in its vertical plane.
     #[serde(default = "default_g")]
@@ -112,6 +123,8 @@ impl Default for RobotSpec {
         RobotSpec {
             kind: None,
             urdf: None,
+            tip: None,
+            lock: None,
             g: default_g(),
             inertia: None,
             mass: None,
@@ -154,6 +167,12 @@ pub struct NominalSpec {
     /// directory (absolute in the resolved scenario).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub urdf: Option<String>,
+    /// (another URDF model) Its chain's tip link, as `robot.tip`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tip: Option<String>,
+    /// (another URDF model) Its locked joints, as `robot.lock`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lock: Option<BTreeMap<String, f64>>,
     /// Gravitational acceleration of the nominal model.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub g: Option<f64>,

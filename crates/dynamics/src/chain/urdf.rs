@@ -50,6 +50,9 @@ pub(crate) struct Loaded {
     pub joints: Vec<JointInfo>,
     pub tip: String,
     pub locked: Vec<(String, f64)>,
+    /// The locked joints that follow a master through `<mimic>` (a lock of its own would be
+    /// refused: its master's lock decides its value).
+    pub mimics: Vec<String>,
 }
 
 fn pose(p: &urdf_rs::Pose) -> (Matrix3<f64>, Vector3<f64>) {
@@ -701,11 +704,16 @@ pub(crate) fn load(text: &str, source: &str, opts: &UrdfOptions) -> Result<Loade
             _ => None,
         })
         .collect();
+    let mimics = (0..joints.len())
+        .filter(|&k| matches!(role[k], Role::Locked(_)) && joints[k].mimic.is_some())
+        .map(|k| joints[k].name.clone())
+        .collect();
     Ok(Loaded {
         chain,
         name: robot.name.clone(),
         joints: infos,
         tip: links[tip].name.clone(),
         locked: locked_list,
+        mimics,
     })
 }

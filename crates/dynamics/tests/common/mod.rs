@@ -87,16 +87,54 @@ pub fn real_cases() -> Vec<(String, serde_json::Value, Model)> {
     paths.sort();
     paths
         .into_iter()
-        .map(|p| {
+        .filter_map(|p| {
             let doc: serde_json::Value =
                 serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
             let urdf = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
                 .join("../..")
                 .join(doc["urdf"].as_str().unwrap());
+            let case = doc["case"].as_str().unwrap().to_string();
+            let urdf = match locate(&urdf) {
+                Some(u) => u,
+                None => {
+                    skipped(&format!(
+                        "{case}: {} is not in the repository (its licence forbids redistribution); set PPC_EXAMPLE_ROBOT_DATA to the `robots` directory of an installed example-robot-data to run it",
+                        urdf.file_name().unwrap().to_string_lossy()
+                    ));
+                    return None;
+                }
+            };
             let model = Model::from_urdf_file_with(&urdf, &real_options(&doc))
                 .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-            let case = doc["case"].as_str().unwrap().to_string();
-            (case, doc, model)
+            Some((case, doc, model))
         })
         .collect()
+}
+
+/// The file in the repository, or the file of the same name under `$PPC_EXAMPLE_ROBOT_DATA`
+/// (an installed example-robot-data's `robots` directory), searched a few levels deep.
+pub fn locate(urdf: &std::path::Path) -> Option<std::path::PathBuf> {
+    if urdf.is_file() {
+        return Some(urdf.to_path_buf());
+    }
+    let name = urdf.file_name()?;
+    let root = std::path::PathBuf::from(std::env::var_os("PPC_EXAMPLE_ROBOT_DATA")?);
+    let mut stack = vec![(root, 0)];
+    while let Some((dir, depth)) = stack.pop() {
+        for e in std::fs::read_dir(&dir).ok()?.flatten() {
+            let p = e.path();
+            if p.is_dir() && depth < 4 {
+                stack.push((p, depth + 1));
+            } else if p.file_name() == Some(name) {
+                return Some(p);
+            }
+        }
+    }
+    None
+}
+
+/// Says on the test log (not captured by the test harness) that a case did not run.
+pub fn skipped(why: &str) {
+    use std::io::Write as _;
+    let _ = writeln!(std::io::stderr(), "SKIPPED: {why}");
 }

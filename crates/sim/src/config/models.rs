@@ -5,7 +5,9 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use ppc_dynamics::{InertiaConvention, Model, ModelError, TwoLinkParams, builtin_names};
+use ppc_dynamics::{
+    InertiaConvention, Model, ModelError, TwoLinkParams, UrdfOptions, builtin_names,
+};
 
 use super::check::{Validator, fmt, list};
 use crate::error::Problem;
@@ -65,6 +67,22 @@ impl Validator<'_> {
         }
     }
 
+    /// Rejects `tip` and `lock` on a table whose model is the closed-form arm.
+    fn no_urdf_keys(&mut self, table: &str, tip: bool, lock: bool) {
+        for (key, present) in [("tip", tip), ("lock", lock)] {
+            if present {
+                self.push(
+                    Problem::new(
+                        format!("{table}.{key}"),
+                        "",
+                        "is an option of URDF robots; the closed-form two-link arm has no URDF tree",
+                    )
+                    .fix(format!("remove it, or use {table}.kind = \"two_link_urdf\" (the same arm as a URDF)")),
+                );
+            }
+        }
+    }
+
     /// Rejects the closed-form arm's parameters on a table whose model is a URDF chain.
     fn no_two_link_keys(&mut self, table: &str, kind: RobotKind, given: [(&str, bool); 4]) {
         for (key, present) in given {
@@ -92,28 +110,60 @@ impl Validator<'_> {
         table: &str,
         kind: RobotKind,
         urdf: Option<&str>,
+        options: &UrdfOptions,
         base: &Path,
     ) -> Option<(Model, Option<String>)> {
+        for (name, v) in &options.locked {
+            if !v.is_finite() {
+                self.push(
+                    Problem::new(
+                        format!("{table}.lock.{name}"),
+                        fmt(*v),
+                        "must be a finite joint value",
+                    )
+                    .fix("give the joint's position in rad (revolute) or m (prismatic)"),
+                );
+                return None;
+            }
+        }
         let loaded = match (kind, urdf) {
-            (RobotKind::Builtin(name), _) => Model::builtin(name).map(|m| (m, None)),
+            (RobotKind::Builtin(name), _) => Model::builtin_with(name, options).map(|m| (m, None)),
             (RobotKind::Urdf, Some(file)) => {
                 let path = base.join(file);
                 let path = path
                     .canonicalize()
                     .or_else(|_| std::path::absolute(&path))
                     .unwrap_or(path);
-                Model::from_urdf_file(&path).map(|m| (m, Some(path.display().to_string())))
+                Model::from_urdf_file_with(&path, options)
+                    .map(|m| (m, Some(path.display().to_string())))
             }
             _ => return None,
         };
         match loaded {
             Ok(m) => Some(m),
             Err(e) => {
-                let key = match kind {
-                    RobotKind::Urdf => format!("{table}.urdf"),
+                let key = match (&e, kind) {
+                    (ModelError::UnknownTip { .. } | ModelError::AmbiguousTip { .. }, _) => {
+                        format!("{table}.tip")
+                    }
+                    (ModelError::UnknownLockedJoint { .. } | ModelError::BadLock { .. }, _) => {
+                        format!("{table}.lock")
+                    }
+                    (_, RobotKind::Urdf) => format!("{table}.urdf"),
                     _ => format!("{table}.kind"),
                 };
-                let value = format!("\"{}\"", urdf.unwrap_or(kind.name()));
+                let value = if key.ends_with(".tip") {
+                    format!("\"{}\"", options.tip.as_deref().unwrap_or(""))
+                } else if key.ends_with(".lock") {
+                    let items: Vec<String> = options
+                        .locked
+                        .iter()
+                        .map(|(k, v)| format!("{k} = {}", fmt(*v)))
+                        .collect();
+                    format!("{{ {} }}", items.join(", "))
+                } else {
+                    format!("\"{}\"", urdf.unwrap_or(kind.name()))
+                };
                 let mut p = Problem::new(key, value, format!("cannot be loaded: {e}"));
                 if matches!(e, ModelError::Io { .. }) {
                     let dir = std::path::absolute(base).unwrap_or_else(|_| base.to_path_buf());
@@ -199,6 +249,7 @@ impl Validator<'_> {
         out.robot_kind = Some(kind);
         let robot_base = if kind == RobotKind::TwoLink {
             out.dof = Some(2);
+            self.no_urdf_keys("robot", r.tip.is_some(), r.lock.is_some());
             self.two_link(
                 "robot",
                 [true; 4],
@@ -219,7 +270,9 @@ impl Validator<'_> {
                     ("link_inertia", r.link_inertia.is_some()),
                 ],
             );
-            let Some((m, path)) = self.chain("robot", kind, r.urdf.as_deref(), base) else {
+            let options = urdf_options(r.tip.as_deref(), r.lock.as_ref());
+            let Some((m, path)) = self.chain("robot", kind, r.urdf.as_deref(), &options, base)
+            else {
                 return out;
             };
             out.dof = Some(m.dof());
@@ -248,7 +301,20 @@ impl Validator<'_> {
             (None, false) => (r.mass_scale.as_ref(), ScaleOrigin::CopiedSameModel),
             (None, true) => (r.mass_scale.as_ref(), ScaleOrigin::CopiedOtherModel),
         };
+        if !other && (n.tip.is_some() || n.lock.is_some()) {
+            self.push(
+                Problem::new(
+                    if n.tip.is_some() { "nominal.tip" } else { "nominal.lock" },
+                    "",
+                    "is only used when [nominal] names its own URDF model (nominal.kind / nominal.urdf); without them the nominal model is the robot's, with its tip and locks",
+                )
+                .fix("remove it, or give nominal.kind = \"urdf\" and nominal.urdf"),
+            );
+        }
         let nominal_base = if nominal_kind == RobotKind::TwoLink {
+            if other {
+                self.no_urdf_keys("nominal", n.tip.is_some(), n.lock.is_some());
+            }
             // Omitted parameters copy the robot's (the paper's if the robot is a URDF chain).
             self.two_link(
                 "nominal",
@@ -285,7 +351,8 @@ impl Validator<'_> {
                 ],
             );
             if other {
-                self.chain("nominal", nominal_kind, n.urdf.as_deref(), base)
+                let options = urdf_options(n.tip.as_deref(), n.lock.as_ref());
+                self.chain("nominal", nominal_kind, n.urdf.as_deref(), &options, base)
                     .map(|(m, path)| {
                         out.nominal_urdf = path;
                         m
@@ -417,7 +484,8 @@ impl Validator<'_> {
             probes.extend((0..=32).map(|k| vec![0.0, std::f64::consts::PI * k as f64 / 16.0]));
         }
         for probe in &probes {
-            if let Some(worst) = indefinite(model, &mut data, probe) {
+            if !model.is_mass_matrix_positive_definite(&mut data, probe) {
+                let worst = model.mass_matrix_min_pivot(&mut data, probe);
                 let at = if probe == q {
                     "q(0)".to_string()
                 } else {
@@ -507,6 +575,12 @@ pub(crate) fn resolve_models(scenario: &mut Scenario, models: &Models) {
     if models.robot_urdf.is_some() {
         r.urdf.clone_from(&models.robot_urdf);
     }
+    if let Some(robot) = &models.robot
+        && robot.two_link_params().is_none()
+    {
+        r.tip = robot.tip_link().map(str::to_string);
+        r.lock = resolved_lock(robot);
+    }
     let n = &mut scenario.nominal;
     if let Some(kind) = models.nominal_kind {
         n.kind = Some(kind.name().to_string());
@@ -514,46 +588,31 @@ pub(crate) fn resolve_models(scenario: &mut Scenario, models: &Models) {
     if models.nominal_urdf.is_some() {
         n.urdf.clone_from(&models.nominal_urdf);
     }
+    if models.nominal_kind.is_some()
+        && let Some(nominal) = &models.nominal
+        && nominal.two_link_params().is_none()
+    {
+        n.tip = nominal.tip_link().map(str::to_string);
+        n.lock = resolved_lock(nominal);
+    }
 }
 
-/// The smallest Cholesky pivot of `M(q)` when it is not positive definite (relative to the
-/// largest diagonal entry, with a tolerance of `1e-12`), else `None`.
-fn indefinite(model: &Model, data: &mut ppc_dynamics::Data, q: &[f64]) -> Option<f64> {
-    let n = model.dof();
-    model.compute_mass_matrix(data, q);
-    let mut m = data.mass.clone();
-    let scale = (0..n).map(|i| m[i * n + i].abs()).fold(0.0, f64::max);
-    if !(scale > 0.0 && scale.is_finite()) {
-        return Some(scale);
+/// The loading options of a `[robot]` or `[nominal]` table.
+fn urdf_options(tip: Option<&str>, lock: Option<&BTreeMap<String, f64>>) -> UrdfOptions {
+    UrdfOptions {
+        tip: tip.map(str::to_string),
+        locked: lock.cloned().unwrap_or_default(),
     }
-    // Shift by -1e-12 scale: a pivot that survives it is positive beyond rounding.
-    for i in 0..n {
-        m[i * n + i] -= 1e-12 * scale;
-    }
-    if ppc_dynamics::linalg::cholesky_in_place(&mut m, n) {
-        return None;
-    }
-    // Report the first non-positive pivot of the unshifted matrix.
-    let mut m = data.mass.clone();
-    let mut worst = f64::NAN;
-    for j in 0..n {
-        let mut d = m[j * n + j];
-        for k in 0..j {
-            d -= m[j * n + k] * m[j * n + k];
-        }
-        if !(d > 1e-12 * scale) {
-            worst = d;
-            break;
-        }
-        let l = d.sqrt();
-        m[j * n + j] = l;
-        for i in (j + 1)..n {
-            let mut s = m[i * n + j];
-            for k in 0..j {
-                s -= m[i * n + k] * m[j * n + k];
-            }
-            m[i * n + j] = s / l;
-        }
-    }
-    Some(worst)
+}
+
+/// Every locked joint of a chain with its value, but those that follow a master (`<mimic>`):
+/// the `lock` table that reproduces the model.
+fn resolved_lock(model: &Model) -> Option<BTreeMap<String, f64>> {
+    let lock: BTreeMap<String, f64> = model
+        .locked_joints()
+        .iter()
+        .filter(|(name, _)| !model.mimic_joints().contains(name))
+        .cloned()
+        .collect();
+    (!lock.is_empty()).then_some(lock)
 }
