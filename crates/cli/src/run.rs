@@ -280,7 +280,38 @@ pub(crate) fn plot(dir: &Path) -> Result<(), Failure> {
             ppc_sim::column_names(n).join(", ")
         ))
     })?;
-    let written = ppc_plot::render_run(&table, n, dir).map_err(Failure::internal)?;
+    if !dir.join(ppc_outdir::MARKER_FILE).exists() {
+        // A user's own directory: the plots are written beside the trajectory.
+        let written = ppc_plot::render_run(&table, n, dir).map_err(Failure::internal)?;
+        println!("redrew {} plot files in {}", written.len(), dir.display());
+        return Ok(());
+    }
+    // A run of ours is republished whole: its other files linked into a staging directory,
+    // the plots drawn there, then one exchange (a kill leaves the old run, entire).
+    let marker = ppc_outdir::read_marker(dir).map_err(outdir_failure)?;
+    let policy = ppc_outdir::Policy { force: false };
+    let staging =
+        ppc_outdir::Staging::begin(dir, ppc_outdir::Kind::Run, policy).map_err(outdir_failure)?;
+    let plots: Vec<String> = ppc_plot::RUN_STEMS
+        .iter()
+        .flat_map(|s| [format!("{s}.png"), format!("{s}.svg")])
+        .collect();
+    let entries = std::fs::read_dir(dir)
+        .map_err(|e| Failure::internal(format!("listing {}: {e}", dir.display())))?;
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if name == ppc_outdir::MARKER_FILE || plots.contains(&name) || !entry.path().is_file() {
+            continue;
+        }
+        let to = staging.path().join(&name);
+        std::fs::hard_link(entry.path(), &to)
+            .or_else(|_| std::fs::copy(entry.path(), &to).map(|_| ()))
+            .map_err(|e| Failure::internal(format!("copying {}: {e}", entry.path().display())))?;
+    }
+    let written = ppc_plot::render_run(&table, n, staging.path()).map_err(Failure::internal)?;
+    staging
+        .commit(&marker.summary, marker.complete)
+        .map_err(outdir_failure)?;
     println!("redrew {} plot files in {}", written.len(), dir.display());
     Ok(())
 }

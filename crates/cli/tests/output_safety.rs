@@ -140,6 +140,31 @@ fn a_rerun_replaces_the_whole_run_and_force_keeps_the_users_files() {
         "{:?}",
         leftovers(tmp.path())
     );
+    // `ppc plot` republishes the run whole with its plots: it stays a run of ours, which the
+    // next run replaces without --force; a user's file added into it makes it theirs.
+    run(&["plot", "r"], tmp.path());
+    assert!(tmp.path().join("r/tracking.svg").is_file());
+    let marker = ppc_outdir::read_marker(&tmp.path().join("r")).unwrap();
+    assert!(
+        marker
+            .entries
+            .unwrap()
+            .contains(&"tracking.svg".to_string())
+    );
+    run(
+        &["run", "--out", "r", "--set", "sim.t_end=0.2", "--no-plots"],
+        tmp.path(),
+    );
+    std::fs::write(tmp.path().join("r/notes.md"), "mine").unwrap();
+    let o = ppc(&["run", "--out", "r", "--no-plots"], tmp.path());
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(text(&o.stderr).contains("notes.md"), "{}", text(&o.stderr));
+    std::fs::remove_file(tmp.path().join("r/notes.md")).unwrap();
+    assert!(
+        leftovers(tmp.path()).is_empty(),
+        "{:?}",
+        leftovers(tmp.path())
+    );
     // A user's directory replaced with --force is moved aside whole.
     std::fs::create_dir(tmp.path().join("u")).unwrap();
     std::fs::write(tmp.path().join("u/data.csv"), "1,2,3").unwrap();

@@ -74,6 +74,12 @@ pub struct Marker {
     /// Free-form summary given at commit (e.g. the scenario name).
     #[serde(default)]
     pub summary: String,
+    /// The top-level entries the command published (sorted, the marker itself excluded):
+    /// an entry found beside them later was added by someone else, which makes the directory
+    /// no longer "ours" (it is then replaced only with `force`, and moved aside, never
+    /// deleted). `None` in a staging directory's first marker.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub entries: Option<Vec<String>>,
 }
 
 impl Marker {
@@ -85,6 +91,7 @@ impl Marker {
             kind: kind.label().to_string(),
             complete,
             summary: summary.to_string(),
+            entries: None,
         }
     }
 
@@ -95,7 +102,7 @@ impl Marker {
 
     /// The file's text: a comment line, then the TOML table.
     pub(crate) fn to_toml(&self) -> String {
-        // Serialising five plain fields cannot fail.
+        // Serialising plain fields cannot fail.
         let table = toml::to_string(self).unwrap_or_default();
         format!(
             "# Written by `{}`: this directory is one whole output, replaced as a whole by the next one.\n{table}",

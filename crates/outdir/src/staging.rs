@@ -133,7 +133,9 @@ impl Staging {
     pub fn commit(mut self, summary: &str, complete: bool) -> Result<Committed, OutDirError> {
         failpoint(COMMIT_BEFORE_MARKER);
         sync_tree(&self.path).map_err(|(p, e)| OutDirError::io("syncing", p, e))?;
-        let marker = Marker::new(self.kind, summary, complete).to_toml();
+        let mut marker = Marker::new(self.kind, summary, complete);
+        marker.entries = Some(crate::target::entries(&self.path)?);
+        let marker = marker.to_toml();
         write_atomic(&self.path.join(MARKER_FILE), marker.as_bytes())
             .map_err(|e| OutDirError::io("writing the marker in", &self.path, e))?;
         failpoint(COMMIT_AFTER_MARKER);

@@ -170,6 +170,20 @@ fn forbidden(r: &Resolved) -> Result<(), OutDirError> {
     Ok(())
 }
 
+/// The top-level entries of `dir`, sorted, without the marker.
+pub(crate) fn entries(dir: &Path) -> Result<Vec<String>, OutDirError> {
+    let mut names = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(|e| OutDirError::io("listing", dir, e))? {
+        let entry = entry.map_err(|e| OutDirError::io("listing", dir, e))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if name != MARKER_FILE {
+            names.push(name);
+        }
+    }
+    names.sort();
+    Ok(names)
+}
+
 /// What `dir` holds, before the policy.
 pub(crate) fn inspect(dir: &Path) -> Result<TargetState, OutDirError> {
     match std::fs::metadata(dir) {
@@ -191,12 +205,27 @@ pub(crate) fn inspect(dir: &Path) -> Result<TargetState, OutDirError> {
     if names.is_empty() {
         return Ok(TargetState::Empty);
     }
+    names.sort();
     if names.iter().any(|n| n == MARKER_FILE)
         && let Ok(marker) = read_marker(dir)
     {
-        return Ok(TargetState::Ours(marker));
+        // Ours only if nothing was added beside what the command published.
+        let added: Vec<String> = match &marker.entries {
+            Some(listed) => names
+                .iter()
+                .filter(|n| *n != MARKER_FILE && !listed.contains(n))
+                .cloned()
+                .collect(),
+            None => Vec::new(),
+        };
+        if added.is_empty() {
+            return Ok(TargetState::Ours(marker));
+        }
+        let count = added.len();
+        let mut sample = added;
+        sample.truncate(5);
+        return Ok(TargetState::Foreign { count, sample });
     }
-    names.sort();
     let count = names.len();
     names.truncate(5);
     Ok(TargetState::Foreign {

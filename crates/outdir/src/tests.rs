@@ -842,3 +842,36 @@ fn a_previous_output_that_is_no_longer_ours_is_moved_aside_not_deleted() {
     );
     assert_eq!(names(tmp.path()), ["out.replaced-1"]);
 }
+
+#[test]
+fn a_file_added_into_an_output_of_ours_makes_it_foreign() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let s = Staging::begin(&out, Kind::Run, Policy::default()).unwrap();
+    put(
+        s.path(),
+        &[("metrics.json", "{}"), ("plots/a.svg", "<svg/>")],
+    );
+    s.commit("first", true).unwrap();
+    assert_eq!(
+        read_marker(&out).unwrap().entries,
+        Some(vec!["metrics.json".to_string(), "plots".to_string()])
+    );
+    assert!(matches!(
+        check_target(&out, Kind::Run, Policy::default()).unwrap(),
+        TargetState::Ours(_)
+    ));
+    // The user adds a file of their own beside the run: the next run must not delete it.
+    put(&out, &[("my-notes.txt", "keep")]);
+    let e = check_target(&out, Kind::Run, Policy::default()).unwrap_err();
+    assert!(e.to_string().contains("my-notes.txt"), "{e}");
+    let s = Staging::begin(&out, Kind::Run, Policy { force: true }).unwrap();
+    put(s.path(), &[("metrics.json", "{\"second\": 1}")]);
+    let done = s.commit("second", true).unwrap();
+    let aside = done.replaced.expect("moved aside, never deleted");
+    assert_eq!(
+        fs::read_to_string(aside.join("my-notes.txt")).unwrap(),
+        "keep"
+    );
+    assert_eq!(names(&out), [MARKER_FILE, "metrics.json"]);
+}

@@ -726,9 +726,13 @@ fn an_output_directory_with_foreign_content_needs_force() {
     let dir = tempfile::tempdir().unwrap();
     check_out_dir(&dir.path().join("new"), false).unwrap();
     check_out_dir(dir.path(), false).unwrap();
+    // Files that look like a sweep's but carry no marker are not ours.
     std::fs::write(dir.path().join("results.csv"), "").unwrap();
-    std::fs::write(dir.path().join("sweep.toml"), "").unwrap();
-    std::fs::create_dir(dir.path().join("runs")).unwrap();
+    assert!(check_out_dir(dir.path(), false).is_err());
+    std::fs::remove_file(dir.path().join("results.csv")).unwrap();
+    // A published sweep is ours: it may be written again.
+    let s = sweep("set = [\"sim.t_end=0.05\"]\n").unwrap();
+    s.run(dir.path(), &opts(1)).unwrap();
     check_out_dir(dir.path(), false).unwrap();
     std::fs::write(dir.path().join("notes.txt"), "mine").unwrap();
     let m = check_out_dir(dir.path(), false).unwrap_err().to_string();
