@@ -32,7 +32,7 @@ enum Command {
     Run {
         /// Scenario file (TOML). Without it, the paper's Delay-1 scenario runs.
         scenario: Option<PathBuf>,
-        /// Output directory [default: runs/<scenario name>].
+        /// Output directory [default: runs/NAME, NAME the scenario's name].
         #[arg(long)]
         out: Option<PathBuf>,
         /// Override a key: --set sim.t_end=5 --set controller.k_position=[3,0.25].
@@ -42,7 +42,7 @@ enum Command {
         #[arg(long)]
         no_plots: bool,
         /// Replace an output directory that holds files other than an earlier ppc output
-        /// (they are moved aside to <DIR>.replaced-N, never deleted).
+        /// (they are moved aside to DIR.replaced-N, never deleted).
         #[arg(long)]
         force: bool,
     },

@@ -17,7 +17,7 @@ use crate::Failure;
 pub(crate) struct Args {
     /// Sweep file (TOML): a base scenario and the axes to vary.
     sweep: PathBuf,
-    /// Output directory [default: runs/sweep-<name or file stem>].
+    /// Output directory [default: runs/sweep-NAME, NAME the sweep's name or file stem].
     #[arg(long)]
     out: Option<PathBuf>,
     /// Worker threads (0 = one per core).
@@ -50,6 +50,21 @@ pub(crate) fn sweep(args: &Args) -> Result<(), Failure> {
         .clone()
         .unwrap_or_else(|| crate::run::default_out(&format!("sweep-{}", sweep.name)));
     check_out_dir(&out, args.force).map_err(failure)?;
+    // The disk the outputs need: results.csv (about 1 KiB a run) and, with --save-runs,
+    // every run's trajectory at its estimated size.
+    let needed: f64 = sweep
+        .configs
+        .iter()
+        .map(|c| {
+            1024.0
+                + if args.save_runs {
+                    c.trajectory_bytes() + 4096.0
+                } else {
+                    0.0
+                }
+        })
+        .sum();
+    ppc_outdir::check_space(&out, needed as u64).map_err(crate::run::outdir_failure)?;
 
     let cancel =
         crate::run::cancel_on_ctrl_c("sweep: the runs in flight stop at their next check")?;

@@ -236,34 +236,35 @@ fn class3_finite_input_that_would_become_nan() {
         ),
     ]);
     // `ppc dynamics` refuses a state at which a result overflows, naming the argument.
-    let mut cases = Vec::new();
-    cases.push(case(
-        "dynamics qd overflow",
-        &[],
-        &["dynamics", "two_link", "--q", "0,1", "--qd", "1e200,1e200"],
-        &["--qd", "overflow"],
-    ));
-    cases.push(case(
-        "dynamics tau overflow",
-        &[],
-        &[
-            "dynamics",
-            "panda",
-            "--q",
-            "0,0,0,-1.5,0,1.5,0",
-            "--qd",
-            "0,0,0,0,0,0,0",
-            "--tau",
-            "1e308,1e308,1e308,1e308,1e308,1e308,1e308",
-        ],
-        &["--tau", "overflow"],
-    ));
-    cases.push(case(
-        "dynamics nan argument",
-        &[],
-        &["dynamics", "two_link", "--q", "nan,0", "--qd", "0,0"],
-        &["--q", "finite"],
-    ));
+    let cases = vec![
+        case(
+            "dynamics qd overflow",
+            &[],
+            &["dynamics", "two_link", "--q", "0,1", "--qd", "1e200,1e200"],
+            &["--qd", "overflow"],
+        ),
+        case(
+            "dynamics tau overflow",
+            &[],
+            &[
+                "dynamics",
+                "panda",
+                "--q",
+                "0,0,0,-1.5,0,1.5,0",
+                "--qd",
+                "0,0,0,0,0,0,0",
+                "--tau",
+                "1e308,1e308,1e308,1e308,1e308,1e308,1e308",
+            ],
+            &["--tau", "overflow"],
+        ),
+        case(
+            "dynamics nan argument",
+            &[],
+            &["dynamics", "two_link", "--q", "nan,0", "--qd", "0,0"],
+            &["--q", "finite"],
+        ),
+    ];
     refused(&cases);
 }
 
@@ -396,7 +397,11 @@ fn class4_sizes_bound_what_they_claim() {
         assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
         assert!(text(&o.stderr).contains("not a regular file"));
     } else {
-        println!("SKIPPED: the FIFO case (mkfifo is not available)");
+        use std::io::Write as _;
+        let _ = writeln!(
+            std::io::stderr(),
+            "SKIPPED: the FIFO case (mkfifo is not available)"
+        );
     }
     cases.push(case(
         "huge history",

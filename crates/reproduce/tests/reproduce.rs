@@ -171,7 +171,11 @@ fn report_html_opens_in_headless_chromium_with_every_figure_rendered() {
                 "PPC_REQUIRE_BROWSER=1 but no Chromium found (install Debian's `chromium` or set PPC_CHROMIUM)"
             );
         }
-        eprintln!(
+        // Straight to the process's stderr: the test harness does not capture it, so the
+        // line shows in CI's log.
+        use std::io::Write as _;
+        let _ = writeln!(
+            std::io::stderr(),
             "SKIPPED report_html_opens_in_headless_chromium: no Chromium (install Debian's `chromium`, or set PPC_CHROMIUM); .ci/run installs it"
         );
         return;

@@ -193,13 +193,13 @@ impl Validator<'_> {
             return None;
         }
         let rate = delay.max_rate();
-        if !(rate < 1.0) {
+        if rate.is_nan() || rate >= 1.0 {
             self.push(Problem::new(format!("{key}.amplitude"), fmt(d.amplitude.unwrap_or(0.0)), format!("makes |tau'| reach 2 pi f |amplitude| = {} >= 1: the delayed time would run backwards (Assumption 1)", fmt(rate)))
                 .fix("lower the amplitude or the frequency so that 2 pi f |amplitude| < 1"));
         }
         let min = delay.min_value();
         let max = delay.max_over(0.0, grid.t_end);
-        if !(min >= 0.0) {
+        if min.is_nan() || min < 0.0 {
             self.push(
                 Problem::new(
                     format!("{key}.offset"),

@@ -208,10 +208,10 @@ impl Config {
         if let (Some(robot), true) = (&models.robot, q0.len() == n) {
             v.positive_definite("robot", "robot", robot, &q0);
         }
-        if let (Some(nominal), true) = (&models.nominal, q0.len() == n) {
-            if models.nominal_kind.is_some() || s.nominal != NominalSpec::default() {
-                v.positive_definite("nominal", "nominal", nominal, &q0);
-            }
+        if let (Some(nominal), true) = (&models.nominal, q0.len() == n)
+            && (models.nominal_kind.is_some() || s.nominal != NominalSpec::default())
+        {
+            v.positive_definite("nominal", "nominal", nominal, &q0);
         }
 
         let mut problems = v.problems;
