@@ -1,0 +1,623 @@
+//! The parameters of one direction of a link, as written in a scenario and on the command line.
+//!
+//! One [`LinkParams`] describes one direction (`state`: robot to controller, `input`:
+//! controller to robot). Its field names are the scenario's keys (`delay.state.jitter`) and,
+//! with `_` written `-` and the direction as a prefix, the flags of `ppc link`
+//! (`--state-jitter`); [`FIELD_NAMES`] is the list. Every field is optional and the defaults
+//! impair nothing.
+
+use std::fmt;
+use std::path::PathBuf;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+/// The field names of [`LinkParams`], in declaration order: the scenario keys and (with `_`
+/// as `-`, after `--state-` or `--input-`) the flags of `ppc link`.
+pub const FIELD_NAMES: [&str; 15] = [
+    "delay",
+    "jitter",
+    "distribution",
+    "pareto_shape",
+    "loss",
+    "loss_model",
+    "ge_p",
+    "ge_r",
+    "loss_good",
+    "loss_bad",
+    "duplicate",
+    "reorder",
+    "corrupt",
+    "rate_bps",
+    "trace",
+];
+
+/// The default Pareto shape `alpha` (mean tail `jitter / (alpha - 1)`, finite variance).
+pub const DEFAULT_PARETO_SHAPE: f64 = 3.0;
+/// The default loss probability in the Gilbert-Elliott good state (netem's `1-k`).
+pub const DEFAULT_LOSS_GOOD: f64 = 0.0;
+/// The default loss probability in the Gilbert-Elliott bad state (netem's `1-h`).
+pub const DEFAULT_LOSS_BAD: f64 = 1.0;
+
+/// How the random part of the delay is drawn (`U`, `V` independent uniforms on `[0, 1)`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JitterDistribution {
+    /// `delay + jitter (2U - 1)`: uniform on `[delay - jitter, delay + jitter]`.
+    #[default]
+    Uniform,
+    /// `delay + jitter Z`, `Z = sqrt(-2 ln(1 - U)) cos(2 pi V)` (Box-Muller): `N(delay,
+    /// jitter^2)`.
+    Normal,
+    /// `delay + jitter ((1 - U)^(-1/alpha) - 1)` with `alpha = pareto_shape`: a Lomax
+    /// (Pareto type II) tail above `delay`, `P(extra > x) = (1 + x / jitter)^(-alpha)`, mean
+    /// `delay + jitter / (alpha - 1)`, median `delay + jitter (2^(1/alpha) - 1)`.
+    Pareto,
+}
+
+impl JitterDistribution {
+    /// Every value, in the order of the docs.
+    pub const ALL: [JitterDistribution; 3] = [
+        JitterDistribution::Uniform,
+        JitterDistribution::Normal,
+        JitterDistribution::Pareto,
+    ];
+
+    /// The name used in scenarios and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JitterDistribution::Uniform => "uniform",
+            JitterDistribution::Normal => "normal",
+            JitterDistribution::Pareto => "pareto",
+        }
+    }
+}
+
+/// How packets are lost.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LossModel {
+    /// Each packet is lost independently with probability `loss`.
+    #[default]
+    Bernoulli,
+    /// A two-state Markov chain (good, bad) stepped once per packet (good to bad with
+    /// probability `ge_p`, bad to good with `ge_r`), then a loss with probability `loss_good`
+    /// or `loss_bad` in the new state: netem's `loss gemodel p r 1-h 1-k`. Stationary loss
+    /// rate `pi_bad loss_bad + (1 - pi_bad) loss_good`, `pi_bad = p / (p + r)`.
+    GilbertElliott,
+}
+
+impl LossModel {
+    /// Every value, in the order of the docs.
+    pub const ALL: [LossModel; 2] = [LossModel::Bernoulli, LossModel::GilbertElliott];
+
+    /// The name used in scenarios and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LossModel::Bernoulli => "bernoulli",
+            LossModel::GilbertElliott => "gilbert_elliott",
+        }
+    }
+}
+
+/// A name that is not one of an enumeration's values.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown {what} {value:?}: expected one of {allowed}")]
+pub struct UnknownName {
+    /// What was being named (`distribution`, `loss_model`, `direction`).
+    pub what: &'static str,
+    /// The name given.
+    pub value: String,
+    /// The accepted names, comma-separated.
+    pub allowed: &'static str,
+}
+
+impl FromStr for JitterDistribution {
+    type Err = UnknownName;
+    fn from_str(s: &str) -> Result<Self, UnknownName> {
+        JitterDistribution::ALL
+            .into_iter()
+            .find(|d| d.as_str() == s)
+            .ok_or_else(|| UnknownName {
+                what: "distribution",
+                value: s.to_string(),
+                allowed: "uniform, normal, pareto",
+            })
+    }
+}
+
+impl FromStr for LossModel {
+    type Err = UnknownName;
+    fn from_str(s: &str) -> Result<Self, UnknownName> {
+        LossModel::ALL
+            .into_iter()
+            .find(|d| d.as_str() == s)
+            .ok_or_else(|| UnknownName {
+                what: "loss_model",
+                value: s.to_string(),
+                allowed: "bernoulli, gilbert_elliott",
+            })
+    }
+}
+
+impl fmt::Display for JitterDistribution {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl fmt::Display for LossModel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// The impairment of one direction of a link. All fields are optional; the defaults impair
+/// nothing (zero delay, no loss).
+///
+/// The delay of a delivered packet sent at `t` with `len` bytes is
+///
+/// ```text
+/// delay_k = queue_k + prop_k,
+/// queue_k = end_k - t,  end_k = max(t, end_{k-1}) + 8 len / rate_bps   (0 without rate_bps)
+/// prop_k  = max(0, delay + jitter X_k)   X_k from `distribution`, or the trace's delay at t,
+///           and 0 for a packet chosen for reordering (probability `reorder`)
+/// ```
+///
+/// `max(0, .)` clamps: with `jitter` large against `delay` the uniform and normal delays have a
+/// mass at 0 and a mean above `delay` (the Pareto tail is never negative).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LinkParams {
+    /// Base (propagation) delay \[s\], `>= 0`.
+    pub delay: f64,
+    /// Scale of the random part of the delay \[s\], `>= 0`: the half-width (uniform), the
+    /// standard deviation (normal) or the Lomax scale (pareto).
+    pub jitter: f64,
+    /// The jitter's distribution: `"uniform"` (default), `"normal"` or `"pareto"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub distribution: Option<JitterDistribution>,
+    /// The Pareto shape `alpha > 1` (only with `distribution = "pareto"`; default 3).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pareto_shape: Option<f64>,
+    /// Bernoulli loss probability in `[0, 1]` (only with the default `loss_model`).
+    pub loss: f64,
+    /// `"bernoulli"` (default: `loss`) or `"gilbert_elliott"` (`ge_p`, `ge_r`, `loss_good`,
+    /// `loss_bad`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub loss_model: Option<LossModel>,
+    /// Gilbert-Elliott: probability of the good to bad transition per packet (required).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ge_p: Option<f64>,
+    /// Gilbert-Elliott: probability of the bad to good transition per packet (required).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ge_r: Option<f64>,
+    /// Gilbert-Elliott: loss probability in the good state (default 0; netem's `1-k`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub loss_good: Option<f64>,
+    /// Gilbert-Elliott: loss probability in the bad state (default 1; netem's `1-h`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub loss_bad: Option<f64>,
+    /// Probability that a delivered packet is also delivered a second time, with its own
+    /// delay draw.
+    pub duplicate: f64,
+    /// Probability that a delivered packet skips the propagation delay (`delay`, `jitter` or
+    /// the trace's delay): sent at once, it overtakes the packets still in flight (netem's
+    /// `reorder`).
+    pub reorder: f64,
+    /// Probability that one bit, chosen uniformly among the datagram's `8 len`, is flipped.
+    pub corrupt: f64,
+    /// Link rate \[bit/s\], `> 0`: each packet occupies the link for `8 len / rate_bps` and
+    /// waits for the packets before it. None: infinite rate.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rate_bps: Option<f64>,
+    /// A trace file whose delays (and losses) replace `delay`, `jitter` and the loss model:
+    /// see [`crate::Trace`]. Relative paths are resolved by the caller.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trace: Option<PathBuf>,
+}
+
+/// A parameter with a bad value, or two parameters that do not go together.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{field} = {value}: {problem}")]
+pub struct ParamError {
+    /// The field's name (one of [`FIELD_NAMES`]).
+    pub field: &'static str,
+    /// The value given, as written.
+    pub value: String,
+    /// What is wrong and how to fix it.
+    pub problem: String,
+}
+
+fn err(field: &'static str, value: impl fmt::Display, problem: impl Into<String>) -> ParamError {
+    ParamError {
+        field,
+        value: value.to_string(),
+        problem: problem.into(),
+    }
+}
+
+fn nonneg(field: &'static str, x: f64, unit: &str) -> Result<(), ParamError> {
+    if x.is_finite() && x >= 0.0 {
+        Ok(())
+    } else {
+        Err(err(
+            field,
+            x,
+            format!("must be a finite number >= 0 ({unit}); allowed range [0, inf)"),
+        ))
+    }
+}
+
+fn probability(field: &'static str, x: f64) -> Result<(), ParamError> {
+    if (0.0..=1.0).contains(&x) {
+        Ok(())
+    } else {
+        Err(err(field, x, "must be a probability; allowed range [0, 1]"))
+    }
+}
+
+/// The loss process, resolved from the parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Loss {
+    /// Independent losses with this probability.
+    Bernoulli(f64),
+    /// Gilbert-Elliott: transition probabilities and per-state loss probabilities.
+    GilbertElliott { p: f64, r: f64, good: f64, bad: f64 },
+}
+
+impl LinkParams {
+    /// Checks every value and every combination; the first problem found is returned.
+    ///
+    /// Ranges: `delay`, `jitter` finite `>= 0` \[s\]; probabilities (`loss`, `ge_p`, `ge_r`,
+    /// `loss_good`, `loss_bad`, `duplicate`, `reorder`, `corrupt`) in `[0, 1]`;
+    /// `pareto_shape` finite `> 1`; `rate_bps` finite `> 0`. Combinations: `pareto_shape` only
+    /// with `distribution = "pareto"`; `ge_*`, `loss_good`, `loss_bad` only with `loss_model =
+    /// "gilbert_elliott"`, which needs `ge_p` and `ge_r` and excludes `loss`; `trace` excludes
+    /// `delay`, `jitter`, `distribution`, `pareto_shape`, `loss` and `loss_model`.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        nonneg("delay", self.delay, "seconds")?;
+        nonneg("jitter", self.jitter, "seconds")?;
+        let distribution = self.distribution.unwrap_or_default();
+        if let Some(a) = self.pareto_shape {
+            if distribution != JitterDistribution::Pareto {
+                return Err(err(
+                    "pareto_shape",
+                    a,
+                    format!(
+                        "is only used with distribution = \"pareto\" (distribution is \
+                         \"{distribution}\"): set distribution = \"pareto\" or remove pareto_shape"
+                    ),
+                ));
+            }
+            if !(a.is_finite() && a > 1.0) {
+                return Err(err(
+                    "pareto_shape",
+                    a,
+                    "must be a finite number > 1 (the tail's mean jitter / (shape - 1) must be \
+                     finite); allowed range (1, inf)",
+                ));
+            }
+        }
+        probability("loss", self.loss)?;
+        let model = self.loss_model.unwrap_or_default();
+        let ge = [
+            ("ge_p", self.ge_p),
+            ("ge_r", self.ge_r),
+            ("loss_good", self.loss_good),
+            ("loss_bad", self.loss_bad),
+        ];
+        for (field, v) in ge {
+            if let Some(v) = v {
+                if model != LossModel::GilbertElliott {
+                    return Err(err(
+                        field,
+                        v,
+                        format!(
+                            "is only used with loss_model = \"gilbert_elliott\" (loss_model is \
+                             \"{model}\"): set loss_model = \"gilbert_elliott\" or remove {field}"
+                        ),
+                    ));
+                }
+                probability(field, v)?;
+            }
+        }
+        if model == LossModel::GilbertElliott {
+            if self.loss != 0.0 {
+                return Err(err(
+                    "loss",
+                    self.loss,
+                    "is the Bernoulli model's probability; with loss_model = \"gilbert_elliott\" \
+                     set loss_good and loss_bad instead",
+                ));
+            }
+            for (field, v) in &ge[..2] {
+                if v.is_none() {
+                    return Err(err(
+                        field,
+                        "(missing)",
+                        "is required with loss_model = \"gilbert_elliott\" (a probability in [0, 1])",
+                    ));
+                }
+            }
+        }
+        probability("duplicate", self.duplicate)?;
+        probability("reorder", self.reorder)?;
+        probability("corrupt", self.corrupt)?;
+        if let Some(r) = self.rate_bps
+            && !(r.is_finite() && r > 0.0)
+        {
+            return Err(err(
+                "rate_bps",
+                r,
+                "must be a finite number > 0 (bit/s); allowed range (0, inf), or leave it out \
+                 for an infinite rate",
+            ));
+        }
+        if let Some(path) = &self.trace {
+            let shown = path.display();
+            if path.as_os_str().is_empty() {
+                return Err(err("trace", "\"\"", "must be the path of a trace file"));
+            }
+            let replaced: [(&'static str, bool); 6] = [
+                ("delay", self.delay != 0.0),
+                ("jitter", self.jitter != 0.0),
+                ("distribution", self.distribution.is_some()),
+                ("pareto_shape", self.pareto_shape.is_some()),
+                ("loss", self.loss != 0.0),
+                ("loss_model", self.loss_model.is_some()),
+            ];
+            if let Some((field, _)) = replaced.into_iter().find(|(_, set)| *set) {
+                return Err(err(
+                    "trace",
+                    shown,
+                    format!(
+                        "replaces delay, jitter, distribution, pareto_shape, loss and loss_model, \
+                         but {field} is set too: remove {field} or the trace"
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether these parameters impair nothing (every packet delivered once, at once, intact).
+    pub fn is_identity(&self) -> bool {
+        self.delay == 0.0
+            && self.jitter == 0.0
+            && self.loss == 0.0
+            && self.loss_model.is_none()
+            && self.duplicate == 0.0
+            && self.reorder == 0.0
+            && self.corrupt == 0.0
+            && self.rate_bps.is_none()
+            && self.trace.is_none()
+    }
+
+    /// Notes on valid but perhaps surprising settings (for the caller to print).
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        let distribution = self.distribution.unwrap_or_default();
+        let clamps = match distribution {
+            JitterDistribution::Uniform => self.jitter > self.delay,
+            JitterDistribution::Normal => self.jitter > 0.0 && 3.0 * self.jitter > self.delay,
+            JitterDistribution::Pareto => false,
+        };
+        if clamps {
+            w.push(format!(
+                "jitter = {} with delay = {} and distribution = \"{distribution}\": drawn delays \
+                 below 0 are clamped to 0, so the mean delay is above delay",
+                self.jitter, self.delay
+            ));
+        }
+        if self.jitter > 0.0 && self.distribution.is_none() {
+            w.push(
+                "jitter without distribution: uniform on [delay - jitter, delay + jitter]; \
+                 measured links are right-skewed (distribution = \"pareto\")"
+                    .to_string(),
+            );
+        }
+        w
+    }
+
+    /// The Pareto shape in use.
+    pub(crate) fn shape(&self) -> f64 {
+        self.pareto_shape.unwrap_or(DEFAULT_PARETO_SHAPE)
+    }
+
+    /// The resolved loss process (after [`validate`](Self::validate)).
+    pub(crate) fn loss_process(&self) -> Loss {
+        match self.loss_model.unwrap_or_default() {
+            LossModel::Bernoulli => Loss::Bernoulli(self.loss),
+            LossModel::GilbertElliott => Loss::GilbertElliott {
+                p: self.ge_p.unwrap_or(0.0),
+                r: self.ge_r.unwrap_or(0.0),
+                good: self.loss_good.unwrap_or(DEFAULT_LOSS_GOOD),
+                bad: self.loss_bad.unwrap_or(DEFAULT_LOSS_BAD),
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(toml_text: &str) -> Result<LinkParams, String> {
+        toml::from_str::<LinkParams>(toml_text).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn defaults_impair_nothing_and_validate() {
+        let p = LinkParams::default();
+        assert!(p.is_identity());
+        assert_eq!(p.validate(), Ok(()));
+        assert_eq!(parse("").unwrap(), p);
+        assert!(p.warnings().is_empty());
+    }
+
+    #[test]
+    fn field_names_are_the_serde_keys() {
+        // Every field set: serialising gives exactly FIELD_NAMES, in order.
+        let p = LinkParams {
+            delay: 0.01,
+            jitter: 0.002,
+            distribution: Some(JitterDistribution::Pareto),
+            pareto_shape: Some(2.5),
+            loss: 0.0,
+            loss_model: Some(LossModel::GilbertElliott),
+            ge_p: Some(0.1),
+            ge_r: Some(0.5),
+            loss_good: Some(0.0),
+            loss_bad: Some(1.0),
+            duplicate: 0.01,
+            reorder: 0.02,
+            corrupt: 0.03,
+            rate_bps: Some(1e6),
+            trace: Some("x.csv".into()),
+        };
+        let text = toml::to_string(&p).unwrap();
+        let keys: Vec<&str> = text
+            .lines()
+            .map(|l| l.split(" = ").next().unwrap())
+            .collect();
+        assert_eq!(keys, FIELD_NAMES);
+        // And it reads back.
+        assert_eq!(parse(&text).unwrap(), p);
+    }
+
+    #[test]
+    fn unknown_keys_and_names_are_refused() {
+        let e = parse("jiter = 0.1").unwrap_err();
+        assert!(e.contains("unknown field `jiter`"), "{e}");
+        let e = parse("distribution = \"gauss\"").unwrap_err();
+        assert!(e.contains("uniform") && e.contains("pareto"), "{e}");
+        let e = "gauss".parse::<JitterDistribution>().unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "unknown distribution \"gauss\": expected one of uniform, normal, pareto"
+        );
+        assert_eq!("gilbert_elliott".parse(), Ok(LossModel::GilbertElliott));
+        assert_eq!("pareto".parse(), Ok(JitterDistribution::Pareto));
+        // Integers are accepted where seconds are expected.
+        assert_eq!(parse("delay = 1").unwrap().delay, 1.0);
+    }
+
+    fn invalid(toml_text: &str) -> ParamError {
+        let p = parse(toml_text).unwrap();
+        p.validate().unwrap_err()
+    }
+
+    #[test]
+    fn ranges_are_checked_with_the_field_and_value() {
+        let e = invalid("delay = -0.001");
+        assert_eq!(e.field, "delay");
+        assert_eq!(e.value, "-0.001");
+        assert!(
+            e.to_string()
+                .starts_with("delay = -0.001: must be a finite number >= 0")
+        );
+        assert_eq!(invalid("jitter = nan").field, "jitter");
+        assert_eq!(invalid("loss = 1.5").field, "loss");
+        assert!(invalid("loss = 1.5").problem.contains("[0, 1]"));
+        assert_eq!(invalid("duplicate = -0.1").field, "duplicate");
+        assert_eq!(invalid("reorder = 2").field, "reorder");
+        assert_eq!(invalid("corrupt = inf").field, "corrupt");
+        assert_eq!(invalid("rate_bps = 0").field, "rate_bps");
+        assert_eq!(
+            invalid("distribution = \"pareto\"\npareto_shape = 1").field,
+            "pareto_shape"
+        );
+        assert_eq!(
+            invalid("loss_model = \"gilbert_elliott\"\nge_p = 0.1\nge_r = 1.1").field,
+            "ge_r"
+        );
+        // Limits are inclusive where documented.
+        for ok in [
+            "loss = 1",
+            "loss = 0",
+            "rate_bps = 1e-3",
+            "distribution = \"pareto\"\npareto_shape = 1.0001",
+        ] {
+            assert_eq!(parse(ok).unwrap().validate(), Ok(()), "{ok}");
+        }
+    }
+
+    #[test]
+    fn combinations_are_checked() {
+        let e = invalid("pareto_shape = 2");
+        assert_eq!(e.field, "pareto_shape");
+        assert!(e.problem.contains("distribution = \"pareto\""), "{e}");
+        let e = invalid("ge_p = 0.1");
+        assert_eq!(e.field, "ge_p");
+        assert!(e.problem.contains("gilbert_elliott"), "{e}");
+        let e = invalid("loss_model = \"gilbert_elliott\"\nge_p = 0.1");
+        assert_eq!((e.field, e.value.as_str()), ("ge_r", "(missing)"));
+        let e = invalid("loss_model = \"gilbert_elliott\"\nge_p = 0.1\nge_r = 0.2\nloss = 0.1");
+        assert_eq!(e.field, "loss");
+        let e = invalid("trace = \"t.csv\"\njitter = 0.001");
+        assert_eq!(e.field, "trace");
+        assert!(e.problem.contains("jitter is set too"), "{e}");
+        let e = invalid("trace = \"\"");
+        assert_eq!(e.field, "trace");
+        // A trace with the impairments it does not replace is fine.
+        assert_eq!(
+            parse("trace = \"t.csv\"\nduplicate = 0.1\nreorder = 0.1\nrate_bps = 1e6")
+                .unwrap()
+                .validate(),
+            Ok(())
+        );
+    }
+
+    #[test]
+    fn warnings_name_the_clamp() {
+        let p = parse("delay = 0.001\njitter = 0.002").unwrap();
+        let w = p.warnings();
+        assert_eq!(w.len(), 2, "{w:?}");
+        assert!(w[0].contains("clamped"));
+        let p = parse("delay = 0.01\njitter = 0.002\ndistribution = \"uniform\"").unwrap();
+        assert!(p.warnings().is_empty());
+        let p = parse("delay = 0.0\njitter = 0.002\ndistribution = \"pareto\"").unwrap();
+        assert!(p.warnings().is_empty());
+    }
+
+    /// The recipe for a scenario loader: `delay.state.kind = "random"` next to these keys,
+    /// through an internally tagged enum; unknown keys are still refused.
+    #[test]
+    fn embeds_in_an_internally_tagged_scenario_enum() {
+        #[derive(Debug, Deserialize, PartialEq)]
+        #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+        enum DelaySpec {
+            None,
+            Constant { offset: f64 },
+            Random(LinkParams),
+        }
+        #[derive(Debug, Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Delays {
+            state: DelaySpec,
+        }
+        #[derive(Debug, Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Scenario {
+            delay: Delays,
+        }
+        let s: Scenario = toml::from_str(
+            "[delay.state]\nkind = \"random\"\ndelay = 0.008\njitter = 0.002\n\
+             distribution = \"pareto\"\nloss = 0.01\n",
+        )
+        .unwrap();
+        let DelaySpec::Random(p) = s.delay.state else {
+            panic!("not random: {:?}", s.delay.state)
+        };
+        assert_eq!(p.delay, 0.008);
+        assert_eq!(p.distribution, Some(JitterDistribution::Pareto));
+        assert_eq!(p.loss, 0.01);
+        let e = toml::from_str::<Scenario>("[delay.state]\nkind = \"random\"\njiter = 0.1\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown field `jiter`"), "{e}");
+        let s: Scenario = toml::from_str("[delay.state]\nkind = \"none\"\n").unwrap();
+        assert_eq!(s.delay.state, DelaySpec::None);
+    }
+}
