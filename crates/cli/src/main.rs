@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 use ppc_sim::ScenarioError;
 
 mod dynamics;
+mod link;
 mod reproduce;
 mod run;
 mod sweep;
@@ -61,6 +62,9 @@ enum Command {
     Dynamics(dynamics::Args),
     /// Regenerate every figure and table of the paper, ours beside the paper's, and a report.
     Reproduce(reproduce::Args),
+    /// Relay UDP between a controller and a robot, impairing each direction (delay, jitter,
+    /// loss, bursts, duplicates, reordering, corruption, rate, traces).
+    Link(link::Args),
 }
 
 /// An error with its exit code.
@@ -104,6 +108,7 @@ fn main() -> ExitCode {
         Command::Sweep(args) => sweep::sweep(&args),
         Command::Dynamics(args) => dynamics::dynamics(&args),
         Command::Reproduce(args) => reproduce::reproduce(&args),
+        Command::Link(args) => link::link(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
