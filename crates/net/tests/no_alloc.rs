@@ -1,0 +1,158 @@
+//! The real-time paths allocate nothing: `encode`, `decode`, `Receiver::receive` (valid and
+//! rejected datagrams) and `Impairment::decide`, checked with a counting global allocator
+//! (per thread, so that parallel tests do not interfere).
+#![allow(unsafe_code)]
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use ppc_link::{Direction, Impairment, JitterDistribution, LinkParams, LossModel, Trace};
+use ppc_net::{
+    Arrays, Body, Echo, HandshakeStatus, Hello, MAX_DATAGRAM, Message, Receiver, Role, StateFlags,
+    StopReason, decode, encode,
+};
+
+struct Counting;
+
+thread_local! {
+    static ALLOCS: Cell<Option<u64>> = const { Cell::new(None) };
+}
+
+fn count() {
+    let _ = ALLOCS.try_with(|c| {
+        if let Some(n) = c.get() {
+            c.set(Some(n + 1));
+        }
+    });
+}
+
+// SAFETY: every call is forwarded unchanged to the system allocator; the counter is a
+// const-initialised thread-local `Cell` without destructor, so touching it never allocates.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static ALLOC: Counting = Counting;
+
+fn allocations(f: impl FnOnce()) -> u64 {
+    ALLOCS.with(|c| c.set(Some(0)));
+    f();
+    ALLOCS.with(|c| c.replace(None)).unwrap_or(0)
+}
+
+#[test]
+fn the_counter_sees_allocations() {
+    assert!(allocations(|| drop(std::hint::black_box(vec![1u8; 64]))) >= 1);
+}
+
+#[test]
+fn codec_and_receiver_do_not_allocate() {
+    let n = 7;
+    let (q, qd, tau) = (vec![0.1; n], vec![0.2; n], vec![0.5; n]);
+    let hello = Hello {
+        role: Role::Robot,
+        joints: n as u16,
+        state_period_ns: 1,
+        control_period_ns: 1,
+        scenario_hash: 1,
+    };
+    let mut r = Receiver::new(n);
+    let mut out = Arrays::new(n);
+    let mut buf = [0u8; MAX_DATAGRAM];
+    let mut sink = 0u64;
+    let a = allocations(|| {
+        for seq in 1..=2000u64 {
+            let body = match seq % 5 {
+                0 => Body::State {
+                    q: &q,
+                    qd: &qd,
+                    tau: &tau,
+                    flags: StateFlags(0),
+                },
+                1 => Body::Command {
+                    state_seq: seq,
+                    state_stamp_ns: seq,
+                    u: &q,
+                },
+                2 => Body::Handshake(hello),
+                3 => Body::HandshakeReply {
+                    hello,
+                    status: HandshakeStatus::Accepted,
+                },
+                _ => Body::Stop(StopReason::Finished),
+            };
+            let m = Message {
+                seq,
+                stamp_ns: seq,
+                echo: Echo::default(),
+                body,
+            };
+            let len = encode(&m, &mut buf).unwrap();
+            sink += decode(&buf[..len], &mut out).map_or(0, |d| d.seq);
+            sink += r.receive(&buf[..len]).map_or(0, |d| d.seq);
+            // Rejected: a duplicate, a corrupted copy, a truncated one.
+            sink += r.receive(&buf[..len]).map_or(1, |d| d.seq);
+            buf[60] ^= 1;
+            sink += r.receive(&buf[..len]).map_or(1, |d| d.seq);
+            sink += r.receive(&buf[..len - 9]).map_or(1, |d| d.seq);
+        }
+    });
+    assert_eq!(a, 0, "allocations in the codec");
+    assert!(sink > 0);
+    assert_eq!(r.counters().datagrams, 8000);
+}
+
+#[test]
+fn decide_does_not_allocate() {
+    let mut links = vec![
+        Impairment::new(
+            &LinkParams {
+                delay: 0.01,
+                jitter: 0.002,
+                distribution: Some(JitterDistribution::Pareto),
+                loss_model: Some(LossModel::GilbertElliott),
+                ge_p: Some(0.1),
+                ge_r: Some(0.3),
+                duplicate: 0.1,
+                reorder: 0.1,
+                corrupt: 0.1,
+                rate_bps: Some(1e6),
+                ..LinkParams::default()
+            },
+            1,
+            Direction::State,
+        )
+        .unwrap(),
+        Impairment::with_trace(
+            &LinkParams {
+                trace: Some("rows".into()),
+                ..LinkParams::default()
+            },
+            Some(Trace::from_rows(&[(0.0, Some(0.01)), (0.5, None), (1.0, Some(0.02))]).unwrap()),
+            1,
+            Direction::Input,
+        )
+        .unwrap(),
+    ];
+    let mut sink = 0.0;
+    let a = allocations(|| {
+        for link in &mut links {
+            for k in 0..5000 {
+                sink += link.decide(k as f64 * 1e-3, 100).delay;
+            }
+        }
+    });
+    assert_eq!(a, 0, "allocations in decide");
+    assert!(sink > 0.0);
+}
