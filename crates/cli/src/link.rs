@@ -230,7 +230,7 @@ fn run_until(args: &Args, stop: &AtomicBool) -> Result<ProxyStats, Failure> {
     print!("{}", stats.table());
     if let Some(path) = &args.stats {
         let json = serde_json::to_string_pretty(&stats).map_err(Failure::internal)?;
-        ppc_sim::write_atomic(path, format!("{json}\n").as_bytes())
+        ppc_outdir::write_atomic(path, format!("{json}\n").as_bytes())
             .map_err(|e| Failure::internal(format!("cannot write {}: {e}", path.display())))?;
     }
     Ok(stats)
