@@ -3,15 +3,7 @@
 
 mod common;
 
-use common::{ppc, repo, text};
-
-fn paper(name: &str) -> String {
-    repo()
-        .join("scenarios/paper")
-        .join(format!("{name}.toml"))
-        .display()
-        .to_string()
-}
+use common::{paper, ppc, text};
 
 const PLOTS: [&str; 6] = [
     "tracking",

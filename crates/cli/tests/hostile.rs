@@ -5,32 +5,8 @@
 
 mod common;
 
-use std::collections::BTreeMap;
-use std::path::Path;
 
-use common::{ppc, repo, text};
-
-/// Every file under `dir` with its content (directories as empty entries).
-fn snapshot(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap().flatten() {
-            let p = e.path();
-            let rel = p.strip_prefix(dir).unwrap().display().to_string();
-            let ft = e.file_type().unwrap();
-            if ft.is_dir() {
-                out.insert(format!("{rel}/"), Vec::new());
-                stack.push(p);
-            } else if ft.is_file() {
-                out.insert(rel, std::fs::read(&p).unwrap());
-            } else {
-                out.insert(format!("{rel} (special)"), Vec::new());
-            }
-        }
-    }
-    out
-}
+use common::{paper, ppc, repo, snapshot, text};
 
 /// One malformed input: files to create in a fresh directory, the `ppc` arguments, and what
 /// stderr must contain.
@@ -104,14 +80,6 @@ fn refused(cases: &[Case<'_>]) {
             c.what
         );
     }
-}
-
-fn paper(name: &str) -> String {
-    repo()
-        .join("scenarios/paper")
-        .join(format!("{name}.toml"))
-        .display()
-        .to_string()
 }
 
 #[test]

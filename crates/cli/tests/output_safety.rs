@@ -9,33 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use common::{ppc, repo, text};
-
-fn paper(name: &str) -> String {
-    repo()
-        .join("scenarios/paper")
-        .join(format!("{name}.toml"))
-        .display()
-        .to_string()
-}
-
-/// Every file under `dir` with its content.
-fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap().flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let rel = p.strip_prefix(dir).unwrap().display().to_string();
-                out.insert(rel, std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    out
-}
+use common::{paper, ppc, repo, snapshot, text};
 
 /// Entries of `dir` whose names say they are ours but temporary.
 fn leftovers(dir: &Path) -> Vec<String> {
@@ -68,7 +42,7 @@ fn every_command_refuses_a_foreign_directory_the_same_way() {
         ),
     )
     .unwrap();
-    let before = files(&mine);
+    let before = snapshot(&mine);
     for args in [
         vec!["run", "--out", "mine", "--set", "sim.t_end=0.1"],
         vec!["sweep", sweep.to_str().unwrap(), "--out", "mine"],
@@ -82,7 +56,7 @@ fn every_command_refuses_a_foreign_directory_the_same_way() {
                 && err.contains("pass --force"),
             "{args:?}: {err}"
         );
-        assert_eq!(files(&mine), before, "{args:?} touched the directory");
+        assert_eq!(snapshot(&mine), before, "{args:?} touched the directory");
     }
     // A file, the current directory, its parent, the root: refused, even forced.
     std::fs::write(tmp.path().join("afile"), "x").unwrap();
@@ -115,7 +89,7 @@ fn every_command_refuses_a_foreign_directory_the_same_way() {
 }
 
 #[test]
-fn a_rerun_replaces_the_whole_run_and_force_keeps_the_users_files() {
+fn a_rerun_replaces_the_whole_run_and_force_keeps_the_users_snapshot() {
     let tmp = tempfile::tempdir().unwrap();
     run(&["run", "--out", "r", "--set", "sim.t_end=0.2"], tmp.path());
     assert!(tmp.path().join("r/tracking.png").is_file());
@@ -124,7 +98,7 @@ fn a_rerun_replaces_the_whole_run_and_force_keeps_the_users_files() {
         &["run", "--out", "r", "--set", "sim.t_end=0.3", "--no-plots"],
         tmp.path(),
     );
-    let now: Vec<String> = files(&tmp.path().join("r")).into_keys().collect();
+    let now: Vec<String> = snapshot(&tmp.path().join("r")).into_keys().collect();
     assert_eq!(
         now,
         [
@@ -251,7 +225,7 @@ fn reference(t_end: &str) -> (tempfile::TempDir, BTreeMap<String, Vec<u8>>) {
         .wait_with_output()
         .unwrap();
     assert!(o.status.success(), "{}", text(&o.stderr));
-    let f = files(&dir.path().join("r"));
+    let f = snapshot(&dir.path().join("r"));
     (dir, f)
 }
 
@@ -266,7 +240,7 @@ fn check_after_kill(
 ) {
     let out = cwd.join("r");
     if out.exists() {
-        let got = files(&out);
+        let got = snapshot(&out);
         assert!(
             &got == old || &got == new,
             "{what}: a mixed directory: {:?}",
@@ -279,7 +253,7 @@ fn check_after_kill(
         "{what}: the next run failed: {}",
         text(&o.stderr)
     );
-    assert_eq!(&files(&out), new, "{what}: the next run is whole");
+    assert_eq!(&snapshot(&out), new, "{what}: the next run is whole");
     assert!(
         leftovers(cwd).is_empty(),
         "{what}: left {:?}",
@@ -302,7 +276,7 @@ fn a_killed_run_leaves_the_old_run_or_the_new_one_entire() {
             .wait_with_output()
             .unwrap();
         assert!(o.status.success());
-        assert_eq!(files(&tmp.path().join("r")), old);
+        assert_eq!(snapshot(&tmp.path().join("r")), old);
         let o = spawn_run(
             tmp.path(),
             "r",

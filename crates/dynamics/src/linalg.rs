@@ -17,25 +17,7 @@ pub fn mat_vec(a: &[f64], x: &[f64], out: &mut [f64]) {
 /// left untouched). Returns `false` (and leaves `a` partly overwritten) when a pivot is not
 /// strictly positive and finite, i.e. `A` is not numerically positive definite.
 pub fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
-    for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
-        }
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
-        }
-        let ljj = d.sqrt();
-        a[j * n + j] = ljj;
-        for i in (j + 1)..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
-            }
-            a[i * n + j] = s / ljj;
-        }
-    }
-    true
+    cholesky_min_pivot(a, n) > 0.0
 }
 
 /// In-place Cholesky factorisation like [`cholesky_in_place`], returning the smallest pivot

@@ -25,3 +25,35 @@ pub fn repo() -> PathBuf {
 pub fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
+
+/// `scenarios/paper/<name>.toml` as a string argument.
+pub fn paper(name: &str) -> String {
+    repo()
+        .join("scenarios/paper")
+        .join(format!("{name}.toml"))
+        .display()
+        .to_string()
+}
+
+/// Every file under `dir` with its content; directories end in `/`, other entries (FIFOs,
+/// sockets) are marked `(special)`.
+pub fn snapshot(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    let mut out = std::collections::BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            let rel = p.strip_prefix(dir).unwrap().display().to_string();
+            let ft = e.file_type().unwrap();
+            if ft.is_dir() {
+                out.insert(format!("{rel}/"), Vec::new());
+                stack.push(p);
+            } else if ft.is_file() {
+                out.insert(rel, std::fs::read(&p).unwrap());
+            } else {
+                out.insert(format!("{rel} (special)"), Vec::new());
+            }
+        }
+    }
+    out
+}
