@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use common::{paper, ppc, repo, snapshot, text};
+use common::{paper, ppc, snapshot, text};
 
 /// Entries of `dir` whose names say they are ours but temporary.
 fn leftovers(dir: &Path) -> Vec<String> {
