@@ -10,8 +10,9 @@
 
 use ppc_dynamics::{Data, Model};
 
+use crate::config_error::ConfigErrors;
 use crate::status::StepStatus;
-use crate::{ConfigError, ControlInput, Diagnostics};
+use crate::{ControlInput, Diagnostics};
 
 /// Which model-based law.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -31,37 +32,36 @@ pub struct ModelBased {
     model: Model,
     data: Data,
     accel: Vec<f64>,
+    /// The output before its finiteness check.
+    out: Vec<f64>,
     diagnostics: Diagnostics,
 }
 
 impl ModelBased {
-    /// A controller with per-joint gains `kp > 0`, `kd > 0` over the nominal `model`.
+    /// A controller with per-joint gains `kp > 0`, `kd > 0` over the nominal `model`; returns
+    /// every problem (paths `kp`, `kd`).
     pub fn new(
         law: ModelBasedLaw,
         kp: Vec<f64>,
         kd: Vec<f64>,
         model: Model,
-    ) -> Result<Self, ConfigError> {
+    ) -> Result<Self, ConfigErrors> {
         let n = model.dof();
-        for (field, g) in [("kp", &kp), ("kd", &kd)] {
-            if g.len() != n {
-                return Err(ConfigError::new(
-                    field,
-                    None,
-                    g.len() as f64,
-                    "needs one entry per joint",
-                ));
-            }
-            for (i, &k) in g.iter().enumerate() {
-                if !(k > 0.0 && k.is_finite()) {
-                    return Err(ConfigError::new(
-                        field,
+        let mut errors = ConfigErrors::default();
+        for (path, g) in [("kp", &kp), ("kd", &kd)] {
+            if errors.length(path, g.len(), n) {
+                for (i, &k) in g.iter().enumerate() {
+                    errors.positive(
+                        path,
                         Some(i),
                         k,
-                        "must be finite and > 0",
-                    ));
+                        "use a positive gain, e.g. kp = 100, kd = 20",
+                    );
                 }
             }
+        }
+        if !errors.0.is_empty() {
+            return Err(errors);
         }
         let data = model.new_data();
         Ok(ModelBased {
@@ -71,6 +71,7 @@ impl ModelBased {
             model,
             data,
             accel: vec![0.0; n],
+            out: vec![0.0; n],
             diagnostics: Diagnostics::new(n),
         })
     }
@@ -90,7 +91,7 @@ impl ModelBased {
         &self.diagnostics
     }
 
-    /// One step: `u(t)` into `u`.
+    /// One step: `u(t)` into `u` (left unwritten unless every entry is finite).
     pub fn step(&mut self, input: &ControlInput<'_>, u: &mut [f64]) -> StepStatus {
         let n = self.dof();
         let (q, qd) = (input.q, input.qd);
@@ -112,11 +113,12 @@ impl ModelBased {
         {
             return StepStatus::NonFiniteInput;
         }
+        let out = &mut self.out;
         match self.law {
             ModelBasedLaw::PdGravity => {
                 self.model.compute_gravity(&mut self.data, q);
                 for i in 0..n {
-                    u[i] = self.data.gravity[i]
+                    out[i] = self.data.gravity[i]
                         - self.kp[i] * (q[i] - input.q_ref[i])
                         - self.kd[i] * (qd[i] - input.qd_ref[i]);
                 }
@@ -127,13 +129,17 @@ impl ModelBased {
                         - self.kd[i] * (qd[i] - input.qd_ref[i])
                         - self.kp[i] * (q[i] - input.q_ref[i]);
                 }
-                self.model.mass_times(&mut self.data, q, &self.accel, u);
+                self.model.mass_times(&mut self.data, q, &self.accel, out);
                 self.model.compute_nle(&mut self.data, q, qd);
-                for (ui, h) in u.iter_mut().zip(&self.data.nle) {
+                for (ui, h) in out.iter_mut().zip(&self.data.nle) {
                     *ui += h;
                 }
             }
         }
+        if out.iter().any(|x| !x.is_finite()) {
+            return StepStatus::NonFiniteInput;
+        }
+        u.copy_from_slice(out);
         StepStatus::Ok
     }
 }

@@ -44,6 +44,14 @@ impl Controller {
         }
     }
 
+    /// Back to the just-built state (no past output, zero diagnostics). Allocation-free.
+    pub fn reset(&mut self) {
+        match self {
+            Controller::Ppc(c) => c.reset(),
+            Controller::ModelBased(_) => {}
+        }
+    }
+
     /// Intermediate values of the last step.
     pub fn diagnostics(&self) -> &Diagnostics {
         match self {

@@ -15,7 +15,8 @@
 //! are never rounded to the step otherwise. A query older than the oldest retained sample,
 //! after samples have been evicted, is an error: the line was sized too small for the delay.
 //!
-//! Nothing allocates after [`DelayLine::new`]; `push` and `read` are O(1) and O(log capacity).
+//! Nothing allocates after [`DelayLine::new`]; `push` is O(1), `read` O(log capacity), and
+//! [`DelayLine::read_monotone`] O(1) for query times that advance with the stamps.
 
 /// Stamps closer than this \[s\] to a query are treated as equal to it (1 ns).
 pub const TIME_TOLERANCE: f64 = 1e-9;
@@ -56,6 +57,20 @@ pub enum DelayLineError {
     /// A pushed stamp or value, or a query time, is NaN or infinite.
     #[error("non-finite time or value")]
     NonFinite,
+    /// A line was asked for fewer than 2 samples.
+    #[error("a delay line needs a capacity of at least 2 samples, got {capacity}")]
+    Capacity {
+        /// The capacity asked for.
+        capacity: usize,
+    },
+    /// The line's buffers cannot be allocated.
+    #[error("a delay line of {capacity} samples of width {width} cannot be allocated")]
+    TooLarge {
+        /// The capacity asked for.
+        capacity: usize,
+        /// The width asked for.
+        width: usize,
+    },
     /// A slice's length differs from the line's width.
     #[error("slice of length {got} for a delay line of width {width}")]
     Width {
@@ -84,33 +99,53 @@ pub struct DelayLine {
     evicted: bool,
     /// Value before the first sample (length `width`).
     initial: Vec<f64>,
+    /// Samples pushed since the last clear (the sequence number of the next sample).
+    pushed: u64,
+    /// Sequence number of the bracket found by the last [`DelayLine::read_monotone`].
+    cursor: u64,
 }
 
 impl DelayLine {
     /// A line of `width`-vectors holding at most `capacity` (>= 2) samples, returning `initial`
-    /// for times before its first sample.
-    ///
-    /// # Panics
-    /// If `initial.len() != width` or `capacity < 2` (construction-time programming errors).
+    /// for times before its first sample. Errors: `initial.len() != width`
+    /// ([`DelayLineError::Width`]), `capacity < 2` ([`DelayLineError::Capacity`]), or a
+    /// buffer that cannot be allocated ([`DelayLineError::TooLarge`]).
     pub fn new(
         width: usize,
         capacity: usize,
         initial: &[f64],
         interpolation: Interpolation,
-    ) -> DelayLine {
-        assert_eq!(initial.len(), width, "initial value has the wrong width");
-        assert!(capacity >= 2, "a delay line needs a capacity of at least 2");
-        DelayLine {
+    ) -> Result<DelayLine, DelayLineError> {
+        if initial.len() != width {
+            return Err(DelayLineError::Width {
+                width,
+                got: initial.len(),
+            });
+        }
+        if capacity < 2 {
+            return Err(DelayLineError::Capacity { capacity });
+        }
+        let too_large = DelayLineError::TooLarge { capacity, width };
+        let cells = capacity.checked_mul(width).ok_or(too_large)?;
+        let mut times = Vec::new();
+        let mut values = Vec::new();
+        times.try_reserve_exact(capacity).map_err(|_| too_large)?;
+        values.try_reserve_exact(cells).map_err(|_| too_large)?;
+        times.resize(capacity, 0.0);
+        values.resize(cells, 0.0);
+        Ok(DelayLine {
             width,
             capacity,
             interpolation,
-            times: vec![0.0; capacity],
-            values: vec![0.0; capacity * width],
+            times,
+            values,
             first: 0,
             len: 0,
             evicted: false,
             initial: initial.to_vec(),
-        }
+            pushed: 0,
+            cursor: 0,
+        })
     }
 
     /// The capacity that serves every delay up to `max_delay` when samples are pushed at least
@@ -150,6 +185,8 @@ impl DelayLine {
         self.first = 0;
         self.len = 0;
         self.evicted = false;
+        self.pushed = 0;
+        self.cursor = 0;
     }
 
     #[inline]
@@ -195,11 +232,58 @@ impl DelayLine {
         };
         self.times[slot] = t;
         self.values[slot * self.width..(slot + 1) * self.width].copy_from_slice(x);
+        self.pushed += 1;
         Ok(())
     }
 
-    /// Writes `x(t)` into `out` (see the module docs for the rule).
+    /// Writes `x(t)` into `out` (see the module docs for the rule). The bracket is found by
+    /// binary search, O(log capacity).
     pub fn read(&self, t: f64, out: &mut [f64]) -> Result<(), DelayLineError> {
+        if let Some(newest) = self.locate(t, out)? {
+            let lo = self.bisect(0, newest, t);
+            self.interpolate(lo, t, out);
+        }
+        Ok(())
+    }
+
+    /// [`DelayLine::read`] for query times that (mostly) do not decrease from call to call,
+    /// as the reads of a delay line at `t - tau(t)` with `|tau'| < 1`: the search starts at the
+    /// bracket of the previous call and walks forward, O(1) per call when the queries advance by
+    /// about one sample (a backward query falls back to the binary search). The bracket is the
+    /// same as [`DelayLine::read`]'s (the largest stamp `<= t + tol` is unique), so the value
+    /// is bit for bit the same.
+    pub fn read_monotone(&mut self, t: f64, out: &mut [f64]) -> Result<(), DelayLineError> {
+        let Some(newest) = self.locate(t, out)? else {
+            return Ok(());
+        };
+        // The previous bracket as a logical index (0 if it has been evicted since).
+        let oldest_seq = self.pushed - self.len as u64;
+        let mut j = self.cursor.saturating_sub(oldest_seq) as usize;
+        let limit = t + TIME_TOLERANCE;
+        if j >= newest || self.times[self.ring(j)] > limit {
+            j = self.bisect(0, newest, t);
+        } else {
+            // Walk a few samples forward, then bisect what remains.
+            let mut steps = 0;
+            while j + 1 < newest && self.times[self.ring(j + 1)] <= limit {
+                j += 1;
+                steps += 1;
+                if steps == 4 {
+                    j = self.bisect(j, newest, t);
+                    break;
+                }
+            }
+        }
+        self.cursor = oldest_seq + j as u64;
+        self.interpolate(j, t, out);
+        Ok(())
+    }
+
+    /// Checks the arguments and serves the queries that need no bracket (before the first
+    /// sample, at or after the newest). Returns `Some(newest)` (its logical index) when the
+    /// query lies strictly inside the held samples: `t_0 <= t + tol` and `t < t_newest - tol`.
+    #[inline]
+    fn locate(&self, t: f64, out: &mut [f64]) -> Result<Option<usize>, DelayLineError> {
         if out.len() != self.width {
             return Err(DelayLineError::Width {
                 width: self.width,
@@ -211,7 +295,7 @@ impl DelayLine {
         }
         if self.len == 0 {
             out.copy_from_slice(&self.initial);
-            return Ok(());
+            return Ok(None);
         }
         let oldest = self.times[self.first];
         if t < oldest - TIME_TOLERANCE {
@@ -222,15 +306,20 @@ impl DelayLine {
                 });
             }
             out.copy_from_slice(&self.initial);
-            return Ok(());
+            return Ok(None);
         }
         let newest = self.len - 1;
         if t >= self.times[self.ring(newest)] - TIME_TOLERANCE {
             out.copy_from_slice(self.sample(newest));
-            return Ok(());
+            return Ok(None);
         }
-        // Largest j with t_j <= t + tol; then t_j <= t + tol < t_newest - ... so j < newest.
-        let (mut lo, mut hi) = (0usize, newest);
+        Ok(Some(newest))
+    }
+
+    /// The largest logical `j` in `[lo, hi)` with `t_j <= t + tol`, given `t_lo <= t + tol`
+    /// and `t_hi > t + tol`.
+    #[inline]
+    fn bisect(&self, mut lo: usize, mut hi: usize, t: f64) -> usize {
         while hi - lo > 1 {
             let mid = (lo + hi) / 2;
             if self.times[self.ring(mid)] <= t + TIME_TOLERANCE {
@@ -239,10 +328,16 @@ impl DelayLine {
                 hi = mid;
             }
         }
+        lo
+    }
+
+    /// `x(t)` from the bracket `[t_lo, t_lo+1)`.
+    #[inline]
+    fn interpolate(&self, lo: usize, t: f64, out: &mut [f64]) {
         let t0 = self.times[self.ring(lo)];
         if t <= t0 + TIME_TOLERANCE || self.interpolation == Interpolation::ZeroOrderHold {
             out.copy_from_slice(self.sample(lo));
-            return Ok(());
+            return;
         }
         let t1 = self.times[self.ring(lo + 1)];
         let w = (t - t0) / (t1 - t0);
@@ -250,7 +345,6 @@ impl DelayLine {
         for ((o, x0), x1) in out.iter_mut().zip(a).zip(b) {
             *o = x0 + w * (x1 - x0);
         }
-        Ok(())
     }
 }
 
@@ -266,7 +360,7 @@ mod tests {
         cap: usize,
         interp: Interpolation,
     ) -> DelayLine {
-        let mut line = DelayLine::new(1, cap, &[-1.0], interp);
+        let mut line = DelayLine::new(1, cap, &[-1.0], interp).unwrap();
         for k in 0..=k_end {
             let t = k as f64 * dt;
             line.push(t, &[f(t)]).unwrap();
@@ -288,7 +382,7 @@ mod tests {
         // real value appears exactly at step 5; before, the pre-history value.
         let dt = 1e-4;
         let delay = 5.0 * dt;
-        let mut line = DelayLine::new(1, 16, &[0.0], Interpolation::ZeroOrderHold);
+        let mut line = DelayLine::new(1, 16, &[0.0], Interpolation::ZeroOrderHold).unwrap();
         let mut out = [f64::NAN];
         for k in 0..40usize {
             let t = k as f64 * dt;
@@ -305,7 +399,8 @@ mod tests {
         // only, for both interpolation modes (the delay is a whole number of steps).
         for interp in [Interpolation::Linear, Interpolation::ZeroOrderHold] {
             let dt = 1e-4;
-            let mut line = DelayLine::new(1, DelayLine::capacity_for(0.008, dt), &[0.0], interp);
+            let mut line =
+                DelayLine::new(1, DelayLine::capacity_for(0.008, dt), &[0.0], interp).unwrap();
             let mut seen = Vec::new();
             let mut out = [0.0];
             for k in 0..200usize {
@@ -347,7 +442,7 @@ mod tests {
         let dt = 1e-3;
         let tau = |t: f64| 0.004 * (1.0 + (std::f64::consts::PI * t).sin());
         let cap = DelayLine::capacity_for(0.008, dt);
-        let mut line = DelayLine::new(1, cap, &[0.0], Interpolation::Linear);
+        let mut line = DelayLine::new(1, cap, &[0.0], Interpolation::Linear).unwrap();
         let mut out = [0.0];
         let mut worst: f64 = 0.0;
         for k in 0..5000usize {
@@ -383,7 +478,7 @@ mod tests {
 
     #[test]
     fn bad_pushes_are_refused() {
-        let mut line = DelayLine::new(2, 4, &[0.0, 0.0], Interpolation::Linear);
+        let mut line = DelayLine::new(2, 4, &[0.0, 0.0], Interpolation::Linear).unwrap();
         line.push(0.0, &[1.0, 2.0]).unwrap();
         assert!(matches!(
             line.push(0.0, &[1.0, 2.0]),
@@ -399,5 +494,87 @@ mod tests {
         );
         let mut out = [0.0; 3];
         assert!(line.read(0.0, &mut out).is_err());
+    }
+
+    #[test]
+    fn bad_construction_is_an_error_not_a_panic() {
+        let lin = Interpolation::Linear;
+        assert_eq!(
+            DelayLine::new(2, 4, &[0.0], lin).unwrap_err(),
+            DelayLineError::Width { width: 2, got: 1 }
+        );
+        assert_eq!(
+            DelayLine::new(1, 1, &[0.0], lin).unwrap_err(),
+            DelayLineError::Capacity { capacity: 1 }
+        );
+        // capacity * width overflows usize: refused before any allocation.
+        assert_eq!(
+            DelayLine::new(4, usize::MAX / 2, &[0.0; 4], lin).unwrap_err(),
+            DelayLineError::TooLarge {
+                capacity: usize::MAX / 2,
+                width: 4
+            }
+        );
+        // More memory than can be reserved: refused by try_reserve, not an abort.
+        assert!(matches!(
+            DelayLine::new(1, usize::MAX / 16, &[0.0], lin),
+            Err(DelayLineError::TooLarge { .. })
+        ));
+    }
+
+    #[test]
+    fn monotone_reads_are_bit_identical_to_binary_search_reads() {
+        // A time-varying delay read every step (the cursor walks one sample), a coarser stream
+        // of reads (every 7th step: the cursor walks further and bisects), occasional backward
+        // queries (fallback), queries before the first sample and at the newest, and eviction
+        // (the cursor's sample leaves the ring).
+        for interp in [Interpolation::Linear, Interpolation::ZeroOrderHold] {
+            let dt = 1e-3;
+            let cap = DelayLine::capacity_for(0.03, dt);
+            let mut line = DelayLine::new(2, cap, &[0.5, -0.5], interp).unwrap();
+            let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+            let mut compared = 0;
+            for k in 0..3000usize {
+                let t = k as f64 * dt;
+                line.push(t, &[(3.0 * t).sin(), t * t]).unwrap();
+                let tau = 0.015 * (1.0 + (2.0 * t).sin());
+                let mut queries = vec![t - tau];
+                if k % 7 == 0 {
+                    queries.push(t - 0.001);
+                }
+                if k % 97 == 0 {
+                    queries.push(t - 0.029); // far back: a backward jump for the cursor
+                }
+                if k < 20 {
+                    queries.push(t - 0.05); // before the first sample (not evicted yet)
+                }
+                for q in queries {
+                    let ra = line.read(q, &mut a);
+                    let rb = line.read_monotone(q, &mut b);
+                    assert_eq!(ra, rb, "k {k} q {q}");
+                    assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "k {k} q {q}");
+                    compared += 1;
+                }
+            }
+            assert!(compared > 3400);
+        }
+    }
+
+    #[test]
+    fn a_cleared_line_resets_its_cursor() {
+        let mut line = DelayLine::new(1, 8, &[0.0], Interpolation::Linear).unwrap();
+        let mut out = [0.0];
+        for k in 0..20 {
+            line.push(k as f64, &[k as f64]).unwrap();
+            line.read_monotone(k as f64 - 2.5, &mut out).unwrap();
+        }
+        assert_eq!(out[0], 16.5);
+        line.clear();
+        assert!(line.is_empty());
+        for k in 0..4 {
+            line.push(k as f64, &[10.0 * k as f64]).unwrap();
+        }
+        line.read_monotone(1.5, &mut out).unwrap();
+        assert_eq!(out[0], 15.0);
     }
 }

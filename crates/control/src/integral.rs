@@ -31,16 +31,30 @@ pub struct OutputIntegral {
 
 impl OutputIntegral {
     /// An integral of an `n`-vector signal whose window reaches back at most `max_window`
-    /// seconds, with instants at least `min_spacing` apart.
-    pub fn new(n: usize, max_window: f64, min_spacing: f64) -> OutputIntegral {
+    /// seconds, with instants at least `min_spacing` apart (the history holds
+    /// [`DelayLine::capacity_for`]`(max_window, min_spacing)` instants).
+    pub fn new(
+        n: usize,
+        max_window: f64,
+        min_spacing: f64,
+    ) -> Result<OutputIntegral, DelayLineError> {
         let cap = DelayLine::capacity_for(max_window, min_spacing);
-        OutputIntegral {
-            history: DelayLine::new(n, cap, &vec![0.0; n], Interpolation::Linear),
+        Ok(OutputIntegral {
+            history: DelayLine::new(n, cap, &vec![0.0; n], Interpolation::Linear)?,
             s_last: vec![0.0; n],
             u_last: vec![0.0; n],
             s_now: vec![0.0; n],
             last_t: None,
-        }
+        })
+    }
+
+    /// Forgets every instant: back to `u = 0` before the next one (allocation-free).
+    pub fn reset(&mut self) {
+        self.history.clear();
+        self.s_last.fill(0.0);
+        self.u_last.fill(0.0);
+        self.s_now.fill(0.0);
+        self.last_t = None;
     }
 
     /// The number of instants held.
@@ -65,7 +79,7 @@ impl OutputIntegral {
                 self.history.push(t, &self.s_now)?;
             }
         }
-        self.history.read(a, out)?;
+        self.history.read_monotone(a, out)?;
         for (o, s) in out.iter_mut().zip(&self.s_now) {
             *o = s - *o;
         }
@@ -89,7 +103,7 @@ mod tests {
     fn equals_the_closed_form_for_a_constant_past_output() {
         // u = c from t = 0 on, window [t - w, t]: I = c min(w, t) (u = 0 before t = 0).
         let (dt, w, c) = (1e-4, 0.023, [1.5, -0.25]);
-        let mut integ = OutputIntegral::new(2, w, dt);
+        let mut integ = OutputIntegral::new(2, w, dt).unwrap();
         let mut out = [0.0; 2];
         for k in 0..2000usize {
             let t = k as f64 * dt;
@@ -111,7 +125,7 @@ mod tests {
         // u_k = k held on [k dt, (k+1) dt). Window [t - w, t] with w = 2.5 dt at t = 10 dt:
         // covers half of bin 7 plus bins 8, 9: 0.5 * 7 + 8 + 9 = 20.5 (times dt).
         let dt = 0.01;
-        let mut integ = OutputIntegral::new(1, 0.05, dt);
+        let mut integ = OutputIntegral::new(1, 0.05, dt).unwrap();
         let mut out = [0.0];
         for k in 0..=10usize {
             let t = k as f64 * dt;
@@ -124,7 +138,7 @@ mod tests {
     #[test]
     fn sparse_instants_integrate_the_held_value() {
         // Instants every 5 ms (a sampled controller): the held value integrates between them.
-        let mut integ = OutputIntegral::new(1, 0.02, 0.005);
+        let mut integ = OutputIntegral::new(1, 0.02, 0.005).unwrap();
         let mut out = [0.0];
         for k in 0..10usize {
             let t = k as f64 * 0.005;
@@ -132,5 +146,28 @@ mod tests {
             integ.hold(t, &[2.0]);
         }
         assert!((out[0] - 2.0 * 0.012).abs() < 1e-12);
+    }
+
+    #[test]
+    fn reset_forgets_the_past_outputs() {
+        // After a reset the window integrates only what was held since: u = 0 before.
+        let dt = 0.01;
+        let mut integ = OutputIntegral::new(1, 0.05, dt).unwrap();
+        let mut out = [0.0];
+        for k in 0..10usize {
+            integ
+                .window(k as f64 * dt - 0.04, k as f64 * dt, &mut out)
+                .unwrap();
+            integ.hold(k as f64 * dt, &[3.0]);
+        }
+        assert!((out[0] - 3.0 * 0.04).abs() < 1e-12);
+        integ.reset();
+        // Instants restart at t = 0 (earlier than before the reset: allowed after a reset).
+        for k in 0..3usize {
+            let t = k as f64 * dt;
+            integ.window(t - 0.04, t, &mut out).unwrap();
+            integ.hold(t, &[1.0]);
+        }
+        assert!((out[0] - 1.0 * 0.02).abs() < 1e-12, "{}", out[0]);
     }
 }

@@ -2,51 +2,90 @@
 //! Wang, Shen, Li and Zhang (Electronics 2025, 14, 4218), its super-twisting disturbance
 //! observer, the baselines it is compared with, and the time-stamped delay line.
 //!
-//! Everything here is a plain struct with explicit inputs and outputs. Construction
-//! allocates; `step`/`advance`/`push`/`read` never allocate, lock, do I/O or panic, and report
-//! problems through small `Copy` statuses. Simulation, networking and plotting live outside.
+//! Two embeddable components, shaped like ros2_control controllers (configure once, then
+//! activate / update / deactivate / reset), are what every front end drives (the simulator,
+//! a networked controller, bindings):
+//!
+//! - [`ControllerComponent`]: a stamped measurement in, the command out, for every controller
+//!   kind (the proposed PPC, Bechlioulis's baseline, PD + gravity, computed torque), with its
+//!   reference trajectory;
+//! - [`ObserverComponent`]: the robot-side disturbance observer at its sample rate.
+//!
+//! Configuration allocates and checks every parameter once, returning every problem
+//! ([`ConfigErrors`], field paths in [`FIELD_PATHS`]); `update` never allocates, locks, does
+//! I/O or panics, and returns a small `Copy` status that reduces to a C-representable
+//! [`StatusRecord`] (codes in [`status::code`]). Time is plain `f64` seconds from one clock,
+//! given by the caller. Simulation, networking and plotting live outside.
 //!
 //! ```
-//! use ppc_control::{ControlInput, Funnel, Ppc, PpcConfig, StepStatus};
+//! use ppc_control::{
+//!     ControllerComponent, ControllerComponentConfig, Funnel, LawConfig, Measurement, PpcConfig,
+//!     Sinusoids, UpdateStatus, status::code,
+//! };
+//! use std::f64::consts::{FRAC_PI_2, PI};
 //!
-//! // The paper's gains and funnels, Delay 1 (tau_s = 0.008 s, taubar_u = 0.015 s).
+//! // The paper's gains and funnels, Delay 1 (tau_s = 0.008 s, taubar_u = 0.015 s), and its
+//! // reference q_d = (pi/12) (sin(0.2 pi t), sin(0.2 pi t + pi/2)).
 //! let pos = Funnel { start: 2.0, end: 0.05, rate: 3.0 };
 //! let vel = Funnel { start: 4.0, end: 2.0, rate: 2.0 };
-//! let mut config = PpcConfig::proposed(vec![2.0, 0.25], vec![25.0, 10.0], vec![pos; 2], vec![vel; 2], 0.015);
-//! config.max_state_delay = 0.008;
-//! let mut ppc = Ppc::new(config).unwrap();
+//! let law = PpcConfig::proposed(vec![2.0, 0.25], vec![25.0, 10.0], vec![pos; 2], vec![vel; 2], 0.015);
+//! let reference = Sinusoids::new(vec![PI / 12.0; 2], vec![0.1; 2], vec![0.0, FRAC_PI_2], vec![0.0; 2]);
+//! let config = ControllerComponentConfig {
+//!     law: LawConfig::Ppc(law),
+//!     reference,
+//!     max_state_delay: 0.008, // the largest tau_s = t - stamp that will be met [s]
+//!     min_period: 1e-4,       // the fastest update rate: 10 kHz
+//!     stamp_tolerance: 0.0,   // robot and controller read one clock
+//! };
+//! let mut controller = ControllerComponent::configure(config).unwrap();
+//! controller.activate();
 //!
-//! let stamp = -0.008; // theta_s = t - tau_s at t = 0
-//! let w = 0.2 * std::f64::consts::PI;
-//! let a = std::f64::consts::PI / 12.0;
-//! let q_ref = [a * (w * stamp).sin(), a * (w * stamp + std::f64::consts::FRAC_PI_2).sin()];
-//! let input = ControlInput { t: 0.0, stamp, q: &[0.0, 0.0], qd: &[0.0, 0.0], q_ref: &q_ref,
-//!                            qd_ref: &[0.0; 2], qdd_ref: &[0.0; 2] };
-//! let mut u = [0.0; 2];
-//! assert_eq!(ppc.step(&input, &mut u), StepStatus::Ok);
-//! assert!((u[0] - (-0.015812660)).abs() < 1e-8);   // SPEC golden value u(0)
+//! // At t = 0 the newest measurement was taken at the robot 8 ms earlier.
+//! let m = Measurement { stamp: -0.008, q: &[0.0, 0.0], qd: &[0.0, 0.0] };
+//! let status = controller.update(0.0, &m);
+//! assert_eq!(status, UpdateStatus::Ok);
+//! assert_eq!(status.record().code, code::OK);
+//! let u = controller.command();
+//! assert!((u[0] - (-0.015812660)).abs() < 1e-8); // SPEC golden value u(0)
 //! assert!((u[1] - 0.158209399).abs() < 1e-8);
+//!
+//! // A stamp older than max_state_delay is a status; the command is held.
+//! let stale = Measurement { stamp: 0.03 - 0.02, ..m };
+//! let status = controller.update(0.03, &stale);
+//! assert!(matches!(status, UpdateStatus::StampTooOld { .. }));
+//! assert_eq!(status.record().code, code::STAMP_TOO_OLD);
+//! assert!((controller.command()[0] - (-0.015812660)).abs() < 1e-8);
 //! ```
 
 pub mod baselines;
+pub mod component;
+pub mod config_error;
 pub mod controller;
 pub mod delay_line;
 pub mod funnel;
 pub mod integral;
 pub mod observer;
 pub mod ppc;
+pub mod reference;
 pub mod status;
 
 pub use baselines::{ModelBased, ModelBasedLaw};
+pub use component::{
+    ControllerComponent, ControllerComponentConfig, LawConfig, Measurement, ReferenceSample,
+    UpdateStatus,
+};
+pub use config_error::{ConfigError, ConfigErrors, FIELD_PATHS};
 pub use controller::Controller;
 pub use delay_line::{DelayLine, DelayLineError, Interpolation};
 pub use funnel::{Funnel, inverse_transform, transform, transform_derivative};
 pub use integral::OutputIntegral;
 pub use observer::{
-    ChenGain, ChenObserver, Observer, ObserverStatus, StaGains, SuperTwistingObserver,
+    ChenGain, ChenObserver, Observer, ObserverComponent, ObserverComponentConfig, ObserverLaw,
+    ObserverStatus, ObserverUpdateStatus, StaGains, SuperTwistingObserver,
 };
-pub use ppc::{OnViolation, Ppc, PpcConfig, TimeBase, VelocityLaw};
-pub use status::{Stage, StepStatus, Violation};
+pub use ppc::{MAX_HISTORY_SAMPLES, OnViolation, Ppc, PpcConfig, TimeBase, VelocityLaw};
+pub use reference::Sinusoids;
+pub use status::{Stage, StatusRecord, StepStatus, Violation};
 
 /// The inputs of one controller step. Slices have one entry per joint.
 #[derive(Debug, Clone, Copy)]
@@ -101,30 +140,19 @@ impl Diagnostics {
             z,
         }
     }
-}
 
-/// A parameter of a controller or observer that cannot be used.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{field}{}: {value} {why}", joint.map(|j| format!("[joint {}]", j + 1)).unwrap_or_default())]
-pub struct ConfigError {
-    /// The parameter's name (the field of the config struct).
-    pub field: &'static str,
-    /// The joint (0-based), if the parameter is per joint.
-    pub joint: Option<usize>,
-    /// The offending value (or length).
-    pub value: f64,
-    /// What it must satisfy.
-    pub why: &'static str,
-}
-
-impl ConfigError {
-    /// A new error.
-    pub fn new(field: &'static str, joint: Option<usize>, value: f64, why: &'static str) -> Self {
-        ConfigError {
-            field,
-            joint,
-            value,
-            why,
+    /// Sets every value to zero (allocation-free).
+    pub fn clear(&mut self) {
+        for v in [
+            &mut self.z,
+            &mut self.sigma,
+            &mut self.mu,
+            &mut self.integral,
+            &mut self.position_bound,
+            &mut self.velocity_bound,
+            &mut self.velocity_error,
+        ] {
+            v.fill(0.0);
         }
     }
 }

@@ -19,10 +19,11 @@
 //! integral, with `Scaled` (variant B1) or `Plain` (variant B2). With zero delays and
 //! `taubar_u = 0`, both reduce to the delay-free law (Remark 5).
 
+use crate::config_error::{ConfigError, ConfigErrors};
 use crate::funnel::{Funnel, transform};
 use crate::integral::OutputIntegral;
 use crate::status::{Stage, StepStatus, Violation};
-use crate::{ConfigError, ControlInput, Diagnostics};
+use crate::{ControlInput, Diagnostics};
 
 /// At which time a signal is evaluated (SPEC section 8, item 1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -57,7 +58,8 @@ pub enum OnViolation {
 /// Clamp margin for [`OnViolation::Clamp`].
 pub const CLAMP_MARGIN: f64 = 1e-9;
 
-/// Parameters of [`Ppc`]. Vectors have one entry per joint.
+/// Parameters of the PPC law ([`Ppc`]). Vectors have one entry per joint. The history the law
+/// keeps is sized separately, from the timing contract ([`Ppc::new`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PpcConfig {
     /// Position-stage gains `k_i1 > 0`.
@@ -72,10 +74,6 @@ pub struct PpcConfig {
     pub sign: f64,
     /// `taubar_u >= 0`, the known bound of the input delay \[s\].
     pub input_delay_bound: f64,
-    /// The largest state delay `tau_s` that will be met \[s\] (sizes the output history).
-    pub max_state_delay: f64,
-    /// The smallest spacing between two controller steps \[s\] (sizes the output history).
-    pub min_period: f64,
     /// Where the reference is evaluated.
     pub reference_time: TimeBase,
     /// Where the funnels are evaluated.
@@ -90,7 +88,7 @@ pub struct PpcConfig {
 
 impl PpcConfig {
     /// The proposed controller with the paper's switches (reference and funnels at the stamp,
-    /// scaled velocity law, integral on, stop at the boundary).
+    /// scaled velocity law, integral on, stop at the boundary, `s = +1`).
     pub fn proposed(
         k_position: Vec<f64>,
         k_velocity: Vec<f64>,
@@ -105,8 +103,6 @@ impl PpcConfig {
             velocity_funnel,
             sign: 1.0,
             input_delay_bound,
-            max_state_delay: 0.0,
-            min_period: 1e-4,
             reference_time: TimeBase::Stamp,
             funnel_time: TimeBase::Stamp,
             velocity_law: VelocityLaw::Scaled,
@@ -128,86 +124,125 @@ impl PpcConfig {
         }
     }
 
-    fn validate(&self) -> Result<usize, ConfigError> {
+    /// Checks every parameter (paths `k_position`, `k_velocity`, `position_funnel*`,
+    /// `velocity_funnel*`, `sign`, `input_delay_bound`); returns the joint count
+    /// (`k_position`'s length).
+    fn check(&self, errors: &mut ConfigErrors) -> usize {
         let n = self.k_position.len();
         if n == 0 {
-            return Err(ConfigError::new(
+            errors.push(
                 "k_position",
                 None,
                 0.0,
-                "needs one entry per joint",
-            ));
+                "needs one entry per joint (it is empty)",
+                "give one gain per joint, e.g. k_position = [2, 0.25]",
+            );
         }
-        for (field, len) in [
-            ("k_velocity", self.k_velocity.len()),
-            ("position_funnel", self.position_funnel.len()),
-            ("velocity_funnel", self.velocity_funnel.len()),
-        ] {
-            if len != n {
-                return Err(ConfigError::new(
-                    field,
-                    None,
-                    len as f64,
-                    "length differs from k_position",
-                ));
-            }
-        }
-        for (field, gains) in [
+        let fix_gain =
+            "use a positive gain (the paper: k_position = [2, 0.25], k_velocity = [25, 10])";
+        for (path, gains) in [
             ("k_position", &self.k_position),
             ("k_velocity", &self.k_velocity),
         ] {
-            for (i, &k) in gains.iter().enumerate() {
-                if !(k > 0.0 && k.is_finite()) {
-                    return Err(ConfigError::new(
-                        field,
-                        Some(i),
-                        k,
-                        "must be finite and > 0",
-                    ));
+            if errors.length(path, gains.len(), n) {
+                for (i, &k) in gains.iter().enumerate() {
+                    errors.positive(path, Some(i), k, fix_gain);
                 }
             }
         }
-        for (field, funnels) in [
-            ("position_funnel", &self.position_funnel),
-            ("velocity_funnel", &self.velocity_funnel),
+        for (paths, funnels) in [
+            (POSITION_FUNNEL_PATHS, &self.position_funnel),
+            (VELOCITY_FUNNEL_PATHS, &self.velocity_funnel),
         ] {
-            for (i, f) in funnels.iter().enumerate() {
-                if !f.is_valid() {
-                    return Err(ConfigError::new(
-                        field,
-                        Some(i),
-                        f.end,
-                        "needs finite values with end > 0, rate > 0 and start >= end",
-                    ));
+            if errors.length(paths[0], funnels.len(), n) {
+                for (i, f) in funnels.iter().enumerate() {
+                    check_funnel(f, i, paths, errors);
                 }
             }
         }
         if self.sign != 1.0 && self.sign != -1.0 {
-            return Err(ConfigError::new(
+            errors.push(
                 "sign",
                 None,
                 self.sign,
                 "must be +1 or -1",
-            ));
+                "use sign = 1 for any robot (M is positive definite)",
+            );
         }
-        for (field, v) in [
-            ("input_delay_bound", self.input_delay_bound),
-            ("max_state_delay", self.max_state_delay),
-        ] {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err(ConfigError::new(field, None, v, "must be finite and >= 0"));
-            }
-        }
-        if !(self.min_period > 0.0 && self.min_period.is_finite()) {
-            return Err(ConfigError::new(
-                "min_period",
-                None,
-                self.min_period,
-                "must be > 0",
-            ));
-        }
-        Ok(n)
+        errors.nonnegative(
+            "input_delay_bound",
+            self.input_delay_bound,
+            "the known bound taubar_u of the input delay in seconds, e.g. 0.015",
+        );
+        n
     }
+}
+
+const POSITION_FUNNEL_PATHS: [&str; 4] = [
+    "position_funnel",
+    "position_funnel.start",
+    "position_funnel.end",
+    "position_funnel.rate",
+];
+const VELOCITY_FUNNEL_PATHS: [&str; 4] = [
+    "velocity_funnel",
+    "velocity_funnel.start",
+    "velocity_funnel.end",
+    "velocity_funnel.rate",
+];
+
+/// A funnel's rules: finite, `end > 0`, `rate > 0`, `start >= end`.
+fn check_funnel(f: &Funnel, joint: usize, paths: [&'static str; 4], errors: &mut ConfigErrors) {
+    let [_, start, end, rate] = paths;
+    let j = Some(joint);
+    let end_ok = f.end > 0.0 && f.end.is_finite();
+    if !end_ok {
+        errors.push(
+            end,
+            j,
+            f.end,
+            "must be finite and > 0 (the steady-state bound)",
+            "use e.g. end = 0.05",
+        );
+    }
+    errors.positive(rate, j, f.rate, "use a convergence rate such as 3 [1/s]");
+    if !f.start.is_finite() {
+        errors.push(
+            start,
+            j,
+            f.start,
+            "must be finite",
+            "the funnel starts wide and shrinks: start >= end",
+        );
+    } else if end_ok && f.start < f.end {
+        errors.push(
+            start,
+            j,
+            f.start,
+            "must be >= end",
+            "the funnel starts wide and shrinks: start >= end",
+        );
+    }
+}
+
+/// Most instants the output history of one controller may hold (2^22; with `min_period` =
+/// 1e-4 s that serves delays of 419 s).
+pub const MAX_HISTORY_SAMPLES: usize = 1 << 22;
+
+/// Checks the timing contract shared by every law: `max_state_delay` finite `>= 0`,
+/// `min_period` finite `> 0`.
+pub(crate) fn check_timing(max_state_delay: f64, min_period: f64, errors: &mut ConfigErrors) {
+    errors.nonnegative(
+        "max_state_delay",
+        max_state_delay,
+        "the largest state delay tau_s = t - stamp that will be met, in seconds",
+    );
+    errors.positive(
+        "min_period",
+        None,
+        min_period,
+        "the smallest spacing of two controller updates in seconds, e.g. 1e-4",
+    );
 }
 
 /// The controller (see the module docs). Allocation-free after [`Ppc::new`].
@@ -221,11 +256,43 @@ pub struct Ppc {
 }
 
 impl Ppc {
-    /// Builds the controller; checks lengths, signs and ranges of every parameter.
-    pub fn new(config: PpcConfig) -> Result<Ppc, ConfigError> {
-        let n = config.validate()?;
-        let window = config.max_state_delay + config.input_delay_bound;
-        let integral = OutputIntegral::new(n, window, config.min_period);
+    /// Builds the controller; checks lengths, signs and ranges of every parameter and returns
+    /// every problem. `max_state_delay` (the largest `tau_s = t - stamp` that will be met
+    /// \[s\]) and `min_period` (the smallest spacing of two steps \[s\]) size the history of
+    /// its own outputs that the integral reads: `max_state_delay + input_delay_bound` seconds
+    /// of steps `min_period` apart (at most [`MAX_HISTORY_SAMPLES`] instants).
+    pub fn new(
+        config: PpcConfig,
+        max_state_delay: f64,
+        min_period: f64,
+    ) -> Result<Ppc, ConfigErrors> {
+        let mut errors = ConfigErrors::default();
+        let n = config.check(&mut errors);
+        check_timing(max_state_delay, min_period, &mut errors);
+        let window = max_state_delay + config.input_delay_bound;
+        // Compare in floating point before any conversion: a tiny min_period must not ask for
+        // an impossible buffer.
+        if errors.0.is_empty() && (window / min_period) > (MAX_HISTORY_SAMPLES - 2) as f64 {
+            errors.push(
+                "min_period",
+                None,
+                min_period,
+                "with max_state_delay + input_delay_bound, the output history would need more than 2^22 instants",
+                "raise min_period to the real controller period, or lower the delay bounds",
+            );
+        }
+        if !errors.0.is_empty() {
+            return Err(errors);
+        }
+        let integral = OutputIntegral::new(n, window, min_period).map_err(|_| {
+            ConfigErrors::from(ConfigError::new(
+                "min_period",
+                None,
+                min_period,
+                "the output history cannot be allocated",
+                "raise min_period or lower the delay bounds",
+            ))
+        })?;
         Ok(Ppc {
             integral,
             diagnostics: Diagnostics::new(n),
@@ -244,7 +311,7 @@ impl Ppc {
         self.candidate.len()
     }
 
-    /// Intermediate values of the last step.
+    /// Intermediate values of the last step (see [`Ppc::step`] for a failed step).
     pub fn diagnostics(&self) -> &Diagnostics {
         &self.diagnostics
     }
@@ -258,8 +325,26 @@ impl Ppc {
         }
     }
 
+    /// Back to the just-built state: no past output (`u = 0` before the next step), zero
+    /// diagnostics. Allocation-free.
+    pub fn reset(&mut self) {
+        self.integral.reset();
+        self.diagnostics.clear();
+        self.candidate.fill(0.0);
+    }
+
     /// One step: computes `u(t)` into `u` (length `n`). Never allocates or panics; see
     /// [`StepStatus`] for the outcomes. Steps must come with increasing `t`.
+    ///
+    /// Diagnostics of a step that does not write `u`: each joint's values form two groups,
+    /// the position stage (`position_bound`, `z`) and the velocity stage (`velocity_bound`,
+    /// `mu`, `velocity_error`, `sigma`). Joints are evaluated in order, the position stage
+    /// first; every group the step evaluates is written whole, also the one that leaves the
+    /// funnel (its `z` or `sigma` then holds the unclamped value, `|.| >= 1`, as in the
+    /// status), so that `sigma_i = velocity_error_i / velocity_bound_i` holds in every group
+    /// written. The groups after it (the velocity stage of a joint whose position stage left,
+    /// and every later joint) keep the values of the last step that evaluated them. `integral`
+    /// is written for every joint once the history has been read.
     pub fn step(&mut self, input: &ControlInput<'_>, u: &mut [f64]) -> StepStatus {
         let n = self.dof();
         if input.q.len() != n || input.qd.len() != n || input.q_ref.len() != n || u.len() != n {
@@ -286,24 +371,29 @@ impl Ppc {
         let s = cfg.sign;
         let mut clamped: Option<Violation> = None;
         for i in 0..n {
+            // Position stage.
             let l1 = cfg.position_funnel[i].value(tf);
-            let l2 = cfg.velocity_funnel[i].value(tf);
-            d.position_bound[i] = l1;
-            d.velocity_bound[i] = l2;
             let z = (input.q[i] - input.q_ref[i]) / l1;
             if !z.is_finite() || !input.qd[i].is_finite() {
                 return StepStatus::NonFiniteInput;
             }
+            d.position_bound[i] = l1;
+            d.z[i] = z;
             let z = match admit(z, i, Stage::Position, cfg.on_violation, &mut clamped) {
                 Ok(z) => z,
                 Err(v) => return StepStatus::FunnelLeft(v),
             };
             d.z[i] = z;
+            // Velocity stage.
+            let l2 = cfg.velocity_funnel[i].value(tf);
             let mu = -cfg.k_position[i] * transform(z).unwrap_or(0.0);
-            d.mu[i] = mu;
             let ev = input.qd[i] + s * d.integral[i] - mu;
+            let sigma = ev / l2;
+            d.velocity_bound[i] = l2;
+            d.mu[i] = mu;
             d.velocity_error[i] = ev;
-            let sigma = match admit(ev / l2, i, Stage::Velocity, cfg.on_violation, &mut clamped) {
+            d.sigma[i] = sigma;
+            let sigma = match admit(sigma, i, Stage::Velocity, cfg.on_violation, &mut clamped) {
                 Ok(x) => x,
                 Err(v) => return StepStatus::FunnelLeft(v),
             };
@@ -315,6 +405,9 @@ impl Ppc {
                 }
                 VelocityLaw::Plain => -s * cfg.k_velocity[i] * ts,
             };
+        }
+        if self.candidate.iter().any(|x| !x.is_finite()) {
+            return StepStatus::NonFiniteInput;
         }
         u.copy_from_slice(&self.candidate);
         if cfg.integral {

@@ -57,3 +57,139 @@ impl StepStatus {
         matches!(self, StepStatus::Ok | StepStatus::Clamped(_))
     }
 }
+
+/// A status reduced to plain numbers, the same layout for the controller's
+/// [`crate::UpdateStatus`] and the observer's [`crate::ObserverUpdateStatus`], for a C ABI or a
+/// log line. `code` is one of the stable [`code`] constants.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StatusRecord {
+    /// What happened (see [`code`]; stable numbers).
+    pub code: u32,
+    /// The joint concerned, 0-based, or `-1` if none.
+    pub joint: i32,
+    /// The stage of a funnel status: 0 none, 1 position, 2 velocity.
+    pub stage: u32,
+    /// The status's number (see [`code`] for each), 0 if none.
+    pub value: f64,
+}
+
+impl StatusRecord {
+    /// A record without joint or stage.
+    pub(crate) const fn plain(code: u32, value: f64) -> StatusRecord {
+        StatusRecord {
+            code,
+            joint: -1,
+            stage: 0,
+            value,
+        }
+    }
+
+    /// A record for `joint`.
+    pub(crate) fn at_joint(code: u32, joint: usize, value: f64) -> StatusRecord {
+        StatusRecord {
+            code,
+            joint: i32::try_from(joint).unwrap_or(i32::MAX),
+            stage: 0,
+            value,
+        }
+    }
+
+    /// A record of a funnel status.
+    pub(crate) fn violation(code: u32, v: &Violation) -> StatusRecord {
+        StatusRecord {
+            code,
+            joint: i32::try_from(v.joint).unwrap_or(i32::MAX),
+            stage: match v.stage {
+                Stage::Position => 1,
+                Stage::Velocity => 2,
+            },
+            value: v.value,
+        }
+    }
+
+    /// Whether the update succeeded ([`code::OK`] or [`code::CLAMPED`]).
+    pub fn is_ok(&self) -> bool {
+        self.code == code::OK || self.code == code::CLAMPED
+    }
+
+    /// The constant's name of `self.code` (`"OK"`, `"FUNNEL_LEFT"`, ...), `"UNKNOWN"` otherwise.
+    pub fn name(&self) -> &'static str {
+        code::name(self.code)
+    }
+}
+
+/// The stable status codes of [`StatusRecord::code`] (never renumbered; new codes are added
+/// at the end). `C` = the controller component, `O` = the observer component.
+///
+/// | code | name | by | joint | value |
+/// |---|---|---|---|---|
+/// | 0 | `OK` | C, O | -1 | 0 |
+/// | 1 | `CLAMPED` | C | the joint | the unclamped normalised error (stage 1 or 2) |
+/// | 2 | `FUNNEL_LEFT` | C | the joint | the normalised error, `>= 1` in magnitude (stage 1 or 2) |
+/// | 3 | `NON_FINITE_MEASUREMENT` | C, O | the joint | the value of `q` or `qd` |
+/// | 4 | `NON_FINITE_TIME` | C, O | -1 | the value of `t` or of the stamp |
+/// | 5 | `STAMP_BACKWARDS` | C | -1 | `stamp - previous stamp` (< 0) |
+/// | 6 | `STAMP_IN_FUTURE` | C | -1 | `stamp - t` (> the stamp tolerance) |
+/// | 7 | `STAMP_TOO_OLD` | C | -1 | `tau_s = t - stamp` (> max_state_delay) |
+/// | 8 | `TIME_NOT_INCREASING` | C | -1 | `t - previous t` (<= 0) |
+/// | 9 | `WRONG_LENGTH` | C, O | -1 | the length given |
+/// | 10 | `NOT_ACTIVE` | C, O | -1 | 0 |
+/// | 11 | `HISTORY` | C | -1 | the time asked of the output history |
+/// | 12 | `NON_FINITE_RESULT` | C, O | the joint, or -1 | 0 (an intermediate, the output or the observer's state would be NaN or infinite) |
+/// | 13 | `NON_FINITE_TORQUE` | O | the joint | the applied torque's value |
+/// | 14 | `PERIOD_MISMATCH` | O | -1 | `t - t_last` (not the configured period within its tolerance) |
+pub mod code {
+    /// The update was done.
+    pub const OK: u32 = 0;
+    /// A normalised error reached `+-1` and was clamped; the command was computed.
+    pub const CLAMPED: u32 = 1;
+    /// A normalised error reached `+-1`; the command was not updated.
+    pub const FUNNEL_LEFT: u32 = 2;
+    /// A measured `q` or `qd` is NaN or infinite.
+    pub const NON_FINITE_MEASUREMENT: u32 = 3;
+    /// `t` or the stamp is NaN or infinite.
+    pub const NON_FINITE_TIME: u32 = 4;
+    /// The stamp is older than the previous update's stamp.
+    pub const STAMP_BACKWARDS: u32 = 5;
+    /// The stamp lies after `t` by more than the stamp tolerance.
+    pub const STAMP_IN_FUTURE: u32 = 6;
+    /// `tau_s = t - stamp` exceeds the configured `max_state_delay`.
+    pub const STAMP_TOO_OLD: u32 = 7;
+    /// `t` is not later than the previous update's `t`.
+    pub const TIME_NOT_INCREASING: u32 = 8;
+    /// A slice has the wrong length.
+    pub const WRONG_LENGTH: u32 = 9;
+    /// The component is not active.
+    pub const NOT_ACTIVE: u32 = 10;
+    /// The controller's output history could not serve the integral window.
+    pub const HISTORY: u32 = 11;
+    /// A result would be NaN or infinite.
+    pub const NON_FINITE_RESULT: u32 = 12;
+    /// The applied torque given to the observer is NaN or infinite.
+    pub const NON_FINITE_TORQUE: u32 = 13;
+    /// The observer was updated after a time other than its period.
+    pub const PERIOD_MISMATCH: u32 = 14;
+
+    /// The name of a code (`"OK"`, ...), `"UNKNOWN"` for an unknown number.
+    pub fn name(code: u32) -> &'static str {
+        match code {
+            OK => "OK",
+            CLAMPED => "CLAMPED",
+            FUNNEL_LEFT => "FUNNEL_LEFT",
+            NON_FINITE_MEASUREMENT => "NON_FINITE_MEASUREMENT",
+            NON_FINITE_TIME => "NON_FINITE_TIME",
+            STAMP_BACKWARDS => "STAMP_BACKWARDS",
+            STAMP_IN_FUTURE => "STAMP_IN_FUTURE",
+            STAMP_TOO_OLD => "STAMP_TOO_OLD",
+            TIME_NOT_INCREASING => "TIME_NOT_INCREASING",
+            WRONG_LENGTH => "WRONG_LENGTH",
+            NOT_ACTIVE => "NOT_ACTIVE",
+            HISTORY => "HISTORY",
+            NON_FINITE_RESULT => "NON_FINITE_RESULT",
+            NON_FINITE_TORQUE => "NON_FINITE_TORQUE",
+            PERIOD_MISMATCH => "PERIOD_MISMATCH",
+            _ => "UNKNOWN",
+        }
+    }
+}

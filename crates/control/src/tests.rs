@@ -17,16 +17,19 @@ const VEL: Funnel = Funnel {
     rate: 2.0,
 };
 
-fn paper_config(taubar_u: f64, max_state_delay: f64) -> PpcConfig {
-    let mut c = PpcConfig::proposed(
+fn paper_config(taubar_u: f64) -> PpcConfig {
+    PpcConfig::proposed(
         vec![2.0, 0.25],
         vec![25.0, 10.0],
         vec![POS; 2],
         vec![VEL; 2],
         taubar_u,
-    );
-    c.max_state_delay = max_state_delay;
-    c
+    )
+}
+
+/// The paper's PPC sized for state delays up to `max_state_delay` at steps of 1e-4 s or more.
+fn paper_ppc(taubar_u: f64, max_state_delay: f64) -> Ppc {
+    Ppc::new(paper_config(taubar_u), max_state_delay, 1e-4).unwrap()
 }
 
 fn paper_reference(t: f64) -> [f64; 2] {
@@ -48,7 +51,7 @@ fn input<'a>(t: f64, stamp: f64, q: &'a [f64], qd: &'a [f64], r: &'a [f64]) -> C
 
 #[test]
 fn spec_golden_values_at_t0_delay1() {
-    let mut ppc = Ppc::new(paper_config(0.015, 0.008)).unwrap();
+    let mut ppc = paper_ppc(0.015, 0.008);
     let stamp = 0.0 - 0.008;
     let r = paper_reference(ppc.reference_time(0.0, stamp));
     assert!(
@@ -97,8 +100,13 @@ fn delay_free_law(t: f64, q: &[f64], qd: &[f64], r: &[f64], k1: &[f64], k2: &[f6
 
 #[test]
 fn zero_delay_reduces_to_the_delay_free_law_and_equals_bechlioulis_b1() {
-    let mut proposed = Ppc::new(paper_config(0.0, 0.0)).unwrap();
-    let mut b1 = Ppc::new(paper_config(0.0, 0.0).bechlioulis(VelocityLaw::Scaled)).unwrap();
+    let mut proposed = paper_ppc(0.0, 0.0);
+    let mut b1 = Ppc::new(
+        paper_config(0.0).bechlioulis(VelocityLaw::Scaled),
+        0.0,
+        1e-3,
+    )
+    .unwrap();
     let mut u = [0.0; 2];
     let mut ub = [0.0; 2];
     for k in 0..2000usize {
@@ -128,12 +136,13 @@ fn zero_delay_reduces_to_the_delay_free_law_and_equals_bechlioulis_b1() {
 }
 
 #[test]
-fn the_integral_term_enters_sigma_as_its_closed_form() {
-    // Drive the controller for 0.1 s on a state that keeps its output constant? The output
-    // varies, so compare the integral to a direct sum of its own recorded outputs instead:
-    // I(t) = sum over held outputs of u_j * |[t_j, t_j+1) cap [theta_s - taubar_u, t]|.
+fn the_integral_is_the_exact_sum_of_the_held_outputs_and_enters_sigma() {
+    // 0.3 s of steps 1 ms apart on a prescribed state: the integral must equal a direct sum
+    // over the controller's own recorded outputs,
+    // I(t) = sum_j u_j |[t_j, t_j+1) cap [theta_s - taubar_u, t]|,
+    // and sigma must be (qd + I - mu) / lambda_2 with that I.
     let (dt, tau_s, taubar) = (1e-3, 0.0037, 0.015);
-    let mut ppc = Ppc::new(paper_config(taubar, tau_s)).unwrap();
+    let mut ppc = Ppc::new(paper_config(taubar), tau_s, dt).unwrap();
     let mut u = [0.0; 2];
     let mut past: Vec<(f64, [f64; 2])> = Vec::new();
     for k in 0..300usize {
@@ -155,14 +164,16 @@ fn the_integral_term_enters_sigma_as_its_closed_form() {
                 want[i] += uj[i] * overlap;
             }
         }
-        let got = &ppc.diagnostics().integral;
+        let d = ppc.diagnostics();
         for i in 0..2 {
             assert!(
-                (got[i] - want[i]).abs() < 1e-12,
+                (d.integral[i] - want[i]).abs() < 1e-12,
                 "k {k} joint {i}: {} vs {}",
-                got[i],
+                d.integral[i],
                 want[i]
             );
+            let sigma = (qd[i] + want[i] - d.mu[i]) / VEL.value(stamp);
+            assert!((d.sigma[i] - sigma).abs() < 1e-12, "k {k} joint {i}");
         }
         past.push((t, u));
     }
@@ -173,17 +184,20 @@ fn the_integral_term_enters_sigma_as_its_closed_form() {
 }
 
 #[test]
-fn constant_past_output_gives_sigma_shift_of_c_times_window() {
-    // Plain law with the position stage at zero error: u = -k2 T(sigma). Feed qd such that
-    // the controller output is held at a known constant? Instead check sigma directly: with
-    // z = 0 (mu = 0) sigma = (qd + I) / lambda_2 and I = integral of the recorded outputs.
-    // After a single step at t0 producing u0, a step at t1 = t0 + h sees I = u0 h.
-    let mut ppc = Ppc::new(paper_config(0.015, 0.01)).unwrap();
+fn one_held_output_shifts_sigma_by_its_integral() {
+    // Position stage at zero error (q = q_ref, so z = 0 and mu = 0): sigma = (qd + I) /
+    // lambda_2. A first step at t0 = 0 outputs u0 (held from then on, u = 0 before); a second
+    // step at t1 = 4 ms, whose window [theta_s - taubar_u, t1] = [-0.021, 0.004] covers
+    // [0, t1], sees I = u0 * 0.004.
+    let mut ppc = paper_ppc(0.015, 0.01);
     let mut u = [0.0; 2];
     let (q, qd) = ([0.0; 2], [0.5, -0.25]);
-    ppc.step(&input(0.0, -0.01, &q, &qd, &[0.0; 2]), &mut u);
+    let st = ppc.step(&input(0.0, -0.01, &q, &qd, &[0.0; 2]), &mut u);
+    assert_eq!(st, StepStatus::Ok);
     let u0 = u;
-    ppc.step(&input(0.004, -0.006, &q, &qd, &[0.0; 2]), &mut u);
+    assert!(u0.iter().all(|&x| x.abs() > 0.1), "{u0:?}");
+    let st = ppc.step(&input(0.004, -0.006, &q, &qd, &[0.0; 2]), &mut u);
+    assert_eq!(st, StepStatus::Ok);
     let d = ppc.diagnostics();
     for i in 0..2 {
         assert!((d.integral[i] - u0[i] * 0.004).abs() < 1e-15);
@@ -194,7 +208,7 @@ fn constant_past_output_gives_sigma_shift_of_c_times_window() {
 
 #[test]
 fn leaving_the_funnel_is_a_status_with_joint_stage_and_value() {
-    let mut ppc = Ppc::new(paper_config(0.015, 0.0)).unwrap();
+    let mut ppc = paper_ppc(0.015, 0.0);
     let mut u = [7.0; 2];
     // Joint 2 position error 2.5 rad > lambda_21(0) = 2.
     let st = ppc.step(&input(0.0, 0.0, &[0.0, 2.5], &[0.0; 2], &[0.0; 2]), &mut u);
@@ -206,21 +220,37 @@ fn leaving_the_funnel_is_a_status_with_joint_stage_and_value() {
         other => panic!("expected FunnelLeft, got {other:?}"),
     }
     assert_eq!(u, [7.0; 2], "the output must not be written on a violation");
+    // The diagnostics show this step up to the violation: joint 1 whole, joint 2's position
+    // stage with the unclamped z = 2.5 / lambda_21(0); its velocity stage was not evaluated
+    // (still the zeros of a fresh controller).
+    let d = ppc.diagnostics().clone();
+    assert_eq!((d.z[0], d.sigma[0], d.position_bound[0]), (0.0, 0.0, 2.0));
+    assert_eq!((d.z[1], d.position_bound[1]), (1.25, 2.0));
+    assert_eq!(
+        (d.sigma[1], d.velocity_error[1], d.velocity_bound[1]),
+        (0.0, 0.0, 0.0)
+    );
     // Velocity stage: qd far outside lambda_2.
     let st = ppc.step(
         &input(0.001, 0.001, &[0.0; 2], &[9.0, 0.0], &[0.0; 2]),
         &mut u,
     );
-    assert!(
-        matches!(
-            st,
-            StepStatus::FunnelLeft(Violation {
-                joint: 0,
-                stage: Stage::Velocity,
-                ..
-            })
-        ),
-        "{st:?}"
+    let v = match st {
+        StepStatus::FunnelLeft(v) => v,
+        other => panic!("expected FunnelLeft, got {other:?}"),
+    };
+    assert_eq!((v.joint, v.stage), (0, Stage::Velocity));
+    // The violating joint's velocity stage is this step's, consistent with the status:
+    // sigma = velocity_error / velocity_bound = the reported value; the later joint keeps the
+    // previous step's values.
+    let d2 = ppc.diagnostics();
+    assert_eq!(d2.sigma[0], v.value);
+    assert_eq!(d2.sigma[0], d2.velocity_error[0] / d2.velocity_bound[0]);
+    assert_eq!(d2.velocity_bound[0], VEL.value(0.001));
+    assert!(v.value > 1.0);
+    assert_eq!(
+        (d2.z[1], d2.position_bound[1]),
+        (d.z[1], d.position_bound[1])
     );
     // NaN input is reported as such, not as a funnel exit.
     let st = ppc.step(
@@ -236,9 +266,9 @@ fn leaving_the_funnel_is_a_status_with_joint_stage_and_value() {
 
 #[test]
 fn clamp_policy_computes_a_finite_output_and_flags_it() {
-    let mut c = paper_config(0.0, 0.0);
+    let mut c = paper_config(0.0);
     c.on_violation = OnViolation::Clamp;
-    let mut ppc = Ppc::new(c).unwrap();
+    let mut ppc = Ppc::new(c, 0.0, 1e-3).unwrap();
     let mut u = [0.0; 2];
     let st = ppc.step(&input(0.0, 0.0, &[3.0, 0.0], &[0.0; 2], &[0.0; 2]), &mut u);
     assert!(matches!(
@@ -255,9 +285,9 @@ fn clamp_policy_computes_a_finite_output_and_flags_it() {
 
 #[test]
 fn plain_velocity_law_is_minus_k_t_sigma() {
-    let mut c = paper_config(0.0, 0.0);
+    let mut c = paper_config(0.0);
     c.velocity_law = VelocityLaw::Plain;
-    let mut ppc = Ppc::new(c).unwrap();
+    let mut ppc = Ppc::new(c, 0.0, 1e-3).unwrap();
     let mut u = [0.0; 2];
     ppc.step(&input(0.0, 0.0, &[0.0; 2], &[0.8, -0.4], &[0.0; 2]), &mut u);
     let s = ppc.diagnostics().sigma.clone();
@@ -267,17 +297,44 @@ fn plain_velocity_law_is_minus_k_t_sigma() {
 }
 
 #[test]
-fn bad_parameters_are_refused_naming_the_field() {
-    let mut c = paper_config(0.015, 0.0);
+fn bad_parameters_are_refused_naming_every_field() {
+    let mut c = paper_config(0.015);
     c.k_velocity[1] = 0.0;
-    let e = Ppc::new(c).unwrap_err();
-    assert_eq!((e.field, e.joint), ("k_velocity", Some(1)));
-    let mut c = paper_config(0.015, 0.0);
+    let e = Ppc::new(c, 0.0, 1e-4).unwrap_err();
+    assert_eq!(e.errors().len(), 1, "{e}");
+    assert_eq!((e.0[0].path, e.0[0].joint), ("k_velocity", Some(1)));
+    let mut c = paper_config(0.015);
     c.position_funnel.pop();
-    assert_eq!(Ppc::new(c).unwrap_err().field, "position_funnel");
-    let mut c = paper_config(-0.1, 0.0);
-    c.sign = 1.0;
-    assert_eq!(Ppc::new(c).unwrap_err().field, "input_delay_bound");
+    let e = Ppc::new(c, 0.0, 1e-4).unwrap_err();
+    assert_eq!((e.0[0].path, e.0[0].value), ("position_funnel", 1.0));
+    // Every problem at once: a negative taubar_u, a position funnel ending at 0, a NaN
+    // velocity-funnel rate, a velocity funnel starting below its end, a sign of 0.5, a NaN
+    // max_state_delay and a zero min_period.
+    let mut c = paper_config(-0.1);
+    c.position_funnel[0].end = 0.0;
+    c.velocity_funnel[1].rate = f64::NAN;
+    c.velocity_funnel[0].start = 1.0; // below end = 2
+    c.sign = 0.5;
+    let e = Ppc::new(c, f64::NAN, 0.0).unwrap_err();
+    for (path, joint) in [
+        ("input_delay_bound", None),
+        ("position_funnel.end", Some(0)),
+        ("velocity_funnel.rate", Some(1)),
+        ("velocity_funnel.start", Some(0)),
+        ("sign", None),
+        ("max_state_delay", None),
+        ("min_period", None),
+    ] {
+        assert!(e.has(path, joint), "{path} {joint:?} missing in\n{e}");
+    }
+    assert_eq!(e.errors().len(), 7, "{e}");
+    assert!(e.errors().iter().all(|x| FIELD_PATHS.contains(&x.path)));
+    // A history that would need more than 2^22 instants is refused at construction.
+    let e = Ppc::new(paper_config(0.015), 10.0, 1e-7).unwrap_err();
+    assert_eq!(e.0[0].path, "min_period", "{e}");
+    // The history is sized from the timing contract: ceil(230 (1 + 1e-12)) + 2 instants for
+    // (0.008 + 0.015) s of steps 1e-4 s apart.
+    assert_eq!(paper_ppc(0.015, 0.008).history_capacity(), 233);
 }
 
 /// Holds the two-link arm at `q0` (qd = 0) with a stiff PD + gravity loop and a constant
@@ -393,7 +450,8 @@ fn observer_sign_of_zero_is_zero() {
 
 #[test]
 fn pd_gravity_matches_a_hand_computed_value() {
-    // q = (0.1, -0.2), qd = (0.3, 0), reference (0, 0), (0.1, 0): kp = (10, 20), kd = (1, 2).
+    // q = (0.1, -0.2), qd = (0.3, 0), q_ref = (0, 0), qd_ref = (0, 0.1): kp = (10, 20),
+    // kd = (1, 2).
     let model = Model::two_link(TwoLinkParams::PAPER).unwrap();
     let mut c = ModelBased::new(
         ModelBasedLaw::PdGravity,
@@ -456,7 +514,7 @@ fn computed_torque_cancels_the_model_exactly() {
         q_ref: &q_ref,
         ..input
     };
-    c.step(&input, &mut u);
+    assert_eq!(c.step(&input, &mut u), StepStatus::Ok);
     let a = model.forward_dynamics(&mut data, &q, &qd, &u);
     assert!(
         (a[0] - (2.0 - 100.0 * 0.01)).abs() < 1e-10 && (a[1] + 3.0).abs() < 1e-10,

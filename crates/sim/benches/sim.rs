@@ -23,7 +23,7 @@ fn run_delay1_no_recording(b: Bencher) {
     b.bench(|| {
         let mut sim = Simulator::new(&cfg).unwrap();
         let mut m = MetricsProbe::new(2);
-        black_box(sim.run(&mut [&mut m]))
+        black_box(sim.run(&mut [&mut m], None))
     });
 }
 
@@ -45,7 +45,7 @@ fn controller_step(b: Bencher) {
         .unwrap(),
     )
     .unwrap();
-    let mut ppc = Ppc::new(cfg.ppc().unwrap().clone()).unwrap();
+    let mut ppc = Ppc::new(cfg.ppc().unwrap().clone(), 0.008, 1e-4).unwrap();
     let mut u = [0.0; 2];
     let mut k = 0u64;
     b.bench_local(|| {
@@ -132,14 +132,7 @@ fn tick_with_probes(b: Bencher) {
     let mut sim = Simulator::new(&cfg).unwrap();
     let mut m = MetricsProbe::new(2);
     let mut rec = Recorder::new(2, 1_000_000, cfg.steps);
-    use ppc_sim::Probe;
-    b.bench_local(|| {
-        let end = sim.tick();
-        let v = sim.view();
-        rec.observe(&v);
-        m.observe(&v);
-        black_box(end)
-    });
+    b.bench_local(|| black_box(sim.tick(&mut [&mut rec, &mut m])));
 }
 
 /// One whole simulator tick of the Panda scenario (`scenarios/robots/panda.toml`: 7 joints,
@@ -158,12 +151,8 @@ fn tick_panda(b: Bencher) {
     let mut m = MetricsProbe::new(cfg.dof());
     let mut rec = Recorder::new(cfg.dof(), 1_000_000, cfg.steps);
     let mut ended = false;
-    use ppc_sim::Probe;
     b.bench_local(|| {
-        let end = sim.tick();
-        let v = sim.view();
-        rec.observe(&v);
-        m.observe(&v);
+        let end = sim.tick(&mut [&mut rec, &mut m]);
         ended |= end.is_some();
         black_box(end)
     });

@@ -389,12 +389,6 @@ impl Config {
             velocity_funnel: vf,
             sign: c.sign,
             input_delay_bound: bound,
-            max_state_delay: tau_s.map(|d| d.max_over(0.0, t_end)).unwrap_or(0.0),
-            min_period: if dt > 0.0 {
-                dt * control_every as f64
-            } else {
-                1.0
-            },
             reference_time: match c.reference_time.unwrap_or_default() {
                 TimeBaseSpec::Stamp => TimeBase::Stamp,
                 TimeBaseSpec::Current => TimeBase::Current,
@@ -608,14 +602,15 @@ fn initial_condition(
     qd0: &[f64],
     reference: &Sinusoids,
 ) -> Vec<Problem> {
-    let mut ppc = match Ppc::new(c.clone()) {
+    // One step at t = 0: the history needs to serve tau_s(0) only.
+    let mut ppc = match Ppc::new(c.clone(), tau_s.at(0.0), 1.0) {
         Ok(p) => p,
         Err(e) => {
-            return vec![Problem::new(
-                format!("controller.{}", e.field),
-                e.value,
-                e.why,
-            )];
+            return e
+                .errors()
+                .iter()
+                .map(|e| Problem::new(format!("controller.{}", e.path), e.value, e.why))
+                .collect();
         }
     };
     let n = q0.len();
@@ -752,12 +747,7 @@ impl Validator {
         }
         let phase = self.vector(&format!("{key}.phase"), &s.phase, n);
         let offset = self.vector(&format!("{key}.offset"), &s.offset, n);
-        Sinusoids {
-            amplitude,
-            omega: f.iter().map(|f| std::f64::consts::TAU * f).collect(),
-            phase,
-            offset,
-        }
+        Sinusoids::new(amplitude, f, phase, offset)
     }
 
     fn funnel(&mut self, key: &str, f: &FunnelSpec, n: usize) -> Vec<Funnel> {

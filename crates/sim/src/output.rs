@@ -22,12 +22,16 @@ pub struct RunResult {
     pub recorder: Recorder,
 }
 
-/// Simulates a validated scenario with the default probes (recorder and metrics).
+/// Simulates a validated scenario with the default probes (recorder and metrics, in that
+/// order), through [`Simulator::run`].
 pub fn simulate(cfg: &Config) -> Result<RunResult, BuildError> {
     let mut sim = Simulator::new(cfg)?;
     let mut recorder = Recorder::new(cfg.dof(), cfg.record_every, cfg.steps);
     let mut metrics = MetricsProbe::new(cfg.dof());
-    let outcome = sim.run(&mut [&mut recorder, &mut metrics]);
+    // Without a cancel flag the run cannot be cancelled.
+    let outcome = sim
+        .run(&mut [&mut recorder, &mut metrics], None)
+        .map_err(|e| BuildError(e.to_string()))?;
     let metrics = RunMetrics::new(&cfg.scenario.name, cfg.t_end(), &outcome, &metrics);
     Ok(RunResult {
         outcome,

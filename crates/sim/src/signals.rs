@@ -1,7 +1,10 @@
 //! Time signals of a scenario: delays `tau(t)` and per-joint sinusoids (reference,
-//! disturbance).
+//! disturbance). The sinusoids are the controller's reference type, [`Sinusoids`] of
+//! `ppc-control`, re-exported here.
 
 use std::f64::consts::TAU;
+
+pub use ppc_control::Sinusoids;
 
 /// A delay model `tau(t) >= 0` \[s\].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -102,52 +105,6 @@ impl Delay {
     }
 }
 
-/// Per-joint sinusoids `x_i(t) = offset_i + amplitude_i sin(2 pi f_i t + phase_i)` with their
-/// first two derivatives.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Sinusoids {
-    /// Amplitudes.
-    pub amplitude: Vec<f64>,
-    /// Angular frequencies `2 pi f_i` \[rad/s\].
-    pub omega: Vec<f64>,
-    /// Phases \[rad\].
-    pub phase: Vec<f64>,
-    /// Offsets.
-    pub offset: Vec<f64>,
-}
-
-impl Sinusoids {
-    /// Number of joints.
-    pub fn len(&self) -> usize {
-        self.amplitude.len()
-    }
-
-    /// Whether there are no joints.
-    pub fn is_empty(&self) -> bool {
-        self.amplitude.is_empty()
-    }
-
-    /// `x(t)` into `out`.
-    #[inline]
-    pub fn value(&self, t: f64, out: &mut [f64]) {
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = self.offset[i] + self.amplitude[i] * (self.omega[i] * t + self.phase[i]).sin();
-        }
-    }
-
-    /// `x(t)`, `x'(t)`, `x''(t)` into the three slices.
-    #[inline]
-    pub fn derivatives(&self, t: f64, x: &mut [f64], xd: &mut [f64], xdd: &mut [f64]) {
-        for i in 0..x.len() {
-            let (s, c) = (self.omega[i] * t + self.phase[i]).sin_cos();
-            let (a, w) = (self.amplitude[i], self.omega[i]);
-            x[i] = self.offset[i] + a * s;
-            xd[i] = a * w * c;
-            xdd[i] = -a * w * w * s;
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -186,23 +143,5 @@ mod tests {
                 );
             }
         }
-    }
-
-    #[test]
-    fn sinusoid_derivatives_match_finite_differences() {
-        let s = Sinusoids {
-            amplitude: vec![0.3],
-            omega: vec![2.0],
-            phase: vec![0.4],
-            offset: vec![0.1],
-        };
-        let (mut x, mut xd, mut xdd) = ([0.0], [0.0], [0.0]);
-        let (mut p, mut m) = ([0.0], [0.0]);
-        let h = 1e-5;
-        s.derivatives(0.7, &mut x, &mut xd, &mut xdd);
-        s.value(0.7 + h, &mut p);
-        s.value(0.7 - h, &mut m);
-        assert!(((p[0] - m[0]) / (2.0 * h) - xd[0]).abs() < 1e-8);
-        assert!(((p[0] - 2.0 * x[0] + m[0]) / (h * h) - xdd[0]).abs() < 1e-4);
     }
 }

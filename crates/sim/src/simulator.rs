@@ -1,14 +1,27 @@
-//! The simulator tick (see the crate docs for its pseudocode) and the run loop.
+//! The simulator tick (see the crate docs for its pseudocode) and the run loop. The controller
+//! side is [`ControllerComponent`] and the robot-side observer [`ObserverComponent`], the same
+//! components a deployment runs; the simulator adds the plant, the delay models, the noise and
+//! the probes.
+
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use ppc_control::{
-    ControlInput, Controller, DelayLine, Diagnostics, Funnel, ModelBased, Observer, ObserverStatus,
-    Ppc, Stage, StepStatus, SuperTwistingObserver,
+    ControllerComponent, ControllerComponentConfig, DelayLine, Diagnostics, Funnel, LawConfig,
+    Measurement, ObserverComponent, ObserverComponentConfig, ObserverLaw, ObserverUpdateStatus,
+    Stage, UpdateStatus,
 };
 
 use crate::config::{Config, ControllerConfig, ObserverConfig};
 use crate::noise::{Noise, Stream};
 use crate::plant::Plant;
 use crate::signals::{Delay, Sinusoids};
+
+/// Ticks between two checks of the cancel flag in [`Simulator::run`].
+pub const CANCEL_CHECK_TICKS: u64 = 4096;
+
+/// Relative tolerance of the observer's period check in the simulator: `t = k dt` differs
+/// from a sum of periods by rounding only.
+pub const OBSERVER_PERIOD_TOLERANCE: f64 = 1e-6;
 
 /// How a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -94,7 +107,7 @@ pub struct TickView<'a> {
     pub d: &'a [f64],
     /// Estimate `d_hat(t)`.
     pub d_hat: &'a [f64],
-    /// The controller's intermediate values at its last step.
+    /// The controller's intermediate values at its last update.
     pub diagnostics: &'a Diagnostics,
     /// Whether a real observer runs (else `d_hat = 0`).
     pub observer_active: bool,
@@ -102,12 +115,18 @@ pub struct TickView<'a> {
 
 /// Something that watches a run: the recorder, online metrics. Probes only read.
 pub trait Probe {
-    /// Called once per tick, after the tick, with its view.
+    /// Called once per tick, at the end of the tick (step 5), with its view.
     fn observe(&mut self, view: &TickView<'_>);
 }
 
+/// [`Simulator::run`] stopped because its cancel flag was set; the simulator can resume.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("the run was cancelled")]
+pub struct Cancelled;
+
 /// The closed loop of one scenario. Build with [`Simulator::new`]; then [`Simulator::run`], or
-/// [`Simulator::tick`] step by step. Allocation-free after construction.
+/// [`Simulator::tick`] step by step. Allocation-free after construction (until the tick that
+/// ends the run, which formats its message).
 #[derive(Debug, Clone)]
 pub struct Simulator {
     dt: f64,
@@ -117,8 +136,9 @@ pub struct Simulator {
     steps: u64,
     control_every: u64,
     plant: Plant,
-    controller: Controller,
-    observer: Observer,
+    controller: ControllerComponent,
+    observer: ObserverComponent,
+    /// The true reference `x_d(t)` for the probes (the controller has its own copy).
     reference: Sinusoids,
     disturbance: Sinusoids,
     tau_s: Delay,
@@ -132,8 +152,9 @@ pub struct Simulator {
     measurements: DelayLine,
     /// `u` stamped at the controller (every plant step, held between control instants).
     commands: DelayLine,
+    /// Index of the next tick.
     k: u64,
-    finished: bool,
+    outcome: Option<Outcome>,
     violation: Option<ViolationRecord>,
     clamped: bool,
     b: Buffers,
@@ -146,20 +167,19 @@ struct Buffers {
     t: f64,
     tau_s: f64,
     tau_u: f64,
+    /// True state `(q, qd)` at `t`.
     x: Vec<f64>,
+    /// The measurement the controller receives, `x(theta_s) + w_y`.
     y: Vec<f64>,
-    r_c: Vec<f64>,
-    rd_c: Vec<f64>,
-    rdd_c: Vec<f64>,
     q_ref: Vec<f64>,
     qd_ref: Vec<f64>,
     qdd_ref: Vec<f64>,
     bound: Vec<f64>,
-    u: Vec<f64>,
     u_applied: Vec<f64>,
     f: Vec<f64>,
+    /// `F` at the last observer instant: the torque the observer's next update integrates.
+    f_observer: Vec<f64>,
     d: Vec<f64>,
-    d_hat: Vec<f64>,
     tau: Vec<f64>,
 }
 
@@ -169,26 +189,53 @@ struct Buffers {
 pub struct BuildError(pub String);
 
 impl Simulator {
-    /// Builds the loop of a validated [`Config`].
+    /// Builds the loop of a validated [`Config`]: configures and activates the controller and
+    /// observer components.
     pub fn new(cfg: &Config) -> Result<Simulator, BuildError> {
         let n = cfg.dof();
-        let err = |e: ppc_control::ConfigError| BuildError(e.to_string());
-        let controller = match &cfg.controller {
-            ControllerConfig::Ppc(p) => Controller::Ppc(Ppc::new(p.clone()).map_err(err)?),
-            ControllerConfig::ModelBased { law, kp, kd } => Controller::ModelBased(
-                ModelBased::new(*law, kp.clone(), kd.clone(), cfg.nominal.clone()).map_err(err)?,
-            ),
+        let err = |e: &dyn std::fmt::Display| BuildError(e.to_string());
+        let law = match &cfg.controller {
+            ControllerConfig::Ppc(p) => LawConfig::Ppc(p.clone()),
+            ControllerConfig::ModelBased { law, kp, kd } => LawConfig::ModelBased {
+                law: *law,
+                kp: kp.clone(),
+                kd: kd.clone(),
+                model: cfg.nominal.clone(),
+            },
         };
-        let mut observer = match &cfg.observer {
-            ObserverConfig::None => Observer::none(n),
-            ObserverConfig::SuperTwisting(g) => Observer::SuperTwisting(
-                SuperTwistingObserver::new(cfg.nominal.clone(), *g).map_err(err)?,
-            ),
-            ObserverConfig::Chen(g) => Observer::Chen(
-                ppc_control::ChenObserver::new(cfg.nominal.clone(), *g).map_err(err)?,
-            ),
+        let t_end = cfg.steps as f64 * cfg.dt;
+        let control_period = cfg.dt * cfg.control_every as f64;
+        let mut controller = ControllerComponent::configure(ControllerComponentConfig {
+            law,
+            reference: cfg.reference.clone(),
+            max_state_delay: cfg.tau_s.max_over(0.0, t_end),
+            min_period: control_period,
+            stamp_tolerance: 0.0,
+        })
+        .map_err(|e| err(&e))?;
+        controller.activate();
+        let law = match &cfg.observer {
+            ObserverConfig::None => ObserverLaw::None { dof: n },
+            ObserverConfig::SuperTwisting(g) => ObserverLaw::SuperTwisting {
+                model: cfg.nominal.clone(),
+                gains: *g,
+            },
+            ObserverConfig::Chen(g) => ObserverLaw::Chen {
+                model: cfg.nominal.clone(),
+                gain: *g,
+            },
         };
-        observer.reset(&cfg.q0, &cfg.qd0);
+        let mut observer = ObserverComponent::configure(ObserverComponentConfig {
+            law,
+            period: if cfg.sampled_observer {
+                control_period
+            } else {
+                cfg.dt
+            },
+            period_tolerance: OBSERVER_PERIOD_TOLERANCE,
+        })
+        .map_err(|e| err(&e))?;
+        observer.activate();
         let x0: Vec<f64> = cfg.q0.iter().chain(&cfg.qd0).copied().collect();
         let z = vec![0.0; n];
         let rate = (1.0 / cfg.dt).round();
@@ -197,6 +244,10 @@ impl Simulator {
         } else {
             0.0
         };
+        let measurements = DelayLine::new(2 * n, cfg.state_history, &x0, cfg.state_interpolation)
+            .map_err(|e| err(&e))?;
+        let commands = DelayLine::new(n, cfg.command_history, &z, cfg.command_interpolation)
+            .map_err(|e| err(&e))?;
         Ok(Simulator {
             dt: cfg.dt,
             rate,
@@ -214,10 +265,10 @@ impl Simulator {
             position_noise: Noise::new(cfg.noise.seed, Stream::Position, &cfg.noise.position_std),
             velocity_noise: Noise::new(cfg.noise.seed, Stream::Velocity, &cfg.noise.velocity_std),
             torque_noise: Noise::new(cfg.noise.seed, Stream::Torque, &cfg.noise.torque_std),
-            measurements: DelayLine::new(2 * n, cfg.state_history, &x0, cfg.state_interpolation),
-            commands: DelayLine::new(n, cfg.command_history, &z, cfg.command_interpolation),
+            measurements,
+            commands,
             k: 0,
-            finished: false,
+            outcome: None,
             violation: None,
             clamped: false,
             b: Buffers {
@@ -227,18 +278,14 @@ impl Simulator {
                 tau_u: 0.0,
                 y: x0.clone(),
                 x: x0,
-                r_c: z.clone(),
-                rd_c: z.clone(),
-                rdd_c: z.clone(),
                 q_ref: z.clone(),
                 qd_ref: z.clone(),
                 qdd_ref: z.clone(),
                 bound: z.clone(),
-                u: z.clone(),
                 u_applied: z.clone(),
                 f: z.clone(),
+                f_observer: z.clone(),
                 d: z.clone(),
-                d_hat: z.clone(),
                 tau: z,
             },
         })
@@ -246,11 +293,26 @@ impl Simulator {
 
     /// Number of joints.
     pub fn dof(&self) -> usize {
-        self.b.u.len()
+        self.b.u_applied.len()
+    }
+
+    /// The plant step `dt` \[s\].
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// The number of plant steps of the run (`t_end = steps dt`).
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The controller runs every this many plant steps.
+    pub fn control_every(&self) -> u64 {
+        self.control_every
     }
 
     /// The time of tick `k`: `k dt`, computed as `k / (1/dt)` when `1/dt` is whole.
-    pub fn time(&self, k: u64) -> f64 {
+    pub fn time_of(&self, k: u64) -> f64 {
         if self.rate > 0.0 {
             k as f64 / self.rate
         } else {
@@ -258,18 +320,59 @@ impl Simulator {
         }
     }
 
+    /// The index of the next tick, i.e. the plant steps integrated so far.
+    pub fn step_index(&self) -> u64 {
+        self.k
+    }
+
+    /// The time of the plant's current state, `time_of(step_index())` \[s\].
+    pub fn time(&self) -> f64 {
+        self.time_of(self.k)
+    }
+
+    /// The plant's current positions `q` \[rad\].
+    pub fn q(&self) -> &[f64] {
+        self.plant.q()
+    }
+
+    /// The plant's current velocities `qd` \[rad/s\].
+    pub fn qd(&self) -> &[f64] {
+        self.plant.qd()
+    }
+
     /// The plant (true robot).
     pub fn plant(&self) -> &Plant {
         &self.plant
     }
 
-    /// The view of the last tick.
+    /// The controller component.
+    pub fn controller(&self) -> &ControllerComponent {
+        &self.controller
+    }
+
+    /// The observer component.
+    pub fn observer(&self) -> &ObserverComponent {
+        &self.observer
+    }
+
+    /// How the run ended, once it has.
+    pub fn outcome(&self) -> Option<&Outcome> {
+        self.outcome.as_ref()
+    }
+
+    /// Whether the run has ended.
+    pub fn is_finished(&self) -> bool {
+        self.outcome.is_some()
+    }
+
+    /// The view of the last tick (before the first tick: the initial buffers, all zero but
+    /// the state).
     pub fn view(&self) -> TickView<'_> {
         let n = self.dof();
         TickView {
             k: self.b.k,
             t: self.b.t,
-            last: self.finished,
+            last: self.outcome.is_some(),
             tau_s: self.b.tau_s,
             tau_u: self.b.tau_u,
             q: &self.b.x[..n],
@@ -277,35 +380,72 @@ impl Simulator {
             q_ref: &self.b.q_ref,
             qd_ref: &self.b.qd_ref,
             bound: &self.b.bound,
-            u: &self.b.u,
+            u: self.controller.command(),
             f: &self.b.f,
             d: &self.b.d,
-            d_hat: &self.b.d_hat,
+            d_hat: self.observer.estimate(),
             diagnostics: self.controller.diagnostics(),
-            observer_active: self.observer.is_active(),
+            observer_active: self.observer.is_observer(),
         }
     }
 
-    fn outcome(&self, status: RunStatus, message: Option<String>) -> Outcome {
-        Outcome {
+    /// Ends the run: stores and returns the outcome.
+    fn finish(&mut self, status: RunStatus, message: Option<String>) -> Outcome {
+        let outcome = Outcome {
             status,
             violation: self.violation,
             clamped: self.clamped,
             steps: self.k,
             t_stop: self.b.t,
             message,
+        };
+        self.outcome = Some(outcome.clone());
+        outcome
+    }
+
+    /// One tick at `t = k dt`: steps 1-4 of the crate docs, then step 5, every probe observes
+    /// this tick's view, in order. Returns `Some(outcome)` when the run ends at this tick;
+    /// [`Simulator::view`] then shows this tick's values. Once the run has ended, a tick does
+    /// nothing (no probe is called) and returns the stored outcome again.
+    pub fn tick(&mut self, probes: &mut [&mut dyn Probe]) -> Option<Outcome> {
+        if let Some(outcome) = &self.outcome {
+            return Some(outcome.clone());
+        }
+        let end = self.advance();
+        let view = self.view();
+        for p in probes.iter_mut() {
+            p.observe(&view);
+        }
+        end
+    }
+
+    /// Runs to the end (or, if the run has ended, returns its outcome at once), every tick
+    /// shown to every probe. With `cancel`, the flag is checked every [`CANCEL_CHECK_TICKS`]
+    /// ticks; when set, the run stops with [`Cancelled`] and can be resumed by another call.
+    pub fn run(
+        &mut self,
+        probes: &mut [&mut dyn Probe],
+        cancel: Option<&AtomicBool>,
+    ) -> Result<Outcome, Cancelled> {
+        let mut ticks = 0u64;
+        loop {
+            if let Some(outcome) = self.tick(probes) {
+                return Ok(outcome);
+            }
+            ticks += 1;
+            if ticks.is_multiple_of(CANCEL_CHECK_TICKS)
+                && cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+            {
+                return Err(Cancelled);
+            }
         }
     }
 
-    /// One tick at `t = k dt` (the crate docs give the order). Returns `Some(outcome)` when the
-    /// run ends at this tick; [`Simulator::view`] then shows this tick's values.
-    pub fn tick(&mut self) -> Option<Outcome> {
-        if self.finished {
-            return Some(self.outcome(RunStatus::Completed, None));
-        }
+    /// Steps 1-4 of the tick.
+    fn advance(&mut self) -> Option<Outcome> {
         let n = self.dof();
         let k = self.k;
-        let t = self.time(k);
+        let t = self.time_of(k);
         let b = &mut self.b;
         b.k = k;
         b.t = t;
@@ -313,41 +453,28 @@ impl Simulator {
         b.x[..n].copy_from_slice(self.plant.q());
         b.x[n..].copy_from_slice(self.plant.qd());
         if let Err(e) = self.measurements.push(t, &b.x) {
-            self.finished = true;
-            return Some(self.outcome(
+            return Some(self.finish(
                 RunStatus::Diverged,
                 Some(format!("measurement at t = {t}: {e}")),
             ));
         }
-        // 2. Controller side: the delayed measurement, the reference, a control instant.
+        // 2. Controller side: the delayed measurement, a control instant, the command.
         b.tau_s = self.tau_s.at(t);
         let stamp = t - b.tau_s;
         let mut stop: Option<(RunStatus, Option<String>)> = None;
         if k.is_multiple_of(self.control_every) {
-            if let Err(e) = self.measurements.read(stamp, &mut b.y) {
-                self.finished = true;
-                return Some(self.outcome(
+            if let Err(e) = self.measurements.read_monotone(stamp, &mut b.y) {
+                return Some(self.finish(
                     RunStatus::Diverged,
                     Some(format!("state history at t = {t}: {e}")),
                 ));
             }
             self.position_noise.add_to(&mut b.y[..n]);
             self.velocity_noise.add_to(&mut b.y[n..]);
-            let tr = self.controller.reference_time(t, stamp);
-            self.reference
-                .derivatives(tr, &mut b.r_c, &mut b.rd_c, &mut b.rdd_c);
-            let input = ControlInput {
-                t,
-                stamp,
-                q: &b.y[..n],
-                qd: &b.y[n..],
-                q_ref: &b.r_c,
-                qd_ref: &b.rd_c,
-                qdd_ref: &b.rdd_c,
-            };
-            match self.controller.step(&input, &mut b.u) {
-                StepStatus::Ok => {}
-                StepStatus::Clamped(v) => {
+            let (q, qd) = b.y.split_at(n);
+            match self.controller.update(t, &Measurement { stamp, q, qd }) {
+                UpdateStatus::Ok => {}
+                UpdateStatus::Clamped(v) => {
                     self.clamped = true;
                     self.violation.get_or_insert(ViolationRecord {
                         t,
@@ -356,7 +483,7 @@ impl Simulator {
                         value: v.value,
                     });
                 }
-                StepStatus::FunnelLeft(v) => {
+                UpdateStatus::FunnelLeft(v) => {
                     self.violation = Some(ViolationRecord {
                         t,
                         joint: v.joint,
@@ -365,7 +492,7 @@ impl Simulator {
                     });
                     stop = Some((RunStatus::FunnelViolated, None));
                 }
-                StepStatus::NonFiniteInput => {
+                UpdateStatus::NonFiniteMeasurement { .. } | UpdateStatus::NonFiniteResult => {
                     stop = Some((
                         RunStatus::Diverged,
                         Some(format!("non-finite controller input at t = {t}")),
@@ -379,17 +506,16 @@ impl Simulator {
                 }
             }
         }
-        if let Err(e) = self.commands.push(t, &b.u) {
+        if let Err(e) = self.commands.push(t, self.controller.command()) {
             stop.get_or_insert((
                 RunStatus::Diverged,
                 Some(format!("command at t = {t}: {e}")),
             ));
         }
-        // 3. Robot side: the delayed command, the observer's estimate, the applied torque.
+        // 3. Robot side: the delayed command, the observer, the applied torque.
         b.tau_u = self.tau_u.at(t);
-        if let Err(e) = self.commands.read(t - b.tau_u, &mut b.u_applied) {
-            self.finished = true;
-            return Some(self.outcome(
+        if let Err(e) = self.commands.read_monotone(t - b.tau_u, &mut b.u_applied) {
+            return Some(self.finish(
                 RunStatus::Diverged,
                 Some(format!("command history at t = {t}: {e}")),
             ));
@@ -397,10 +523,28 @@ impl Simulator {
         let (q, qd) = b.x.split_at(n);
         let observer_instant = !self.sampled_observer || k.is_multiple_of(self.control_every);
         if observer_instant {
-            b.d_hat.copy_from_slice(self.observer.estimate(q, qd));
+            match self.observer.update(t, q, qd, &b.f_observer) {
+                ObserverUpdateStatus::Ok => {}
+                ObserverUpdateStatus::NonFiniteState { .. } => {
+                    stop.get_or_insert((
+                        RunStatus::Diverged,
+                        Some(format!("observer became non-finite at t = {t}")),
+                    ));
+                }
+                other => {
+                    stop.get_or_insert((
+                        RunStatus::Diverged,
+                        Some(format!("observer failure at t = {t}: {other:?}")),
+                    ));
+                }
+            }
         }
+        let d_hat = self.observer.estimate();
         for i in 0..n {
-            b.f[i] = b.u_applied[i] - b.d_hat[i];
+            b.f[i] = b.u_applied[i] - d_hat[i];
+        }
+        if observer_instant {
+            b.f_observer.copy_from_slice(&b.f);
         }
         self.disturbance.value(t, &mut b.d);
         self.reference
@@ -409,58 +553,28 @@ impl Simulator {
             *bound = f.value(t);
         }
         if let Some((status, message)) = stop {
-            self.finished = true;
-            return Some(self.outcome(status, message));
+            return Some(self.finish(status, message));
         }
         if k == self.steps {
-            self.finished = true;
             let status = if self.violation.is_some() {
                 RunStatus::FunnelViolated
             } else {
                 RunStatus::Completed
             };
-            return Some(self.outcome(status, None));
+            return Some(self.finish(status, None));
         }
-        // 4. The observer and the plant advance over [t, t + dt] with F + d held.
-        let observer_dt = if self.sampled_observer {
-            self.dt * self.control_every as f64
-        } else {
-            self.dt
-        };
-        if observer_instant && self.observer.advance(observer_dt, q, qd, &b.f) != ObserverStatus::Ok
-        {
-            self.finished = true;
-            return Some(self.outcome(
-                RunStatus::Diverged,
-                Some(format!("observer became non-finite at t = {t}")),
-            ));
-        }
+        // 4. The plant advances over [t, t + dt] with F + d (+ noise) held.
         for i in 0..n {
             b.tau[i] = b.f[i] + b.d[i];
         }
         self.torque_noise.add_to(&mut b.tau);
         if !self.plant.step(self.dt, &b.tau) {
-            self.finished = true;
-            return Some(self.outcome(
+            return Some(self.finish(
                 RunStatus::Diverged,
                 Some(format!("the state became non-finite after t = {t}")),
             ));
         }
         self.k += 1;
         None
-    }
-
-    /// Runs to the end, showing every tick to every probe (step 5 of the tick).
-    pub fn run(&mut self, probes: &mut [&mut dyn Probe]) -> Outcome {
-        loop {
-            let end = self.tick();
-            let view = self.view();
-            for p in probes.iter_mut() {
-                p.observe(&view);
-            }
-            if let Some(outcome) = end {
-                return outcome;
-            }
-        }
     }
 }

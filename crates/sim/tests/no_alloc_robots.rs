@@ -1,20 +1,18 @@
 //! The simulator tick allocates nothing on a URDF robot either: the Panda scenario (7 joints,
 //! chain dynamics in the plant's RK4 and in the observer), with the recorder and the metrics
-//! probes attached, over 20k ticks under a counting allocator (its own test binary: a
-//! `#[global_allocator]` can exist once per binary).
-#![allow(unsafe_code)]
+//! probes passed to the tick, over 20k ticks under the counting allocator of `ppc-testkit`
+//! (its own test binary: a `#[global_allocator]` can exist once per binary).
 
 use std::path::PathBuf;
 
 use ppc_sim::{Config, Source};
+use ppc_testkit::{CountingAllocator, is_counting};
 
-#[path = "common/counting.rs"]
-mod counting;
-
-use counting::allocations;
+#[path = "common/mod.rs"]
+mod common;
 
 #[global_allocator]
-static ALLOC: counting::Counting = counting::Counting;
+static ALLOC: CountingAllocator = CountingAllocator;
 
 fn scenario(name: &str, sets: &[&str]) -> Config {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -26,8 +24,8 @@ fn scenario(name: &str, sets: &[&str]) -> Config {
 }
 
 #[test]
-fn counting_allocator_counts() {
-    assert!(allocations(|| drop(std::hint::black_box(vec![1u8; 64]))) >= 1);
+fn counting_allocator_is_installed() {
+    assert!(is_counting());
 }
 
 #[test]
@@ -39,7 +37,7 @@ fn panda_tick_with_probes_does_not_allocate() {
     ] {
         let cfg = scenario(name, &sets);
         assert_eq!(cfg.dof(), 7);
-        let (n, ended, count) = counting::tick_allocations(&cfg, 20_000);
+        let (n, ended, count) = common::tick_allocations(&cfg, 20_000);
         assert!(!ended, "{name} {sets:?}: the run must last the 20k ticks");
         assert_eq!(n, 0, "{name} {sets:?}: the tick allocated");
         assert_eq!(count, 20_000);

@@ -1,20 +1,20 @@
 //! The parallel executor: many independent runs on a dedicated thread pool, results in input
 //! order, cancellable between and inside runs.
 //!
-//! Each run is driven tick by tick here (the same loop as [`ppc_sim::simulate`]: every tick
-//! shown to the recorder and the metrics probe, in that order), so that a run can stop early
-//! when the cancel flag is set. Runs share nothing (no RNG, no clock, no buffers), so every
-//! result is bit-identical whatever the number of threads.
+//! Each run is [`Simulator::run`] with the recorder and the metrics probe (in that order, as
+//! [`ppc_sim::simulate`]) and the cancel flag, so that a run can stop early when the flag is
+//! set. Runs share nothing (no RNG, no clock, no buffers), so every result is bit-identical
+//! whatever the number of threads.
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use ppc_sim::{Config, MetricsProbe, Probe, Recorder, RunMetrics, RunResult, Simulator};
+use ppc_sim::{Config, MetricsProbe, Recorder, RunMetrics, RunResult, Simulator};
 use rayon::prelude::*;
 
-/// Ticks between two checks of the cancel flag inside a run.
-pub const CANCEL_CHECK_TICKS: u64 = 4096;
+/// Ticks between two checks of the cancel flag inside a run (the simulator's).
+pub use ppc_sim::simulator::CANCEL_CHECK_TICKS;
 
 /// How [`execute`] runs.
 #[derive(Debug, Clone, Default)]
@@ -106,7 +106,7 @@ where
     results
 }
 
-/// One run, driven tick by tick with the recorder and the metrics probe; `None` if `cancel`
+/// One run with the recorder and the metrics probe ([`Simulator::run`]); `None` if `cancel`
 /// was seen set at a check.
 pub fn run_one(
     cfg: &Config,
@@ -123,22 +123,7 @@ pub fn run_one(
     };
     let mut recorder = Recorder::new(cfg.dof(), every, cfg.steps);
     let mut metrics = MetricsProbe::new(cfg.dof());
-    let mut ticks = 0u64;
-    let outcome = loop {
-        let end = sim.tick();
-        let view = sim.view();
-        recorder.observe(&view);
-        metrics.observe(&view);
-        if let Some(outcome) = end {
-            break outcome;
-        }
-        ticks += 1;
-        if ticks.is_multiple_of(CANCEL_CHECK_TICKS)
-            && cancel.is_some_and(|c| c.load(Ordering::Relaxed))
-        {
-            return None;
-        }
-    };
+    let outcome = sim.run(&mut [&mut recorder, &mut metrics], cancel).ok()?;
     let metrics = RunMetrics::new(&cfg.scenario.name, cfg.t_end(), &outcome, &metrics);
     Some(Ok(RunResult {
         outcome,

@@ -12,7 +12,7 @@
 use ppc_dynamics::{Data, Model, linalg};
 
 use super::ObserverStatus;
-use crate::ConfigError;
+use crate::config_error::ConfigErrors;
 
 /// The observer gain matrix `Y` (SPEC section 8, item 6).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -28,32 +28,40 @@ pub enum ChenGain {
 pub struct ChenObserver {
     model: Model,
     data: Data,
+    gain: ChenGain,
     /// `Y`, row-major `n x n`.
     y: Vec<f64>,
     z: Vec<f64>,
     d_hat: Vec<f64>,
+    /// The proposed next state and estimate, committed by [`Self::commit`].
+    z_next: Vec<f64>,
+    d_next: Vec<f64>,
     w: Vec<f64>,
     v: Vec<f64>,
 }
 
 impl ChenObserver {
-    /// An observer over the nominal `model` with gain `gain`.
-    pub fn new(model: Model, gain: ChenGain) -> Result<Self, ConfigError> {
+    /// An observer over the nominal `model` with gain `gain`: `c` finite and `> 0` (path
+    /// `observer.c`), the lower-triangular `Y` on two joints only (path `observer.y`).
+    pub fn new(model: Model, gain: ChenGain) -> Result<Self, ConfigErrors> {
         let n = model.dof();
         let (c, lower) = match gain {
             ChenGain::Identity(c) => (c, false),
             ChenGain::LowerTriangular(c) => (c, true),
         };
-        if !(c > 0.0 && c.is_finite()) {
-            return Err(ConfigError::new("c", None, c, "must be finite and > 0"));
-        }
+        let mut errors = ConfigErrors::default();
+        errors.positive("observer.c", None, c, "use a gain such as 5");
         if lower && n != 2 {
-            return Err(ConfigError::new(
-                "y",
+            errors.push(
+                "observer.y",
                 None,
                 n as f64,
-                "lower-triangular Y needs 2 joints",
-            ));
+                "the lower-triangular Y needs 2 joints (the value is the model's joint count)",
+                "use Y = c I (identity)",
+            );
+        }
+        if !errors.0.is_empty() {
+            return Err(errors);
         }
         let mut y = vec![0.0; n * n];
         for i in 0..n {
@@ -63,14 +71,18 @@ impl ChenObserver {
             y[2] = c; // Y_21
         }
         let data = model.new_data();
+        let z = vec![0.0; n];
         Ok(ChenObserver {
             model,
             data,
+            gain,
             y,
-            z: vec![0.0; n],
-            d_hat: vec![0.0; n],
-            w: vec![0.0; n],
-            v: vec![0.0; n],
+            z: z.clone(),
+            d_hat: z.clone(),
+            z_next: z.clone(),
+            d_next: z.clone(),
+            w: z.clone(),
+            v: z,
         })
     }
 
@@ -79,11 +91,16 @@ impl ChenObserver {
         self.z.len()
     }
 
-    /// `z = -Y qd` so that `d_hat = 0`.
+    /// The gain.
+    pub fn gain(&self) -> ChenGain {
+        self.gain
+    }
+
+    /// `z = -Y qd` so that `d_hat = 0` (ignored unless `qd` has one entry per joint).
     pub fn reset(&mut self, _q: &[f64], qd: &[f64]) {
         if qd.len() == self.dof() {
-            linalg::mat_vec(&self.y, qd, &mut self.z);
-            self.z.iter_mut().for_each(|z| *z = -*z);
+            self.propose_reset(qd);
+            std::mem::swap(&mut self.z, &mut self.z_next);
         }
     }
 
@@ -98,32 +115,88 @@ impl ChenObserver {
         &self.d_hat
     }
 
-    /// `z += dt Y M^-1(q) (C qd + G - F - d_hat)`.
+    /// `z += dt Y M^-1(q) (C qd + G - F - d_hat)`. On any problem the state is left as it was.
     pub fn advance(&mut self, dt: f64, q: &[f64], qd: &[f64], f: &[f64]) -> ObserverStatus {
         let n = self.dof();
         if q.len() != n || qd.len() != n || f.len() != n {
             return ObserverStatus::BadInput;
         }
-        self.estimate(qd);
+        if self.propose_advance(dt, q, qd, f).is_err() {
+            return ObserverStatus::NonFinite;
+        }
+        std::mem::swap(&mut self.z, &mut self.z_next);
+        ObserverStatus::Ok
+    }
+
+    /// `z = -Y qd` into the proposal.
+    pub(crate) fn propose_reset(&mut self, qd: &[f64]) {
+        linalg::mat_vec(&self.y, qd, &mut self.z_next);
+        self.z_next.iter_mut().for_each(|z| *z = -*z);
+    }
+
+    /// One Euler step from the committed `z` into the proposal, with `d_hat` re-estimated at
+    /// `qd`; `Err(joint)` if the new state is not finite. Slices must have one entry per joint.
+    pub(crate) fn propose_advance(
+        &mut self,
+        dt: f64,
+        q: &[f64],
+        qd: &[f64],
+        f: &[f64],
+    ) -> Result<(), usize> {
+        // d_hat at (q, qd) from the committed z (into d_next as scratch).
+        linalg::mat_vec(&self.y, qd, &mut self.d_next);
+        for (d, z) in self.d_next.iter_mut().zip(&self.z) {
+            *d += z;
+        }
         self.model.compute_nle(&mut self.data, q, qd);
         for (((w, nle), f), d) in self
             .w
             .iter_mut()
             .zip(&self.data.nle)
             .zip(f)
-            .zip(&self.d_hat)
+            .zip(&self.d_next)
         {
             *w = nle - f - d;
         }
         self.model
             .mass_solve(&mut self.data, q, &self.w, &mut self.v);
         linalg::mat_vec(&self.y, &self.v, &mut self.w);
-        if self.w.iter().any(|x| !(x * dt).is_finite()) {
-            return ObserverStatus::NonFinite;
+        for (i, ((zn, z), w)) in self.z_next.iter_mut().zip(&self.z).zip(&self.w).enumerate() {
+            let step = dt * w;
+            *zn = z + step;
+            if !(step.is_finite() && zn.is_finite()) {
+                return Err(i);
+            }
         }
-        for (z, w) in self.z.iter_mut().zip(&self.w) {
-            *z += dt * w;
+        Ok(())
+    }
+
+    /// `d_hat = z + Y qd` of the proposed state; `Err(joint)` if not finite.
+    pub(crate) fn propose_estimate(&mut self, qd: &[f64]) -> Result<(), usize> {
+        linalg::mat_vec(&self.y, qd, &mut self.d_next);
+        for (d, z) in self.d_next.iter_mut().zip(&self.z_next) {
+            *d += z;
         }
-        ObserverStatus::Ok
+        match self.d_next.iter().position(|x| !x.is_finite()) {
+            Some(i) => Err(i),
+            None => Ok(()),
+        }
+    }
+
+    /// Makes the proposed state and estimate the current ones.
+    pub(crate) fn commit(&mut self) {
+        std::mem::swap(&mut self.z, &mut self.z_next);
+        std::mem::swap(&mut self.d_hat, &mut self.d_next);
+    }
+
+    /// The committed estimate `d_hat`.
+    pub(crate) fn current_estimate(&self) -> &[f64] {
+        &self.d_hat
+    }
+
+    /// Zero state and estimate.
+    pub(crate) fn clear(&mut self) {
+        self.z.fill(0.0);
+        self.d_hat.fill(0.0);
     }
 }

@@ -3,14 +3,20 @@
 //! may differ from the true plant. The estimate `d_hat` enters the applied torque
 //! `F(t) = u(t - tau_u(t)) - d_hat(t)` (paper eq. 19).
 //!
-//! Per plant step the caller reads [`Observer::estimate`] (the estimate at `t`, from the state
-//! at `t`), forms `F`, then calls [`Observer::advance`] to integrate the observer over
-//! `[t, t + dt]` by explicit Euler, the way an embedded observer runs at its sample rate.
+//! The embeddable form is [`ObserverComponent`]: `update(t_k, q_k, qd_k, F_{k-1})` advances the
+//! observer over one sample period with the torque applied since the last update, then
+//! estimates `d_hat(t_k)` (see its docs). The law-level observers below expose the two halves:
+//! [`Observer::estimate`] (the estimate at `t`, from the state at `t`) and
+//! [`Observer::advance`] (one explicit Euler step over `[t, t + dt]`).
 
 mod chen;
+mod component;
 mod super_twisting;
 
 pub use chen::{ChenGain, ChenObserver};
+pub use component::{
+    ObserverComponent, ObserverComponentConfig, ObserverLaw, ObserverUpdateStatus,
+};
 pub use super_twisting::{StaGains, SuperTwistingObserver};
 
 /// Outcome of an observer update.
@@ -94,6 +100,66 @@ impl Observer {
             Observer::None { .. } => ObserverStatus::Ok,
             Observer::SuperTwisting(o) => o.advance(dt, q, qd, f),
             Observer::Chen(o) => o.advance(dt, q, qd, f),
+        }
+    }
+
+    /// The initial state from `(q, qd)` into the proposal.
+    pub(crate) fn propose_reset(&mut self, qd: &[f64]) {
+        match self {
+            Observer::None { .. } => {}
+            Observer::SuperTwisting(o) => o.propose_reset(qd),
+            Observer::Chen(o) => o.propose_reset(qd),
+        }
+    }
+
+    /// One Euler step over `dt` from the committed state, `(q, qd)` and `f`, into the proposal.
+    pub(crate) fn propose_advance(
+        &mut self,
+        dt: f64,
+        q: &[f64],
+        qd: &[f64],
+        f: &[f64],
+    ) -> Result<(), usize> {
+        match self {
+            Observer::None { .. } => Ok(()),
+            Observer::SuperTwisting(o) => o.propose_advance(dt, q, qd, f),
+            Observer::Chen(o) => o.propose_advance(dt, q, qd, f),
+        }
+    }
+
+    /// The estimate of the proposed state at `(q, qd)`.
+    pub(crate) fn propose_estimate(&mut self, q: &[f64], qd: &[f64]) -> Result<(), usize> {
+        match self {
+            Observer::None { .. } => Ok(()),
+            Observer::SuperTwisting(o) => o.propose_estimate(q),
+            Observer::Chen(o) => o.propose_estimate(qd),
+        }
+    }
+
+    /// Makes the proposal current.
+    pub(crate) fn commit(&mut self) {
+        match self {
+            Observer::None { .. } => {}
+            Observer::SuperTwisting(o) => o.commit(),
+            Observer::Chen(o) => o.commit(),
+        }
+    }
+
+    /// The committed estimate.
+    pub(crate) fn current_estimate(&self) -> &[f64] {
+        match self {
+            Observer::None { zero } => zero,
+            Observer::SuperTwisting(o) => o.current_estimate(),
+            Observer::Chen(o) => o.current_estimate(),
+        }
+    }
+
+    /// Zero state and estimate (before the first update).
+    pub(crate) fn clear(&mut self) {
+        match self {
+            Observer::None { .. } => {}
+            Observer::SuperTwisting(o) => o.clear(),
+            Observer::Chen(o) => o.clear(),
         }
     }
 }

@@ -12,7 +12,7 @@
 use ppc_dynamics::{Data, Model};
 
 use super::{ObserverStatus, sgn};
-use crate::ConfigError;
+use crate::config_error::ConfigErrors;
 
 /// The gains `alpha_1..alpha_5` and `beta` (all > 0).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -52,41 +52,73 @@ pub struct SuperTwistingObserver {
     x2_hat: Vec<f64>,
     phi_hat: Vec<f64>,
     d_hat: Vec<f64>,
-    /// Scratch for `beta phi_hat` and the state update.
+    /// The proposed next state and estimate, committed by [`Self::commit`].
+    x2_next: Vec<f64>,
+    phi_next: Vec<f64>,
+    d_next: Vec<f64>,
+    /// Scratch for `beta phi_hat`.
     scratch: Vec<f64>,
 }
 
+/// The paths of the six gains, in the order `alpha1..alpha5, beta`.
+const GAIN_PATHS: [&str; 6] = [
+    "observer.alpha1",
+    "observer.alpha2",
+    "observer.alpha3",
+    "observer.alpha4",
+    "observer.alpha5",
+    "observer.beta",
+];
+
 impl SuperTwistingObserver {
-    /// An observer over the nominal `model`.
-    pub fn new(model: Model, gains: StaGains) -> Result<Self, ConfigError> {
-        for (field, v) in [
-            ("alpha1", gains.alpha1),
-            ("alpha2", gains.alpha2),
-            ("alpha3", gains.alpha3),
-            ("alpha4", gains.alpha4),
-            ("alpha5", gains.alpha5),
-            ("beta", gains.beta),
-        ] {
-            if !(v > 0.0 && v.is_finite()) {
-                return Err(ConfigError::new(field, None, v, "must be finite and > 0"));
-            }
+    /// An observer over the nominal `model`; every gain must be finite and `> 0` (paths
+    /// `observer.alpha1` ... `observer.beta`, all problems reported).
+    pub fn new(model: Model, gains: StaGains) -> Result<Self, ConfigErrors> {
+        let mut errors = ConfigErrors::default();
+        let values = [
+            gains.alpha1,
+            gains.alpha2,
+            gains.alpha3,
+            gains.alpha4,
+            gains.alpha5,
+            gains.beta,
+        ];
+        for (path, v) in GAIN_PATHS.into_iter().zip(values) {
+            errors.positive(
+                path,
+                None,
+                v,
+                "the paper's gains are alpha = (3, 1, 1, 1, 0.15), beta = 1.1",
+            );
+        }
+        if !errors.0.is_empty() {
+            return Err(errors);
         }
         let n = model.dof();
         let data = model.new_data();
+        let z = vec![0.0; n];
         Ok(SuperTwistingObserver {
             gains,
             model,
             data,
-            x2_hat: vec![0.0; n],
-            phi_hat: vec![0.0; n],
-            d_hat: vec![0.0; n],
-            scratch: vec![0.0; n],
+            x2_hat: z.clone(),
+            phi_hat: z.clone(),
+            d_hat: z.clone(),
+            x2_next: z.clone(),
+            phi_next: z.clone(),
+            d_next: z.clone(),
+            scratch: z,
         })
     }
 
     /// Number of joints.
     pub fn dof(&self) -> usize {
         self.x2_hat.len()
+    }
+
+    /// The gains.
+    pub fn gains(&self) -> &StaGains {
+        &self.gains
     }
 
     /// `x2_hat`, the velocity estimate.
@@ -99,10 +131,13 @@ impl SuperTwistingObserver {
         &self.phi_hat
     }
 
-    /// `x2_hat = qd`, `phi_hat = 0`.
+    /// `x2_hat = qd`, `phi_hat = 0` (ignored unless `qd` has one entry per joint).
     pub fn reset(&mut self, qd: &[f64]) {
-        self.x2_hat.copy_from_slice(qd);
-        self.phi_hat.fill(0.0);
+        if qd.len() == self.dof() {
+            self.propose_reset(qd);
+            std::mem::swap(&mut self.x2_hat, &mut self.x2_next);
+            std::mem::swap(&mut self.phi_hat, &mut self.phi_next);
+        }
     }
 
     /// `d_hat = beta M(q) phi_hat` (eq. 17).
@@ -118,12 +153,36 @@ impl SuperTwistingObserver {
     }
 
     /// One explicit Euler step of (15)-(16) over `dt` from the local state `(q, qd)` and the
-    /// applied torque `f`.
+    /// applied torque `f`. On any problem the state is left as it was.
     pub fn advance(&mut self, dt: f64, q: &[f64], qd: &[f64], f: &[f64]) -> ObserverStatus {
         let n = self.dof();
         if q.len() != n || qd.len() != n || f.len() != n {
             return ObserverStatus::BadInput;
         }
+        if self.propose_advance(dt, q, qd, f).is_err() {
+            return ObserverStatus::NonFinite;
+        }
+        std::mem::swap(&mut self.x2_hat, &mut self.x2_next);
+        std::mem::swap(&mut self.phi_hat, &mut self.phi_next);
+        ObserverStatus::Ok
+    }
+
+    /// The initial state `x2_hat = qd`, `phi_hat = 0` into the proposal.
+    pub(crate) fn propose_reset(&mut self, qd: &[f64]) {
+        self.x2_next.copy_from_slice(qd);
+        self.phi_next.fill(0.0);
+    }
+
+    /// One Euler step of (15)-(16) from the committed state into the proposal; `Err(joint)`
+    /// if the new state is not finite. Slices must have one entry per joint.
+    pub(crate) fn propose_advance(
+        &mut self,
+        dt: f64,
+        q: &[f64],
+        qd: &[f64],
+        f: &[f64],
+    ) -> Result<(), usize> {
+        let n = self.dof();
         let g = self.gains;
         let accel = self.model.forward_dynamics(&mut self.data, q, qd, f);
         for i in 0..n {
@@ -133,12 +192,43 @@ impl SuperTwistingObserver {
             let phi = self.phi_hat[i]
                 + dt * (g.alpha3 * sgn(e) + g.alpha4 * e - g.alpha5 * self.phi_hat[i]);
             if !(x2.is_finite() && phi.is_finite()) {
-                return ObserverStatus::NonFinite;
+                return Err(i);
             }
-            self.scratch[i] = phi;
-            self.x2_hat[i] = x2;
+            self.x2_next[i] = x2;
+            self.phi_next[i] = phi;
         }
-        self.phi_hat.copy_from_slice(&self.scratch);
-        ObserverStatus::Ok
+        Ok(())
+    }
+
+    /// `d_hat = beta M(q) phi_hat` of the proposed state; `Err(joint)` if not finite.
+    pub(crate) fn propose_estimate(&mut self, q: &[f64]) -> Result<(), usize> {
+        for (s, p) in self.scratch.iter_mut().zip(&self.phi_next) {
+            *s = self.gains.beta * p;
+        }
+        self.model
+            .mass_times(&mut self.data, q, &self.scratch, &mut self.d_next);
+        match self.d_next.iter().position(|x| !x.is_finite()) {
+            Some(i) => Err(i),
+            None => Ok(()),
+        }
+    }
+
+    /// Makes the proposed state and estimate the current ones.
+    pub(crate) fn commit(&mut self) {
+        std::mem::swap(&mut self.x2_hat, &mut self.x2_next);
+        std::mem::swap(&mut self.phi_hat, &mut self.phi_next);
+        std::mem::swap(&mut self.d_hat, &mut self.d_next);
+    }
+
+    /// The committed estimate `d_hat`.
+    pub(crate) fn current_estimate(&self) -> &[f64] {
+        &self.d_hat
+    }
+
+    /// Zero state and estimate.
+    pub(crate) fn clear(&mut self) {
+        self.x2_hat.fill(0.0);
+        self.phi_hat.fill(0.0);
+        self.d_hat.fill(0.0);
     }
 }
