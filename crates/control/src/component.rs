@@ -421,7 +421,8 @@ impl ControllerComponent {
             }
         }
         if let Some((previous_t, previous_stamp)) = self.last {
-            if !(t > previous_t) {
+            // Both finite here: `<=` is the negation of `>`.
+            if t <= previous_t {
                 return S::TimeNotIncreasing {
                     t,
                     previous: previous_t,

@@ -539,9 +539,12 @@ impl Simulator {
                 }
             }
         }
-        let d_hat = self.observer.estimate();
-        for i in 0..n {
-            b.f[i] = b.u_applied[i] - d_hat[i];
+        for ((f, u), d_hat) in
+            b.f.iter_mut()
+                .zip(&b.u_applied)
+                .zip(self.observer.estimate())
+        {
+            *f = u - d_hat;
         }
         if observer_instant {
             b.f_observer.copy_from_slice(&b.f);

@@ -23,7 +23,7 @@ fn counts_allocations_and_reallocations_inside_the_closure_only() {
     assert_eq!(n, 5);
     // Freeing is not an allocation; nothing outside the closure is counted.
     assert_eq!(allocations_during(|| drop(std::mem::take(&mut v))), 0);
-    let _outside = vec![1u8; 10];
+    let _outside = std::hint::black_box(Box::new([1u8; 10]));
     assert_eq!(allocations_during(|| {}), 0);
 }
 

@@ -207,7 +207,7 @@ impl ObserverComponent {
             "the observer's sample period in seconds, e.g. 1e-4",
         );
         let tol = config.period_tolerance;
-        if !(tol >= 0.0 && tol < 1.0) {
+        if !(0.0..1.0).contains(&tol) {
             errors.push(
                 "observer.period_tolerance",
                 None,
@@ -327,7 +327,8 @@ impl ObserverComponent {
             None => self.observer.propose_reset(qd),
             Some(last) => {
                 let elapsed = t - last;
-                if !((elapsed - self.period).abs() <= self.period_tolerance * self.period) {
+                // Finite here (t and t_last are).
+                if (elapsed - self.period).abs() > self.period_tolerance * self.period {
                     return S::PeriodMismatch {
                         elapsed,
                         period: self.period,
