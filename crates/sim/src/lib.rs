@@ -4,31 +4,46 @@
 //!
 //! # The tick
 //!
-//! At `t = k dt`, in this order ([`Simulator::tick`]):
+//! At `t = k dt`, in this order ([`Simulator::tick`], which does all five steps):
 //!
 //! ```text
 //! 1. measurements.push(t, x(t))                          robot state, stamped at the robot
 //! 2. theta_s = t - tau_s(t)                               controller side
 //!    if k is a control instant (every control_period / dt steps):
 //!        y = measurements.read(theta_s) + w_y            x(theta_s), interpolated, + noise
-//!        r = x_d(controller.reference_time(t, theta_s))
-//!        u = controller.step(t, theta_s, y, r)           uses its own past u internally
+//!        controller.update(t, {stamp: theta_s, y})      ControllerComponent: r = x_d at the
+//!                                                        law's reference_time(t, theta_s),
+//!                                                        u = law(t, theta_s, y, r), its own
+//!                                                        past u held internally
 //!        (a normalised error at +-1 ends the run: funnel_violated, with t, joint, stage)
 //!    commands.push(t, u)                                 u held between control instants
 //! 3. u_applied = commands.read(t - tau_u(t))             robot side
-//!    d_hat = observer.estimate(x(t));  F = u_applied - d_hat
-//! 4. observer.advance(dt, x(t), F)                       explicit Euler
-//!    plant.step(dt, F + d(t) + w_F)                      RK4 with the torque held; non-finite: diverged
+//!    observer.update(t, x(t), F_prev)                    ObserverComponent: explicit Euler over
+//!                                                        one period from the previous update
+//!                                                        with the F applied since, then
+//!                                                        d_hat(t) from x(t)
+//!    F = u_applied - d_hat(t);  F_prev = F
+//! 4. plant.step(dt, F + d(t) + w_F)                      RK4 with the torque held; non-finite: diverged
 //! 5. probes.observe(view of this tick)                   recorder, metrics: read only
 //! ```
 //!
-//! With `sim.sampled_observer`, the observer's estimate and update (3, 4) happen only at
-//! control instants, over one control period, and `d_hat` is held in between. `w_y` and
-//! `w_F` are the seeded measurement and torque noises (zero by default).
+//! The controller and the observer are the components of `ppc-control`
+//! ([`ppc_control::ControllerComponent`], [`ppc_control::ObserverComponent`]) that a deployment
+//! runs: simulation and deployment share one code path. The observer's update at `t` integrates
+//! over the period that ends at `t` (the same arithmetic as estimating at `t` and then advancing
+//! over `[t, t + period]`), so an observer whose state would become non-finite is reported at
+//! the observer instant after the step that produced it.
+//!
+//! With `sim.sampled_observer`, the observer updates (3) only at control instants, with a period
+//! of one control period and the `F` of the previous instant, and `d_hat` is held in between.
+//! `w_y` and `w_F` are the seeded measurement and torque noises (zero by default).
 //!
 //! The last tick (`k = steps`, `t = t_end`) does 1-3 and 5 but does not integrate, so the
 //! trajectory has `steps + 1` rows from `0` to `t_end`. Before `t = 0` the measurement history
-//! holds the initial state and the command history `u = 0`.
+//! holds the initial state and the command history `u = 0`. [`Simulator::run`] ticks to the
+//! end (cancellable); the simulator's accessors ([`Simulator::view`], [`Simulator::time`],
+//! [`Simulator::step_index`], [`Simulator::q`], [`Simulator::outcome`], ...) let a binding
+//! drive it tick by tick.
 //!
 //! # Example
 //!
@@ -63,4 +78,7 @@ pub use output::{RunResult, simulate, trajectory_csv, write_atomic, write_run};
 pub use plant::Plant;
 pub use recorder::{Recorder, column_names};
 pub use scenario::Scenario;
-pub use simulator::{Outcome, Probe, RunStatus, Simulator, TickView, ViolationRecord};
+pub use simulator::{
+    BuildError, CANCEL_CHECK_TICKS, Cancelled, Outcome, Probe, RunStatus, Simulator, TickView,
+    ViolationRecord,
+};
