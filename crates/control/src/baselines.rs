@@ -139,7 +139,7 @@ impl ModelBased {
         if out.iter().any(|x| !x.is_finite()) {
             return StepStatus::NonFiniteInput;
         }
-        u.copy_from_slice(out);
+        crate::copy_slice(u, out);
         StepStatus::Ok
     }
 }

@@ -21,7 +21,7 @@
 //!     t > previous t;  stamp >= previous stamp - 1 ns;  stamp <= t + stamp_tolerance;
 //!     tau_s = t - stamp <= max_state_delay + 1 ns;  q, qd finite
 //! t_r = law.reference_time(t, stamp)             theta_s for the proposed PPC, t otherwise
-//! r = x_d(t_r), r' , r''                          the reference sample (kept, readable)
+//! r = x_d(t_r) (and r', r'' for model-based laws) the reference sample (kept, readable)
 //! u = law.step(t, stamp, q, qd, r)                PPC (its integral of its own held outputs),
 //!                                                 Bechlioulis, PD + gravity or computed torque
 //! command = u if the step wrote one, else the previous command (held)
@@ -217,9 +217,10 @@ pub struct ReferenceSample<'a> {
     pub t: f64,
     /// `x_d` \[rad\].
     pub q: &'a [f64],
-    /// `x_d'` \[rad/s\].
+    /// `x_d'` \[rad/s\] (evaluated for the model-based laws, which use it; zero for the PPC
+    /// laws).
     pub qd: &'a [f64],
-    /// `x_d''` \[rad/s^2\].
+    /// `x_d''` \[rad/s^2\] (likewise).
     pub qdd: &'a [f64],
 }
 
@@ -453,8 +454,14 @@ impl ControllerComponent {
             }
         }
         let tr = self.law.reference_time(t, stamp);
-        self.reference
-            .derivatives(tr, &mut self.r, &mut self.rd, &mut self.rdd);
+        match self.law {
+            // The PPC laws use x_d only.
+            Controller::Ppc(_) => self.reference.value(tr, &mut self.r),
+            Controller::ModelBased(_) => {
+                self.reference
+                    .derivatives(tr, &mut self.r, &mut self.rd, &mut self.rdd)
+            }
+        }
         self.r_time = tr;
         let input = ControlInput {
             t,

@@ -231,7 +231,10 @@ impl DelayLine {
             self.ring(self.len - 1)
         };
         self.times[slot] = t;
-        self.values[slot * self.width..(slot + 1) * self.width].copy_from_slice(x);
+        crate::copy_slice(
+            &mut self.values[slot * self.width..(slot + 1) * self.width],
+            x,
+        );
         self.pushed += 1;
         Ok(())
     }
@@ -253,27 +256,48 @@ impl DelayLine {
     /// same as [`DelayLine::read`]'s (the largest stamp `<= t + tol` is unique), so the value
     /// is bit for bit the same.
     pub fn read_monotone(&mut self, t: f64, out: &mut [f64]) -> Result<(), DelayLineError> {
-        let Some(newest) = self.locate(t, out)? else {
-            return Ok(());
-        };
-        // The previous bracket as a logical index (0 if it has been evicted since).
-        let oldest_seq = self.pushed - self.len as u64;
-        let mut j = self.cursor.saturating_sub(oldest_seq) as usize;
+        if out.len() != self.width {
+            return Err(DelayLineError::Width {
+                width: self.width,
+                got: out.len(),
+            });
+        }
+        if !t.is_finite() {
+            return Err(DelayLineError::NonFinite);
+        }
+        // Fast path: walk the previous bracket forward while the next stamp is <= t + tol.
+        // A bracket j with t_j <= t + tol < t_j+1 (j + 1 held) is the read's: it implies
+        // t >= t_oldest - tol (no pre-history) and t < t_newest - tol (not the newest).
         let limit = t + TIME_TOLERANCE;
-        if j >= newest || self.times[self.ring(j)] > limit {
-            j = self.bisect(0, newest, t);
-        } else {
-            // Walk a few samples forward, then bisect what remains.
-            let mut steps = 0;
-            while j + 1 < newest && self.times[self.ring(j + 1)] <= limit {
-                j += 1;
-                steps += 1;
-                if steps == 4 {
-                    j = self.bisect(j, newest, t);
-                    break;
+        let oldest_seq = self.pushed - self.len as u64;
+        if self.len >= 2 && self.cursor >= oldest_seq {
+            let mut j = (self.cursor - oldest_seq) as usize;
+            if self.times[self.ring(j)] <= limit {
+                let mut steps = 0;
+                while j + 1 < self.len && steps < 4 {
+                    let next = self.times[self.ring(j + 1)];
+                    if next > limit {
+                        // At the ends, `read`'s own boundary tests decide (they differ from
+                        // the bracket's only by rounding at the boundary).
+                        let edge = (j + 2 == self.len && t >= next - TIME_TOLERANCE)
+                            || (j == 0 && t < self.times[self.first] - TIME_TOLERANCE);
+                        if edge {
+                            break;
+                        }
+                        self.cursor = oldest_seq + j as u64;
+                        self.interpolate(j, t, out);
+                        return Ok(());
+                    }
+                    j += 1;
+                    steps += 1;
                 }
             }
         }
+        // General path: the checks of `read`, then the bracket by bisection.
+        let Some(newest) = self.locate(t, out)? else {
+            return Ok(());
+        };
+        let j = self.bisect(0, newest, t);
         self.cursor = oldest_seq + j as u64;
         self.interpolate(j, t, out);
         Ok(())
@@ -294,7 +318,7 @@ impl DelayLine {
             return Err(DelayLineError::NonFinite);
         }
         if self.len == 0 {
-            out.copy_from_slice(&self.initial);
+            crate::copy_slice(out, &self.initial);
             return Ok(None);
         }
         let oldest = self.times[self.first];
@@ -305,12 +329,12 @@ impl DelayLine {
                     oldest,
                 });
             }
-            out.copy_from_slice(&self.initial);
+            crate::copy_slice(out, &self.initial);
             return Ok(None);
         }
         let newest = self.len - 1;
         if t >= self.times[self.ring(newest)] - TIME_TOLERANCE {
-            out.copy_from_slice(self.sample(newest));
+            crate::copy_slice(out, self.sample(newest));
             return Ok(None);
         }
         Ok(Some(newest))
@@ -336,7 +360,7 @@ impl DelayLine {
     fn interpolate(&self, lo: usize, t: f64, out: &mut [f64]) {
         let t0 = self.times[self.ring(lo)];
         if t <= t0 + TIME_TOLERANCE || self.interpolation == Interpolation::ZeroOrderHold {
-            out.copy_from_slice(self.sample(lo));
+            crate::copy_slice(out, self.sample(lo));
             return;
         }
         let t1 = self.times[self.ring(lo + 1)];
@@ -548,6 +572,10 @@ mod tests {
                 if k < 20 {
                     queries.push(t - 0.05); // before the first sample (not evicted yet)
                 }
+                if k % 13 == 0 {
+                    queries.push(t + 0.002); // after the newest sample
+                    queries.push(t - 1e-3 + 5e-10); // within the tolerance of a stamp
+                }
                 for q in queries {
                     let ra = line.read(q, &mut a);
                     let rb = line.read_monotone(q, &mut b);
@@ -556,7 +584,7 @@ mod tests {
                     compared += 1;
                 }
             }
-            assert!(compared > 3400);
+            assert!(compared > 3800);
         }
     }
 

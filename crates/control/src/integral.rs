@@ -73,7 +73,7 @@ impl OutputIntegral {
                 }
                 self.history.push(t, &self.s_now)?;
             }
-            Some(_) => self.s_now.copy_from_slice(&self.s_last),
+            Some(_) => crate::copy_slice(&mut self.s_now, &self.s_last),
             None => {
                 self.s_now.fill(0.0);
                 self.history.push(t, &self.s_now)?;
@@ -89,8 +89,9 @@ impl OutputIntegral {
     /// Records that `u` is output from instant `t` on (call after [`Self::window`] at the
     /// same `t`).
     pub fn hold(&mut self, t: f64, u: &[f64]) {
-        self.s_last.copy_from_slice(&self.s_now);
-        self.u_last.copy_from_slice(u);
+        // `s_now` is rewritten by the next window: swapping saves a copy.
+        std::mem::swap(&mut self.s_last, &mut self.s_now);
+        crate::copy_slice(&mut self.u_last, u);
         self.last_t = Some(t);
     }
 }

@@ -87,6 +87,24 @@ pub use ppc::{MAX_HISTORY_SAMPLES, OnViolation, Ppc, PpcConfig, TimeBase, Veloci
 pub use reference::Sinusoids;
 pub use status::{Stage, StatusRecord, StepStatus, Violation};
 
+/// `dst.copy_from_slice(src)` (same lengths required) without a `memcpy` call for the short
+/// slices of a robot's joints: a copy of a run-time length becomes a library call that costs
+/// more than the copy of a few numbers; the lengths up to 8 (and 12, 14: the state of a 6- or
+/// 7-joint arm) are copied inline.
+#[inline(always)]
+pub fn copy_slice(dst: &mut [f64], src: &[f64]) {
+    macro_rules! fixed {
+        ($($n:literal)*) => {
+            match (dst.len(), src.len()) {
+                $( ($n, $n) => { dst[..$n].copy_from_slice(&src[..$n]); return; } )*
+                _ => {}
+            }
+        };
+    }
+    fixed!(1 2 3 4 5 6 7 8 12 14);
+    dst.copy_from_slice(src);
+}
+
 /// The inputs of one controller step. Slices have one entry per joint.
 #[derive(Debug, Clone, Copy)]
 pub struct ControlInput<'a> {

@@ -253,6 +253,18 @@ pub struct Ppc {
     diagnostics: Diagnostics,
     /// Candidate output, copied out only when every joint is inside its funnel.
     candidate: Vec<f64>,
+    /// Whether joint `i`'s position (velocity) funnel equals joint `i - 1`'s bit for bit: its
+    /// `lambda` is then the previous joint's value, not evaluated again.
+    same_position_funnel: Vec<bool>,
+    same_velocity_funnel: Vec<bool>,
+}
+
+/// For each funnel, whether it is the previous one's, bit for bit (`false` for the first).
+fn same_as_previous(funnels: &[Funnel]) -> Vec<bool> {
+    let bits = |f: &Funnel| [f.start.to_bits(), f.end.to_bits(), f.rate.to_bits()];
+    (0..funnels.len())
+        .map(|i| i > 0 && bits(&funnels[i]) == bits(&funnels[i - 1]))
+        .collect()
 }
 
 impl Ppc {
@@ -297,6 +309,8 @@ impl Ppc {
             integral,
             diagnostics: Diagnostics::new(n),
             candidate: vec![0.0; n],
+            same_position_funnel: same_as_previous(&config.position_funnel),
+            same_velocity_funnel: same_as_previous(&config.velocity_funnel),
             config,
         })
     }
@@ -370,11 +384,24 @@ impl Ppc {
         };
         let s = cfg.sign;
         let mut clamped: Option<Violation> = None;
+        // Equal-length re-slices let the compiler drop the bounds checks in the loop.
+        let (q, qd, q_ref) = (&input.q[..n], &input.qd[..n], &input.q_ref[..n]);
+        let (pf, vf) = (&cfg.position_funnel[..n], &cfg.velocity_funnel[..n]);
+        let (k1, k2) = (&cfg.k_position[..n], &cfg.k_velocity[..n]);
+        let (same_pf, same_vf) = (
+            &self.same_position_funnel[..n],
+            &self.same_velocity_funnel[..n],
+        );
+        let candidate = &mut self.candidate[..n];
+        // lambda(tf) of the previous joint, reused when its funnel is the same (bit for bit).
+        let (mut l1, mut l2) = (f64::NAN, f64::NAN);
         for i in 0..n {
             // Position stage.
-            let l1 = cfg.position_funnel[i].value(tf);
-            let z = (input.q[i] - input.q_ref[i]) / l1;
-            if !z.is_finite() || !input.qd[i].is_finite() {
+            if !same_pf[i] {
+                l1 = pf[i].value(tf);
+            }
+            let z = (q[i] - q_ref[i]) / l1;
+            if !z.is_finite() || !qd[i].is_finite() {
                 return StepStatus::NonFiniteInput;
             }
             d.position_bound[i] = l1;
@@ -385,9 +412,11 @@ impl Ppc {
             };
             d.z[i] = z;
             // Velocity stage.
-            let l2 = cfg.velocity_funnel[i].value(tf);
-            let mu = -cfg.k_position[i] * transform(z).unwrap_or(0.0);
-            let ev = input.qd[i] + s * d.integral[i] - mu;
+            if !same_vf[i] {
+                l2 = vf[i].value(tf);
+            }
+            let mu = -k1[i] * transform(z).unwrap_or(0.0);
+            let ev = qd[i] + s * d.integral[i] - mu;
             let sigma = ev / l2;
             d.velocity_bound[i] = l2;
             d.mu[i] = mu;
@@ -399,17 +428,15 @@ impl Ppc {
             };
             d.sigma[i] = sigma;
             let ts = transform(sigma).unwrap_or(0.0);
-            self.candidate[i] = match cfg.velocity_law {
-                VelocityLaw::Scaled => {
-                    -s * 2.0 * cfg.k_velocity[i] * ts / (l2 * (1.0 - sigma * sigma))
-                }
-                VelocityLaw::Plain => -s * cfg.k_velocity[i] * ts,
+            candidate[i] = match cfg.velocity_law {
+                VelocityLaw::Scaled => -s * 2.0 * k2[i] * ts / (l2 * (1.0 - sigma * sigma)),
+                VelocityLaw::Plain => -s * k2[i] * ts,
             };
         }
-        if self.candidate.iter().any(|x| !x.is_finite()) {
+        if candidate.iter().any(|x| !x.is_finite()) {
             return StepStatus::NonFiniteInput;
         }
-        u.copy_from_slice(&self.candidate);
+        crate::copy_slice(u, candidate);
         if cfg.integral {
             self.integral.hold(t, u);
         }

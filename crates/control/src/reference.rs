@@ -21,6 +21,17 @@ pub struct Sinusoids {
     omega: Vec<f64>,
     phase: Vec<f64>,
     offset: Vec<f64>,
+    /// `x_i(t)` for the joints whose value does not depend on `t` (`w_i = 0`, see
+    /// [`constant_value`]), else `None`: [`Sinusoids::value`] skips their `sin`.
+    constant: Vec<Option<f64>>,
+}
+
+/// The value of a sinusoid with `w = 0` when it is the same, bit for bit, at every finite `t`:
+/// the argument `0 t + phase` is `phase` unless `phase = 0`, where it is `+-0` with the sign of
+/// `t`; then `offset + a sin(+-0) = offset + (+-0)` is `offset` whatever that sign if
+/// `offset != 0`.
+fn constant_value(a: f64, w: f64, phase: f64, offset: f64) -> Option<f64> {
+    (w == 0.0 && (phase != 0.0 || offset != 0.0)).then(|| offset + a * (w * 1.0 + phase).sin())
 }
 
 /// The four field paths of a set of sinusoids, in the order amplitude, frequency, phase,
@@ -44,13 +55,20 @@ impl Sinusoids {
         phase: Vec<f64>,
         offset: Vec<f64>,
     ) -> Sinusoids {
-        let omega = frequency_hz.iter().map(|f| TAU * f).collect();
+        let omega: Vec<f64> = frequency_hz.iter().map(|f| TAU * f).collect();
+        let constant = (0..amplitude.len())
+            .map(|i| match (omega.get(i), phase.get(i), offset.get(i)) {
+                (Some(&w), Some(&p), Some(&c)) => constant_value(amplitude[i], w, p, c),
+                _ => None,
+            })
+            .collect();
         Sinusoids {
             amplitude,
             frequency_hz,
             omega,
             phase,
             offset,
+            constant,
         }
     }
 
@@ -145,17 +163,23 @@ impl Sinusoids {
         }
     }
 
-    /// `x(t)` into `out` (one entry per joint).
+    /// `x(t)` into `out` (one entry per joint); bit for bit the `x` of
+    /// [`Sinusoids::derivatives`], without the cosine (and without the sine of a joint whose
+    /// value is constant).
     #[inline]
     pub fn value(&self, t: f64, out: &mut [f64]) {
-        for ((((o, a), w), p), c) in out
+        for (((((o, a), w), p), c), k) in out
             .iter_mut()
             .zip(&self.amplitude)
             .zip(&self.omega)
             .zip(&self.phase)
             .zip(&self.offset)
+            .zip(&self.constant)
         {
-            *o = c + a * (w * t + p).sin();
+            *o = match k {
+                Some(x) => *x,
+                None => c + a * (w * t + p).sin(),
+            };
         }
     }
 
@@ -228,5 +252,25 @@ mod tests {
                 .validate(1)
                 .is_ok()
         );
+    }
+
+    #[test]
+    fn value_is_the_value_of_derivatives_bit_for_bit_constant_joints_included() {
+        // Joint 3 is constant (w = 0, offset 0.2: the paper's d_2); joint 4 has w = 0 with a
+        // zero phase and offset (not cached: its zero's sign follows t's).
+        let s = Sinusoids::new(
+            vec![0.3, 0.5, 0.0, 0.7],
+            vec![0.1, 2.0, 0.0, 0.0],
+            vec![0.0, 1.0, 0.0, 0.0],
+            vec![0.0, -0.1, 0.2, 0.0],
+        );
+        assert_eq!(s.constant, vec![None, None, Some(0.2), None]);
+        let (mut v, mut x, mut xd, mut xdd) = ([0.0; 4], [0.0; 4], [0.0; 4], [0.0; 4]);
+        for k in -500..5000 {
+            let t = k as f64 * 1.3e-3;
+            s.value(t, &mut v);
+            s.derivatives(t, &mut x, &mut xd, &mut xdd);
+            assert_eq!(v.map(f64::to_bits), x.map(f64::to_bits), "t = {t}");
+        }
     }
 }

@@ -66,7 +66,16 @@ fn the_component_is_the_reference_plus_the_law_bit_for_bit() {
             assert!(manual.step(&input, &mut u).wrote_output());
             assert_eq!(c.command(), &u, "{name} k {k}");
             let s = c.reference_sample();
-            assert_eq!((s.t, s.q, s.qd, s.qdd), (tr, &r[..], &rd[..], &rdd[..]));
+            assert_eq!((s.t, s.q), (tr, &r[..]));
+            if name == "pd_gravity" || name == "computed_torque" {
+                assert_eq!((s.qd, s.qdd), (&rd[..], &rdd[..]));
+            } else {
+                assert_eq!(
+                    (s.qd, s.qdd),
+                    (&[0.0; 2][..], &[0.0; 2][..]),
+                    "unused by PPC"
+                );
+            }
             assert_eq!(c.diagnostics(), manual.diagnostics(), "{name} k {k}");
         }
         let expected_tr = if name == "ppc" {

@@ -1,11 +1,15 @@
-//! Simulator benchmarks: the 10 s Delay-1 scenario (100k steps) with and without recording,
-//! the controller step alone, and one plant step against a tight hand-written loop of the
-//! same math (the baseline for the plant's overhead).
+//! Simulator benchmarks: the 10 s Delay-1 scenario (100k steps) with the default recording
+//! and metrics against the hand-written C-style loop of the same arithmetic that records
+//! nothing (`baseline.rs`, bit-identical final state: `tests/baseline.rs`), the same run with
+//! metrics only, the controller component's update alone, one plant step against a tight
+//! hand-written step, and single ticks (2-link and Panda).
 //!
 //! `cargo bench -p ppc-sim`
 
+mod baseline;
+
 use divan::{Bencher, black_box};
-use ppc_control::{ControlInput, Ppc};
+use ppc_control::{ControllerComponent, ControllerComponentConfig, LawConfig, Measurement};
 use ppc_sim::{Config, MetricsProbe, Plant, Recorder, Simulator, Source};
 
 fn main() {
@@ -16,8 +20,22 @@ fn delay1() -> Config {
     Config::load(&Source::builtin()).unwrap()
 }
 
+/// The whole 10 s run with the default recording (every 10th step) and metrics: `simulate`.
+#[divan::bench(sample_count = 20)]
+fn run_delay1_default_recording(b: Bencher) {
+    let cfg = delay1();
+    b.bench(|| black_box(ppc_sim::simulate(black_box(&cfg)).unwrap()));
+}
+
+/// The same closed loop hand-written on arrays, recording nothing (the yardstick).
+#[divan::bench(sample_count = 20)]
+fn run_delay1_hand_written_baseline(b: Bencher) {
+    let setup = baseline::Setup::delay1();
+    b.bench(|| black_box(baseline::run(black_box(&setup))));
+}
+
 /// The whole 10 s run, metrics only (recording off).
-#[divan::bench(sample_count = 10)]
+#[divan::bench(sample_count = 20)]
 fn run_delay1_no_recording(b: Bencher) {
     let cfg = delay1();
     b.bench(|| {
@@ -27,16 +45,9 @@ fn run_delay1_no_recording(b: Bencher) {
     });
 }
 
-/// The whole 10 s run with the default recording (every 10th step) and metrics.
-#[divan::bench(sample_count = 10)]
-fn run_delay1_default_recording(b: Bencher) {
-    let cfg = delay1();
-    b.bench(|| black_box(ppc_sim::simulate(&cfg).unwrap()));
-}
-
-/// One controller step (the paper's PPC, Delay 3: time-varying delays).
+/// One controller component update (the paper's PPC, Delay 3: time-varying delays).
 #[divan::bench]
-fn controller_step(b: Bencher) {
+fn controller_update(b: Bencher) {
     let cfg = Config::load(
         &Source::from_file(std::path::Path::new(concat!(
             env!("CARGO_MANIFEST_DIR"),
@@ -45,24 +56,26 @@ fn controller_step(b: Bencher) {
         .unwrap(),
     )
     .unwrap();
-    let mut ppc = Ppc::new(cfg.ppc().unwrap().clone(), 0.008, 1e-4).unwrap();
-    let mut u = [0.0; 2];
+    let mut c = ControllerComponent::configure(ControllerComponentConfig {
+        law: LawConfig::Ppc(cfg.ppc().unwrap().clone()),
+        reference: cfg.reference.clone(),
+        max_state_delay: 0.008,
+        min_period: 1e-4,
+        stamp_tolerance: 0.0,
+    })
+    .unwrap();
+    c.activate();
     let mut k = 0u64;
     b.bench_local(|| {
         let t = k as f64 * 1e-4;
         k += 1;
         let stamp = t - 0.004 * (1.0 + (std::f64::consts::PI * t).sin());
-        let q_ref = [0.01, 0.2];
-        let input = ControlInput {
-            t,
+        let m = Measurement {
             stamp,
-            q: &[0.0, 0.19],
+            q: &[0.0, 0.25],
             qd: &[0.0, 0.0],
-            q_ref: &q_ref,
-            qd_ref: &[0.0; 2],
-            qdd_ref: &[0.0; 2],
         };
-        black_box(ppc.step(black_box(&input), &mut u))
+        black_box(c.update(t, black_box(&m)))
     });
 }
 
@@ -133,6 +146,7 @@ fn tick_with_probes(b: Bencher) {
     let mut m = MetricsProbe::new(2);
     let mut rec = Recorder::new(2, 1_000_000, cfg.steps);
     b.bench_local(|| black_box(sim.tick(&mut [&mut rec, &mut m])));
+    assert!(!sim.is_finished());
 }
 
 /// One whole simulator tick of the Panda scenario (`scenarios/robots/panda.toml`: 7 joints,

@@ -144,6 +144,8 @@ pub struct Simulator {
     tau_s: Delay,
     tau_u: Delay,
     position_funnel: Vec<Funnel>,
+    /// Whether `position_funnel[i]` is `position_funnel[i - 1]`, bit for bit.
+    same_funnel: Vec<bool>,
     sampled_observer: bool,
     position_noise: Noise,
     velocity_noise: Noise,
@@ -177,7 +179,8 @@ struct Buffers {
     bound: Vec<f64>,
     u_applied: Vec<f64>,
     f: Vec<f64>,
-    /// `F` at the last observer instant: the torque the observer's next update integrates.
+    /// With a sampled observer, `F` at the last observer instant: the torque the observer's
+    /// next update integrates (without, that is the previous tick's `f`).
     f_observer: Vec<f64>,
     d: Vec<f64>,
     tau: Vec<f64>,
@@ -261,6 +264,12 @@ impl Simulator {
             tau_s: cfg.tau_s,
             tau_u: cfg.tau_u,
             position_funnel: cfg.position_funnel.clone(),
+            same_funnel: (0..n)
+                .map(|i| {
+                    let bits = |f: &Funnel| [f.start, f.end, f.rate].map(f64::to_bits);
+                    i > 0 && bits(&cfg.position_funnel[i]) == bits(&cfg.position_funnel[i - 1])
+                })
+                .collect(),
             sampled_observer: cfg.sampled_observer,
             position_noise: Noise::new(cfg.noise.seed, Stream::Position, &cfg.noise.position_std),
             velocity_noise: Noise::new(cfg.noise.seed, Stream::Velocity, &cfg.noise.velocity_std),
@@ -450,8 +459,8 @@ impl Simulator {
         b.k = k;
         b.t = t;
         // 1. The robot's state, stamped, into the measurement history.
-        b.x[..n].copy_from_slice(self.plant.q());
-        b.x[n..].copy_from_slice(self.plant.qd());
+        ppc_control::copy_slice(&mut b.x[..n], self.plant.q());
+        ppc_control::copy_slice(&mut b.x[n..], self.plant.qd());
         if let Err(e) = self.measurements.push(t, &b.x) {
             return Some(self.finish(
                 RunStatus::Diverged,
@@ -469,8 +478,12 @@ impl Simulator {
                     Some(format!("state history at t = {t}: {e}")),
                 ));
             }
-            self.position_noise.add_to(&mut b.y[..n]);
-            self.velocity_noise.add_to(&mut b.y[n..]);
+            if self.position_noise.is_active() {
+                self.position_noise.add_to(&mut b.y[..n]);
+            }
+            if self.velocity_noise.is_active() {
+                self.velocity_noise.add_to(&mut b.y[n..]);
+            }
             let (q, qd) = b.y.split_at(n);
             match self.controller.update(t, &Measurement { stamp, q, qd }) {
                 UpdateStatus::Ok => {}
@@ -523,7 +536,14 @@ impl Simulator {
         let (q, qd) = b.x.split_at(n);
         let observer_instant = !self.sampled_observer || k.is_multiple_of(self.control_every);
         if observer_instant {
-            match self.observer.update(t, q, qd, &b.f_observer) {
+            // F since the previous update: the previous tick's F (still in `f`), or with a
+            // sampled observer the F of the previous instant.
+            let f_prev = if self.sampled_observer {
+                &b.f_observer
+            } else {
+                &b.f
+            };
+            match self.observer.update(t, q, qd, f_prev) {
                 ObserverUpdateStatus::Ok => {}
                 ObserverUpdateStatus::NonFiniteState { .. } => {
                     stop.get_or_insert((
@@ -546,14 +566,19 @@ impl Simulator {
         {
             *f = u - d_hat;
         }
-        if observer_instant {
-            b.f_observer.copy_from_slice(&b.f);
+        if observer_instant && self.sampled_observer {
+            ppc_control::copy_slice(&mut b.f_observer, &b.f);
         }
         self.disturbance.value(t, &mut b.d);
         self.reference
             .derivatives(t, &mut b.q_ref, &mut b.qd_ref, &mut b.qdd_ref);
-        for (bound, f) in b.bound.iter_mut().zip(&self.position_funnel) {
-            *bound = f.value(t);
+        // lambda_i1(t), evaluated once per run of equal funnels (bit for bit the same value).
+        for i in 0..n {
+            b.bound[i] = if self.same_funnel[i] {
+                b.bound[i - 1]
+            } else {
+                self.position_funnel[i].value(t)
+            };
         }
         if let Some((status, message)) = stop {
             return Some(self.finish(status, message));
@@ -570,7 +595,9 @@ impl Simulator {
         for i in 0..n {
             b.tau[i] = b.f[i] + b.d[i];
         }
-        self.torque_noise.add_to(&mut b.tau);
+        if self.torque_noise.is_active() {
+            self.torque_noise.add_to(&mut b.tau);
+        }
         if !self.plant.step(self.dt, &b.tau) {
             return Some(self.finish(
                 RunStatus::Diverged,

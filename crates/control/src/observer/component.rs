@@ -355,8 +355,8 @@ impl ObserverComponent {
             return S::NonFiniteState { joint };
         }
         self.observer.commit();
-        self.q_last.copy_from_slice(q);
-        self.qd_last.copy_from_slice(qd);
+        crate::copy_slice(&mut self.q_last, q);
+        crate::copy_slice(&mut self.qd_last, qd);
         self.last_t = Some(t);
         S::Ok
     }

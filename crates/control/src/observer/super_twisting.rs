@@ -169,7 +169,7 @@ impl SuperTwistingObserver {
 
     /// The initial state `x2_hat = qd`, `phi_hat = 0` into the proposal.
     pub(crate) fn propose_reset(&mut self, qd: &[f64]) {
-        self.x2_next.copy_from_slice(qd);
+        crate::copy_slice(&mut self.x2_next, qd);
         self.phi_next.fill(0.0);
     }
 
