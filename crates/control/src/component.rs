@@ -222,6 +222,8 @@ pub struct ReferenceSample<'a> {
     pub qd: &'a [f64],
     /// `x_d''` \[rad/s^2\] (likewise).
     pub qdd: &'a [f64],
+    /// Whether `qd` and `qdd` were evaluated (the model-based laws).
+    pub derivatives: bool,
 }
 
 /// The controller component (see the module docs). Allocation-free after
@@ -391,6 +393,7 @@ impl ControllerComponent {
             q: &self.r,
             qd: &self.rd,
             qdd: &self.rdd,
+            derivatives: matches!(self.law, Controller::ModelBased(_)),
         }
     }
 

@@ -67,7 +67,9 @@ fn the_component_is_the_reference_plus_the_law_bit_for_bit() {
             assert_eq!(c.command(), &u, "{name} k {k}");
             let s = c.reference_sample();
             assert_eq!((s.t, s.q), (tr, &r[..]));
-            if name == "pd_gravity" || name == "computed_torque" {
+            let model_based = name == "pd_gravity" || name == "computed_torque";
+            assert_eq!(s.derivatives, model_based);
+            if model_based {
                 assert_eq!((s.qd, s.qdd), (&rd[..], &rdd[..]));
             } else {
                 assert_eq!(

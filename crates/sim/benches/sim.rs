@@ -1,15 +1,18 @@
 //! Simulator benchmarks: the 10 s Delay-1 scenario (100k steps) with the default recording
 //! and metrics against the hand-written C-style loop of the same arithmetic that records
 //! nothing (`baseline.rs`, bit-identical final state: `tests/baseline.rs`), the same run with
-//! metrics only, the controller component's update alone, one plant step against a tight
-//! hand-written step, and single ticks (2-link and Panda).
+//! metrics only and without probes, the controller and observer components' updates alone,
+//! one plant step against a tight hand-written step, and single ticks (2-link and Panda).
 //!
 //! `cargo bench -p ppc-sim`
 
 mod baseline;
 
 use divan::{Bencher, black_box};
-use ppc_control::{ControllerComponent, ControllerComponentConfig, LawConfig, Measurement};
+use ppc_control::{
+    ControllerComponent, ControllerComponentConfig, LawConfig, Measurement, ObserverComponent,
+    ObserverComponentConfig, ObserverLaw,
+};
 use ppc_sim::{Config, MetricsProbe, Plant, Recorder, Simulator, Source};
 
 fn main() {
@@ -76,6 +79,29 @@ fn controller_update(b: Bencher) {
             qd: &[0.0, 0.0],
         };
         black_box(c.update(t, black_box(&m)))
+    });
+}
+
+/// One observer component update (the super-twisting observer over the paper's arm).
+#[divan::bench]
+fn observer_update(b: Bencher) {
+    let cfg = delay1();
+    let mut obs = ObserverComponent::configure(ObserverComponentConfig {
+        law: ObserverLaw::SuperTwisting {
+            model: cfg.nominal.clone(),
+            gains: ppc_control::StaGains::PAPER,
+        },
+        period: 1e-4,
+        period_tolerance: 1e-6,
+    })
+    .unwrap();
+    obs.activate();
+    let mut k = 0u64;
+    b.bench_local(|| {
+        let t = k as f64 / 1e4;
+        k += 1;
+        let q = [0.1 + 1e-3 * (t * 3.0).sin(), 0.2];
+        black_box(obs.update(t, black_box(&q), &[0.01, 0.0], &[1.0, 0.5]))
     });
 }
 
@@ -171,4 +197,14 @@ fn tick_panda(b: Bencher) {
         black_box(end)
     });
     assert!(!ended, "the Panda run ended inside the benchmark");
+}
+
+/// The whole 10 s run without probes (no metrics, no recording): the cost of the loop itself.
+#[divan::bench(sample_count = 20)]
+fn run_delay1_no_probes(b: Bencher) {
+    let cfg = delay1();
+    b.bench(|| {
+        let mut sim = Simulator::new(&cfg).unwrap();
+        black_box(sim.run(&mut [], None))
+    });
 }

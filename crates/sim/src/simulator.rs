@@ -421,6 +421,7 @@ impl Simulator {
             return Some(outcome.clone());
         }
         let end = self.advance();
+        self.truth();
         let view = self.view();
         for p in probes.iter_mut() {
             p.observe(&view);
@@ -447,6 +448,34 @@ impl Simulator {
             {
                 return Err(Cancelled);
             }
+        }
+    }
+
+    /// The values only the probes see, `x_d(t)` and `lambda_i1(t)` of the tick just done
+    /// (computed after the plant step: they depend on nothing of it, and the tick's
+    /// dependency chain from the controller to the plant is shorter without them).
+    fn truth(&mut self) {
+        let n = self.dof();
+        let (k, t) = (self.b.k, self.b.t);
+        let b = &mut self.b;
+        // The controller's sample when it evaluated all of x_d at t this tick (the model-based
+        // laws: the same function at the same time, bit for bit).
+        let rs = self.controller.reference_sample();
+        if rs.derivatives && rs.t == t && k.is_multiple_of(self.control_every) {
+            ppc_control::copy_slice(&mut b.q_ref, rs.q);
+            ppc_control::copy_slice(&mut b.qd_ref, rs.qd);
+            ppc_control::copy_slice(&mut b.qdd_ref, rs.qdd);
+        } else {
+            self.reference
+                .derivatives(t, &mut b.q_ref, &mut b.qd_ref, &mut b.qdd_ref);
+        }
+        // lambda_i1(t), evaluated once per run of equal funnels (bit for bit the same value).
+        for i in 0..n {
+            b.bound[i] = if self.same_funnel[i] {
+                b.bound[i - 1]
+            } else {
+                self.position_funnel[i].value(t)
+            };
         }
     }
 
@@ -570,16 +599,6 @@ impl Simulator {
             ppc_control::copy_slice(&mut b.f_observer, &b.f);
         }
         self.disturbance.value(t, &mut b.d);
-        self.reference
-            .derivatives(t, &mut b.q_ref, &mut b.qd_ref, &mut b.qdd_ref);
-        // lambda_i1(t), evaluated once per run of equal funnels (bit for bit the same value).
-        for i in 0..n {
-            b.bound[i] = if self.same_funnel[i] {
-                b.bound[i - 1]
-            } else {
-                self.position_funnel[i].value(t)
-            };
-        }
         if let Some((status, message)) = stop {
             return Some(self.finish(status, message));
         }
