@@ -35,7 +35,7 @@ use std::fmt;
 /// | `observer.alpha1` ... `observer.alpha5`, `observer.beta` | super-twisting gains, finite > 0 |
 /// | `observer.c` | Chen's gain `c`, finite > 0 |
 /// | `observer.y` | Chen's `Y` shape (lower-triangular needs 2 joints) |
-/// | `observer.dof` | joints of the no-observer placeholder (>= 1) |
+/// | `observer.dof` | joints of the no-observer placeholder (1 to 4096) |
 /// | `observer.period` | the observer's sample period \[s\], finite > 0 |
 /// | `observer.period_tolerance` | accepted relative deviation of `t - t_last` from the period, in `[0, 1)` |
 pub const FIELD_PATHS: &[&str] = &[

@@ -337,8 +337,9 @@ fn bad_parameters_are_refused_naming_every_field() {
     assert_eq!(paper_ppc(0.015, 0.008).history_capacity(), 233);
 }
 
-/// Holds the two-link arm at `q0` (qd = 0) with a stiff PD + gravity loop and a constant
-/// disturbance; returns the observer error after `t_end` seconds and the configuration's M.
+/// Holds the two-link arm near `q0` (qd near 0) with a stiff PD + gravity loop that ignores
+/// `d_hat`, under a constant disturbance `d`; returns the observer error `d - d_hat` at every
+/// step of `t_end` seconds, and `M(q0)`.
 fn held_arm_observer_run(
     mut obs: Observer,
     d: [f64; 2],

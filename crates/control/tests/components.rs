@@ -857,6 +857,14 @@ fn observer_configuration_reports_every_problem_with_a_documented_path() {
             },
             vec!["observer.dof"],
         ),
+        (
+            ObserverComponentConfig {
+                law: ObserverLaw::None { dof: usize::MAX },
+                period: 1e-4,
+                period_tolerance: 0.0,
+            },
+            vec!["observer.dof"],
+        ),
     ];
     let mut seen = std::collections::BTreeSet::new();
     for (config, want) in cases {

@@ -1,7 +1,8 @@
-//! The simulator tick allocates nothing after construction: the whole tick with the recorder
-//! and the metrics probe passed to it, over 50k ticks of the paper's arm for every controller
-//! and observer kind, sampled and noisy runs, under the counting allocator of `ppc-testkit`.
-//! (The components' own updates are proven allocation-free in `ppc-control`'s tests.)
+//! The simulator allocates nothing after construction: whole runs (`Simulator::run`, every
+//! tick with the recorder and the metrics probe passed to it, the last tick included) of 5 s
+//! (50k ticks) of the paper's arm for every controller and observer kind, sampled and noisy
+//! runs, under the counting allocator of `ppc-testkit`. (The components' own updates are
+//! proven allocation-free, faults included, in `ppc-control`'s tests.)
 
 mod common;
 
@@ -16,7 +17,7 @@ fn counting_allocator_is_installed() {
 }
 
 #[test]
-fn simulator_tick_with_probes_does_not_allocate() {
+fn simulator_run_with_probes_does_not_allocate() {
     for (name, sets) in [
         ("delay4", vec![]),
         (
@@ -50,10 +51,16 @@ fn simulator_tick_with_probes_does_not_allocate() {
             ],
         ),
     ] {
+        let mut sets = sets;
+        sets.push("sim.t_end=5");
         let cfg = common::load(name, &sets);
-        let (n, ended, count) = common::tick_allocations(&cfg, 50_000);
-        assert!(!ended, "{name} {sets:?}: the run must last the 50k ticks");
-        assert_eq!(n, 0, "{name} {sets:?}: the tick allocated");
-        assert_eq!(count, 50_000);
+        let (n, outcome, count) = common::run_allocations(&cfg);
+        assert_eq!(
+            outcome.status,
+            ppc_sim::RunStatus::Completed,
+            "{name} {sets:?}: the run must last its 50k ticks"
+        );
+        assert_eq!(n, 0, "{name} {sets:?}: the run allocated");
+        assert_eq!(count, 50_001);
     }
 }

@@ -1,7 +1,7 @@
-//! The simulator tick allocates nothing on a URDF robot either: the Panda scenario (7 joints,
-//! chain dynamics in the plant's RK4 and in the observer), with the recorder and the metrics
-//! probes passed to the tick, over 20k ticks under the counting allocator of `ppc-testkit`
-//! (its own test binary: a `#[global_allocator]` can exist once per binary).
+//! The simulator allocates nothing on a URDF robot either: whole 2 s runs (20k ticks) of the
+//! Panda scenario (7 joints, chain dynamics in the plant's RK4 and in the observer), with the
+//! recorder and the metrics probes passed to every tick, under the counting allocator of
+//! `ppc-testkit` (its own test binary: a `#[global_allocator]` can exist once per binary).
 
 use std::path::PathBuf;
 
@@ -29,17 +29,23 @@ fn counting_allocator_is_installed() {
 }
 
 #[test]
-fn panda_tick_with_probes_does_not_allocate() {
+fn panda_run_with_probes_does_not_allocate() {
     for (name, sets) in [
         ("panda", vec![]),
         ("panda-payload", vec!["observer.kind=chen"]),
         ("panda", vec!["controller.kind=computed_torque"]),
     ] {
+        let mut sets = sets;
+        sets.push("sim.t_end=2");
         let cfg = scenario(name, &sets);
         assert_eq!(cfg.dof(), 7);
-        let (n, ended, count) = common::tick_allocations(&cfg, 20_000);
-        assert!(!ended, "{name} {sets:?}: the run must last the 20k ticks");
-        assert_eq!(n, 0, "{name} {sets:?}: the tick allocated");
-        assert_eq!(count, 20_000);
+        let (n, outcome, count) = common::run_allocations(&cfg);
+        assert_eq!(
+            outcome.status,
+            ppc_sim::RunStatus::Completed,
+            "{name} {sets:?}"
+        );
+        assert_eq!(n, 0, "{name} {sets:?}: the run allocated");
+        assert_eq!(count, 20_001);
     }
 }

@@ -36,12 +36,15 @@ use super::{ChenGain, ChenObserver, Observer, StaGains, SuperTwistingObserver};
 use crate::config_error::ConfigErrors;
 use crate::status::{StatusRecord, code};
 
+/// Most joints of the no-observer placeholder ([`ObserverLaw::None`]).
+pub(crate) const MAX_DOF: usize = 4096;
+
 /// The observer law and its nominal model.
 #[derive(Debug, Clone)]
 pub enum ObserverLaw {
     /// No observer: `d_hat = 0` for `dof` joints.
     None {
-        /// Number of joints (>= 1).
+        /// Number of joints (1 to 4096).
         dof: usize,
     },
     /// The paper's super-twisting observer (SPEC section 4).
@@ -172,16 +175,18 @@ impl ObserverComponent {
         let mut errors = ConfigErrors::default();
         let observer = match config.law {
             ObserverLaw::None { dof } => {
-                if dof == 0 {
+                if dof == 0 || dof > MAX_DOF {
                     errors.push(
                         "observer.dof",
                         None,
-                        0.0,
-                        "needs at least one joint",
+                        dof as f64,
+                        "needs between 1 and 4096 joints",
                         "give the robot's joint count",
                     );
+                    None
+                } else {
+                    Some(Observer::none(dof))
                 }
-                Some(Observer::none(dof))
             }
             ObserverLaw::SuperTwisting { model, gains } => {
                 match SuperTwistingObserver::new(model, gains) {

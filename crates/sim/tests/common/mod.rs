@@ -18,23 +18,18 @@ pub fn load(name: &str, sets: &[&str]) -> Config {
     Config::load(&src).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// Runs up to `ticks` simulator ticks of `cfg` with the recorder and the metrics probe passed
-/// to the tick and returns the allocations they made (the counting allocator of
-/// `ppc-testkit` must be the binary's global allocator), whether the run ended early, and
-/// the ticks the metrics folded.
-pub fn tick_allocations(cfg: &Config, ticks: usize) -> (usize, bool, u64) {
+/// Runs `cfg` to its end with [`ppc_sim::Simulator::run`] (the recorder and the metrics probe
+/// passed to every tick) and returns the allocations the run made (the counting allocator of
+/// `ppc-testkit` must be the binary's global allocator; the simulator is built before
+/// counting starts), the outcome, and the ticks the metrics folded.
+pub fn run_allocations(cfg: &Config) -> (usize, ppc_sim::Outcome, u64) {
     use ppc_sim::{MetricsProbe, Recorder, Simulator};
     let mut sim = Simulator::new(cfg).unwrap();
     let mut rec = Recorder::new(cfg.dof(), cfg.record_every, cfg.steps);
     let mut metrics = MetricsProbe::new(cfg.dof());
-    let mut ended = false;
+    let mut outcome = None;
     let n = ppc_testkit::allocations_during(|| {
-        for _ in 0..ticks {
-            if sim.tick(&mut [&mut rec, &mut metrics]).is_some() {
-                ended = true;
-                break;
-            }
-        }
+        outcome = Some(sim.run(&mut [&mut rec, &mut metrics], None));
     });
-    (n, ended, metrics.count())
+    (n, outcome.unwrap().unwrap(), metrics.count())
 }
