@@ -5,7 +5,6 @@
 
 mod common;
 
-
 use common::{paper, ppc, repo, snapshot, text};
 
 /// One malformed input: files to create in a fresh directory, the `ppc` arguments, and what

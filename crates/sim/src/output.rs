@@ -22,12 +22,16 @@ pub struct RunResult {
     pub recorder: Recorder,
 }
 
-/// Simulates a validated scenario with the default probes (recorder and metrics).
+/// Simulates a validated scenario with the default probes (recorder and metrics, in that
+/// order), through [`Simulator::run`].
 pub fn simulate(cfg: &Config) -> Result<RunResult, BuildError> {
     let mut sim = Simulator::new(cfg)?;
     let mut recorder = Recorder::new(cfg.dof(), cfg.record_every, cfg.steps);
     let mut metrics = MetricsProbe::new(cfg.dof());
-    let outcome = sim.run(&mut [&mut recorder, &mut metrics]);
+    // Without a cancel flag the run cannot be cancelled.
+    let outcome = sim
+        .run(&mut [&mut recorder, &mut metrics], None)
+        .map_err(|e| BuildError(e.to_string()))?;
     let metrics = RunMetrics::new(&cfg.scenario.name, cfg.t_end(), &outcome, &metrics);
     Ok(RunResult {
         outcome,
@@ -66,9 +70,6 @@ pub enum RunIntoError {
     Cancelled,
 }
 
-/// Ticks between two checks of the cancel flag in [`run_into`].
-pub const CANCEL_EVERY: u64 = 4096;
-
 /// Runs `cfg` and writes its files into the existing directory `dir` (typically a staging
 /// directory that is published whole afterwards): `trajectory.csv` streamed while the run
 /// goes (memory stays bounded whatever the horizon), then `metrics.json` and `scenario.toml`.
@@ -80,7 +81,6 @@ pub fn run_into(
     extra: &mut [&mut dyn crate::simulator::Probe],
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<StreamedRun, RunIntoError> {
-    use crate::simulator::Probe as _;
     let io = |path: &Path| {
         let path = path.to_path_buf();
         move |source| RunIntoError::Io { path, source }
@@ -94,24 +94,15 @@ pub fn run_into(
         std::io::BufWriter::with_capacity(1 << 16, file),
     );
     let mut probe = MetricsProbe::new(cfg.dof());
-    let mut ticks = 0u64;
-    let outcome = loop {
-        let end = sim.tick();
-        let view = sim.view();
-        csv.observe(&view);
-        probe.observe(&view);
+    let outcome = {
+        let mut probes: Vec<&mut dyn crate::simulator::Probe> = Vec::with_capacity(2 + extra.len());
+        probes.push(&mut csv);
+        probes.push(&mut probe);
         for p in extra.iter_mut() {
-            p.observe(&view);
+            probes.push(&mut **p);
         }
-        if let Some(outcome) = end {
-            break outcome;
-        }
-        ticks += 1;
-        if ticks.is_multiple_of(CANCEL_EVERY)
-            && cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
-        {
-            return Err(RunIntoError::Cancelled);
-        }
+        sim.run(&mut probes, cancel)
+            .map_err(|_| RunIntoError::Cancelled)?
     };
     let rows = csv.rows();
     let file = csv

@@ -1,20 +1,18 @@
-//! The simulator tick allocates nothing on a URDF robot either: the Panda scenario (7 joints,
-//! chain dynamics in the plant's RK4 and in the observer), with the recorder and the metrics
-//! probes attached, over 20k ticks under a counting allocator (its own test binary: a
-//! `#[global_allocator]` can exist once per binary).
-#![allow(unsafe_code)]
+//! The simulator allocates nothing on a URDF robot either: whole 2 s runs (20k ticks) of the
+//! Panda scenario (7 joints, chain dynamics in the plant's RK4 and in the observer), with the
+//! recorder and the metrics probes passed to every tick, under the counting allocator of
+//! `ppc-testkit` (its own test binary: a `#[global_allocator]` can exist once per binary).
 
 use std::path::PathBuf;
 
 use ppc_sim::{Config, Source};
+use ppc_testkit::{CountingAllocator, is_counting};
 
-#[path = "common/counting.rs"]
-mod counting;
-
-use counting::allocations;
+#[path = "common/mod.rs"]
+mod common;
 
 #[global_allocator]
-static ALLOC: counting::Counting = counting::Counting;
+static ALLOC: CountingAllocator = CountingAllocator;
 
 fn scenario(name: &str, sets: &[&str]) -> Config {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -26,22 +24,28 @@ fn scenario(name: &str, sets: &[&str]) -> Config {
 }
 
 #[test]
-fn counting_allocator_counts() {
-    assert!(allocations(|| drop(std::hint::black_box(vec![1u8; 64]))) >= 1);
+fn counting_allocator_is_installed() {
+    assert!(is_counting());
 }
 
 #[test]
-fn panda_tick_with_probes_does_not_allocate() {
+fn panda_run_with_probes_does_not_allocate() {
     for (name, sets) in [
         ("panda", vec![]),
         ("panda-payload", vec!["observer.kind=chen"]),
         ("panda", vec!["controller.kind=computed_torque"]),
     ] {
+        let mut sets = sets;
+        sets.push("sim.t_end=2");
         let cfg = scenario(name, &sets);
         assert_eq!(cfg.dof(), 7);
-        let (n, ended, count) = counting::tick_allocations(&cfg, 20_000);
-        assert!(!ended, "{name} {sets:?}: the run must last the 20k ticks");
-        assert_eq!(n, 0, "{name} {sets:?}: the tick allocated");
-        assert_eq!(count, 20_000);
+        let (n, outcome, count) = common::run_allocations(&cfg);
+        assert_eq!(
+            outcome.status,
+            ppc_sim::RunStatus::Completed,
+            "{name} {sets:?}"
+        );
+        assert_eq!(n, 0, "{name} {sets:?}: the run allocated");
+        assert_eq!(count, 20_001);
     }
 }

@@ -56,17 +56,10 @@ impl Write for Full {
 
 #[test]
 fn a_full_disk_is_an_error_not_a_short_file() {
-    use ppc_sim::Probe;
     let cfg = common::load("delay1", &["sim.t_end=0.1"]);
     let mut sim = ppc_sim::Simulator::new(&cfg).unwrap();
     let mut rec = CsvRecorder::new(cfg.dof(), 1, Full { left: 10_000 });
-    loop {
-        let end = sim.tick();
-        rec.observe(&sim.view());
-        if end.is_some() {
-            break;
-        }
-    }
+    sim.run(&mut [&mut rec], None).unwrap();
     let err = rec.finish().err().expect("the write error comes back");
     assert!(err.to_string().contains("No space left"), "{err}");
 }

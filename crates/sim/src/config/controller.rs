@@ -4,7 +4,6 @@ use ppc_control::{Funnel, ModelBasedLaw, OnViolation, PpcConfig, TimeBase, Veloc
 
 use super::check::{Validator, fmt};
 use super::delays::Delays;
-use super::grid::Grid;
 use super::{ControllerConfig, DEFAULT_KD, DEFAULT_KP};
 use crate::error::Problem;
 use crate::scenario::*;
@@ -17,7 +16,6 @@ impl Validator<'_> {
         c: &ControllerSpec,
         n: usize,
         delays: Option<&Delays>,
-        grid: Option<&Grid>,
     ) -> (ControllerConfig, Vec<Funnel>) {
         let kp = self.gains(
             "controller.k_position",
@@ -57,8 +55,6 @@ impl Validator<'_> {
             velocity_funnel: vf,
             sign: c.sign,
             input_delay_bound: delays.map(|d| d.bound).unwrap_or(0.0),
-            max_state_delay: delays.map(|d| d.max_state).unwrap_or(0.0),
-            min_period: grid.map(|g| g.dt * g.control_every as f64).unwrap_or(1.0),
             reference_time: match c.reference_time.unwrap_or_default() {
                 TimeBaseSpec::Stamp => TimeBase::Stamp,
                 TimeBaseSpec::Current => TimeBase::Current,

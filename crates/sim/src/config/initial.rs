@@ -15,14 +15,15 @@ pub(crate) fn initial_condition(
     qd0: &[f64],
     reference: &Sinusoids,
 ) -> Vec<Problem> {
-    let mut ppc = match Ppc::new(c.clone()) {
+    // One step at t = 0: the history needs to serve tau_s(0) only.
+    let mut ppc = match Ppc::new(c.clone(), tau_s.at(0.0), 1.0) {
         Ok(p) => p,
         Err(e) => {
-            return vec![Problem::new(
-                format!("controller.{}", e.field),
-                e.value,
-                e.why,
-            )];
+            return e
+                .errors()
+                .iter()
+                .map(|e| Problem::new(format!("controller.{}", e.path), e.value, e.why))
+                .collect();
         }
     };
     let n = q0.len();

@@ -186,8 +186,7 @@ impl Config {
         let reference = v.sinusoids("reference", &s.reference, n, grid.as_ref());
         let disturbance = v.sinusoids("disturbance", &s.disturbance, n, grid.as_ref());
         let delays = grid.as_ref().and_then(|g| v.delays(&s.delay, g));
-        let (controller, position_funnel) =
-            v.controller(&s.controller, n, delays.as_ref(), grid.as_ref());
+        let (controller, position_funnel) = v.controller(&s.controller, n, delays.as_ref());
         let observer = v.observer(&s.observer, n);
         let noise = v.noise(&s.noise, n);
         let sim = &s.sim;

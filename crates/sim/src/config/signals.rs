@@ -87,11 +87,6 @@ impl Validator<'_> {
                 );
             }
         }
-        Sinusoids {
-            amplitude,
-            omega: f.iter().map(|f| TAU * f).collect(),
-            phase,
-            offset,
-        }
+        Sinusoids::new(amplitude, f, phase, offset)
     }
 }

@@ -17,3 +17,19 @@ pub fn load(name: &str, sets: &[&str]) -> Config {
     let src = src.with_overrides(&sets.iter().map(|s| s.to_string()).collect::<Vec<_>>());
     Config::load(&src).unwrap_or_else(|e| panic!("{e}"))
 }
+
+/// Runs `cfg` to its end with [`ppc_sim::Simulator::run`] (the recorder and the metrics probe
+/// passed to every tick) and returns the allocations the run made (the counting allocator of
+/// `ppc-testkit` must be the binary's global allocator; the simulator is built before
+/// counting starts), the outcome, and the ticks the metrics folded.
+pub fn run_allocations(cfg: &Config) -> (usize, ppc_sim::Outcome, u64) {
+    use ppc_sim::{MetricsProbe, Recorder, Simulator};
+    let mut sim = Simulator::new(cfg).unwrap();
+    let mut rec = Recorder::new(cfg.dof(), cfg.record_every, cfg.steps);
+    let mut metrics = MetricsProbe::new(cfg.dof());
+    let mut outcome = None;
+    let n = ppc_testkit::allocations_during(|| {
+        outcome = Some(sim.run(&mut [&mut rec, &mut metrics], None));
+    });
+    (n, outcome.unwrap().unwrap(), metrics.count())
+}
