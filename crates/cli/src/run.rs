@@ -65,7 +65,7 @@ pub(crate) fn run(
 ) -> Result<(), Failure> {
     let src = source(path, set)?;
     let cfg = Config::load(&src)?;
-    let out = out.unwrap_or_else(|| default_out(&cfg.scenario.name));
+    let out = out.unwrap_or_else(|| default_out(&cfg.scenario().name));
     // Before anything runs: the output directory may be used, and the run fits on its disk.
     let policy = ppc_outdir::Policy { force };
     ppc_outdir::check_target(&out, ppc_outdir::Kind::Run, policy).map_err(outdir_failure)?;
@@ -80,9 +80,13 @@ pub(crate) fn run(
         eprintln!("note: {note}");
     }
     let n = cfg.dof();
-    let plot_every = cfg.record_every.max(cfg.steps.div_ceil(MAX_PLOT_ROWS));
-    let mut plot_rec = Recorder::new(n, if plots { plot_every } else { cfg.steps + 1 }, cfg.steps);
-    let mut failpoints = Failpoints::new(cfg.steps);
+    let plot_every = cfg.record_every().max(cfg.steps().div_ceil(MAX_PLOT_ROWS));
+    let mut plot_rec = Recorder::new(
+        n,
+        if plots { plot_every } else { cfg.steps() + 1 },
+        cfg.steps(),
+    );
+    let mut failpoints = Failpoints::new(cfg.steps());
     let mut extra: Vec<&mut dyn Probe> = vec![&mut plot_rec];
     if failpoints.armed {
         extra.push(&mut failpoints);
@@ -107,7 +111,7 @@ pub(crate) fn run(
         files += render_plots(&plot_rec, n, staging.path())?.len();
     }
     let committed = staging
-        .commit(&format!("scenario {}", cfg.scenario.name), true)
+        .commit(&format!("scenario {}", cfg.scenario().name), true)
         .map_err(outdir_failure)?;
     for note in &committed.notes {
         eprintln!("note: {note}");
@@ -171,7 +175,7 @@ fn print_summary(
     out: &Path,
     files: usize,
 ) {
-    println!("scenario {} ({})", cfg.scenario.name, src.name);
+    println!("scenario {} ({})", cfg.scenario().name, src.name);
     let ended = match &m.violation {
         Some(v) if m.clamped => format!(
             "{}: funnel reached at t = {} s (joint {}, {} stage, value {:.6}); continued with clamped errors",
@@ -192,7 +196,7 @@ fn print_summary(
         m.t_stop,
         m.t_end,
         m.steps,
-        cfg.dt,
+        cfg.dt(),
         sim.as_secs_f64(),
         total.as_secs_f64()
     );
@@ -223,18 +227,18 @@ fn print_summary(
 pub(crate) fn check(path: &Path, set: &[String]) -> Result<(), Failure> {
     let src = source(Some(path), set)?;
     let cfg = Config::load(&src)?;
-    let text = toml::to_string(&cfg.scenario).map_err(Failure::internal)?;
+    let text = toml::to_string(&cfg.scenario()).map_err(Failure::internal)?;
     println!("# {}: valid. Resolved scenario:", src.name);
     print!("{text}");
     println!(
         "# {} joints, {} steps of {} s (t_end = {} s), controller every {} step(s); histories: {} state, {} command samples",
         cfg.dof(),
-        cfg.steps,
-        cfg.dt,
+        cfg.steps(),
+        cfg.dt(),
         cfg.t_end(),
-        cfg.control_every,
-        cfg.state_history,
-        cfg.command_history
+        cfg.control_every(),
+        cfg.state_history(),
+        cfg.command_history()
     );
     Ok(())
 }

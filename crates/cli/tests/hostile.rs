@@ -174,7 +174,7 @@ fn class3_finite_input_that_would_become_nan() {
         (
             "reference second derivative overflows",
             "[reference]\namplitude = [1e300, 0.1]\nfrequency_hz = [4000.0, 0.1]\n",
-            &["reference.amplitude[1]", "overflow"],
+            &["reference.frequency_hz[1]", "overflow"],
         ),
         (
             "funnel rate that overflows lambda(-tau_s)",

@@ -281,6 +281,26 @@ impl Ppc {
         let mut errors = ConfigErrors::default();
         let n = config.check(&mut errors);
         check_timing(max_state_delay, min_period, &mut errors);
+        // The funnels are evaluated at stamps as old as -max_state_delay (near t = 0):
+        // lambda must stay finite there.
+        if errors.0.is_empty() {
+            for (paths, funnels) in [
+                (POSITION_FUNNEL_PATHS, &config.position_funnel),
+                (VELOCITY_FUNNEL_PATHS, &config.velocity_funnel),
+            ] {
+                for (i, f) in funnels.iter().enumerate() {
+                    if !f.value(-max_state_delay).is_finite() {
+                        errors.push(
+                            paths[3],
+                            Some(i),
+                            f.rate,
+                            "overflows lambda at the earliest stamp, t = -max_state_delay: (start - end) exp(rate max_state_delay) is not finite",
+                            "use a convergence rate of a few 1/s, e.g. rate = 3",
+                        );
+                    }
+                }
+            }
+        }
         let window = max_state_delay + config.input_delay_bound;
         // Compare in floating point before any conversion: a tiny min_period must not ask for
         // an impossible buffer.

@@ -58,8 +58,8 @@ fn early_share(run: &ppc_sim::RunResult, joint: usize, seconds: f64) -> Option<f
 /// `|q_d,j(0) - q_j(0)|` of joint `j` (0-based): how far a run starts from its reference.
 fn initial_offset(cfg: &ppc_sim::Config, j: usize) -> f64 {
     let mut r = vec![0.0; cfg.dof()];
-    cfg.reference.value(0.0, &mut r);
-    (r[j] - cfg.q0[j]).abs()
+    cfg.reference().value(0.0, &mut r);
+    (r[j] - cfg.q0()[j]).abs()
 }
 
 /// Table 3's stable/unstable pattern, ours against the paper's.
@@ -328,9 +328,11 @@ pub fn section(r: &Results, doc: &mut Doc) -> Result<Vec<Difference>, ReproduceE
 
     let chen = r.run("chen_delay1")?;
     let [c1, c2] = rmse(chen, true);
-    let chen_c = match r.config("chen_delay1")?.observer {
-        ppc_sim::ObserverConfig::Chen(ppc_control::ChenGain::Identity(c))
-        | ppc_sim::ObserverConfig::Chen(ppc_control::ChenGain::LowerTriangular(c)) => c,
+    let chen_c = match r.config("chen_delay1")?.observer().law {
+        ppc_control::ObserverLaw::Chen {
+            gain: ppc_control::ChenGain::Identity(c) | ppc_control::ChenGain::LowerTriangular(c),
+            ..
+        } => c,
         _ => f64::NAN,
     };
     let [k1, k2] = paper::TABLE2[3].2;

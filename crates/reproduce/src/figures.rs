@@ -418,7 +418,7 @@ pub fn all(r: &Results) -> Result<Vec<FigureSpec>, ReproduceError> {
                     vec![
                         1e3 * r
                             .config(&format!("delay{k}"))?
-                            .scenario
+                            .scenario()
                             .delay
                             .input
                             .bound

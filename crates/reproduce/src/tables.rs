@@ -91,7 +91,7 @@ pub fn table1(r: &Results) -> Result<TextTable, ReproduceError> {
     for (k, (name, fs, fu)) in formulas.iter().enumerate() {
         let id = format!("delay{}", k + 1);
         let run = r.run(&id)?;
-        let bound = r.config(&id)?.scenario.delay.input.bound.unwrap_or(0.0);
+        let bound = r.config(&id)?.scenario().delay.input.bound.unwrap_or(0.0);
         let ts = run.recorder.column("tau_s").unwrap_or_default();
         let tu = run.recorder.column("tau_u").unwrap_or_default();
         let range = |v: &[f64]| {

@@ -99,8 +99,11 @@ fn the_other_sentences_quote_the_runs() {
     let (md, _) = section(&r);
     // The Chen paragraph states the gain the run used, and the Bechlioulis verdict lists the
     // delays whose runs left the funnel.
-    let c = match r.configs["chen_delay1"].observer {
-        ppc_sim::ObserverConfig::Chen(ppc_control::ChenGain::Identity(c)) => c,
+    let c = match r.configs["chen_delay1"].observer().law {
+        ppc_control::ObserverLaw::Chen {
+            gain: ppc_control::ChenGain::Identity(c),
+            ..
+        } => c,
         ref o => panic!("{o:?}"),
     };
     assert!(

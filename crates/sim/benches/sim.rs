@@ -61,7 +61,7 @@ fn controller_update(b: Bencher) {
     .unwrap();
     let mut c = ControllerComponent::configure(ControllerComponentConfig {
         law: LawConfig::Ppc(cfg.ppc().unwrap().clone()),
-        reference: cfg.reference.clone(),
+        reference: cfg.reference().clone(),
         max_state_delay: 0.008,
         min_period: 1e-4,
         stamp_tolerance: 0.0,
@@ -88,7 +88,7 @@ fn observer_update(b: Bencher) {
     let cfg = delay1();
     let mut obs = ObserverComponent::configure(ObserverComponentConfig {
         law: ObserverLaw::SuperTwisting {
-            model: cfg.nominal.clone(),
+            model: cfg.nominal().clone(),
             gains: ppc_control::StaGains::PAPER,
         },
         period: 1e-4,
@@ -109,7 +109,7 @@ fn observer_update(b: Bencher) {
 #[divan::bench]
 fn plant_step(b: Bencher) {
     let cfg = delay1();
-    let mut plant = Plant::new(cfg.robot.clone(), &[0.1, 0.2], &[0.0, 0.0]);
+    let mut plant = Plant::new(cfg.robot().clone(), &[0.1, 0.2], &[0.0, 0.0]);
     b.bench_local(|| black_box(plant.step(1e-4, black_box(&[4.0, 0.5]))));
 }
 
@@ -166,11 +166,12 @@ fn plant_step_hand_written_baseline(b: Bencher) {
 /// One whole simulator tick (Delay 1) with the recorder and metrics attached.
 #[divan::bench]
 fn tick_with_probes(b: Bencher) {
-    let mut cfg = delay1();
-    cfg.steps = 100_000_000;
+    // A horizon the benchmark never reaches (an ended run's tick does nothing).
+    let cfg =
+        Config::load(&Source::builtin().with_overrides(&["sim.t_end=10000".to_string()])).unwrap();
     let mut sim = Simulator::new(&cfg).unwrap();
     let mut m = MetricsProbe::new(2);
-    let mut rec = Recorder::new(2, 1_000_000, cfg.steps);
+    let mut rec = Recorder::new(2, 1_000_000, cfg.steps());
     b.bench_local(|| black_box(sim.tick(&mut [&mut rec, &mut m])));
     assert!(!sim.is_finished());
 }
@@ -185,11 +186,15 @@ fn tick_panda(b: Bencher) {
         env!("CARGO_MANIFEST_DIR"),
         "/../../scenarios/robots/panda.toml"
     ));
-    let mut cfg = Config::load(&Source::from_file(path).unwrap()).unwrap();
-    cfg.steps = 100_000_000;
+    let cfg = Config::load(
+        &Source::from_file(path)
+            .unwrap()
+            .with_overrides(&["sim.t_end=2000".to_string()]),
+    )
+    .unwrap();
     let mut sim = Simulator::new(&cfg).unwrap();
     let mut m = MetricsProbe::new(cfg.dof());
-    let mut rec = Recorder::new(cfg.dof(), 1_000_000, cfg.steps);
+    let mut rec = Recorder::new(cfg.dof(), 1_000_000, cfg.steps());
     let mut ended = false;
     b.bench_local(|| {
         let end = sim.tick(&mut [&mut rec, &mut m]);

@@ -70,7 +70,7 @@ pub mod scenario;
 pub mod signals;
 pub mod simulator;
 
-pub use config::{Config, ControllerConfig, NoiseConfig, ObserverConfig};
+pub use config::{Config, NoiseConfig, OBSERVER_PERIOD_TOLERANCE};
 pub use error::{Problem, ScenarioError};
 pub use load::Source;
 pub use metrics::{JointMetrics, MetricsProbe, RunMetrics};

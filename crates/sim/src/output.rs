@@ -26,13 +26,13 @@ pub struct RunResult {
 /// order), through [`Simulator::run`].
 pub fn simulate(cfg: &Config) -> Result<RunResult, BuildError> {
     let mut sim = Simulator::new(cfg)?;
-    let mut recorder = Recorder::new(cfg.dof(), cfg.record_every, cfg.steps);
+    let mut recorder = Recorder::new(cfg.dof(), cfg.record_every(), cfg.steps());
     let mut metrics = MetricsProbe::new(cfg.dof());
     // Without a cancel flag the run cannot be cancelled.
     let outcome = sim
         .run(&mut [&mut recorder, &mut metrics], None)
         .map_err(|e| BuildError(e.to_string()))?;
-    let metrics = RunMetrics::new(&cfg.scenario.name, cfg.t_end(), &outcome, &metrics);
+    let metrics = RunMetrics::new(&cfg.scenario().name, cfg.t_end(), &outcome, &metrics);
     Ok(RunResult {
         outcome,
         metrics,
@@ -90,7 +90,7 @@ pub fn run_into(
     let file = std::fs::File::create(&csv_path).map_err(io(&csv_path))?;
     let mut csv = crate::recorder::CsvRecorder::new(
         cfg.dof(),
-        cfg.record_every,
+        cfg.record_every(),
         std::io::BufWriter::with_capacity(1 << 16, file),
     );
     let mut probe = MetricsProbe::new(cfg.dof());
@@ -110,7 +110,7 @@ pub fn run_into(
         .and_then(|w| w.into_inner().map_err(|e| e.into_error()))
         .map_err(io(&csv_path))?;
     file.sync_all().map_err(io(&csv_path))?;
-    let metrics = RunMetrics::new(&cfg.scenario.name, cfg.t_end(), &outcome, &probe);
+    let metrics = RunMetrics::new(&cfg.scenario().name, cfg.t_end(), &outcome, &probe);
     write_metadata(dir, cfg, &metrics)?;
     Ok(StreamedRun {
         outcome,
@@ -121,7 +121,7 @@ pub fn run_into(
 
 /// Writes `metrics.json` and `scenario.toml` (the resolved scenario) into `dir`.
 fn write_metadata(dir: &Path, cfg: &Config, metrics: &RunMetrics) -> Result<(), RunIntoError> {
-    let scenario = toml::to_string(&cfg.scenario).map_err(|e| RunIntoError::Io {
+    let scenario = toml::to_string(&cfg.scenario()).map_err(|e| RunIntoError::Io {
         path: dir.join("scenario.toml"),
         source: std::io::Error::other(e),
     })?;

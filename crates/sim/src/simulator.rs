@@ -6,12 +6,11 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use ppc_control::{
-    ControllerComponent, ControllerComponentConfig, DelayLine, Diagnostics, Funnel, LawConfig,
-    Measurement, ObserverComponent, ObserverComponentConfig, ObserverLaw, ObserverUpdateStatus,
-    Stage, UpdateStatus,
+    ControllerComponent, DelayLine, Diagnostics, Funnel, Measurement, ObserverComponent,
+    ObserverUpdateStatus, Stage, UpdateStatus,
 };
 
-use crate::config::{Config, ControllerConfig, ObserverConfig};
+use crate::config::Config;
 use crate::noise::{Noise, Stream};
 use crate::plant::Plant;
 use crate::signals::{Delay, Sinusoids};
@@ -197,83 +196,56 @@ impl Simulator {
     pub fn new(cfg: &Config) -> Result<Simulator, BuildError> {
         let n = cfg.dof();
         let err = |e: &dyn std::fmt::Display| BuildError(e.to_string());
-        let law = match &cfg.controller {
-            ControllerConfig::Ppc(p) => LawConfig::Ppc(p.clone()),
-            ControllerConfig::ModelBased { law, kp, kd } => LawConfig::ModelBased {
-                law: *law,
-                kp: kp.clone(),
-                kd: kd.clone(),
-                model: cfg.nominal.clone(),
-            },
-        };
-        let t_end = cfg.steps as f64 * cfg.dt;
-        let control_period = cfg.dt * cfg.control_every as f64;
-        let mut controller = ControllerComponent::configure(ControllerComponentConfig {
-            law,
-            reference: cfg.reference.clone(),
-            max_state_delay: cfg.tau_s.max_over(0.0, t_end),
-            min_period: control_period,
-            stamp_tolerance: 0.0,
-        })
-        .map_err(|e| err(&e))?;
+        let mut controller =
+            ControllerComponent::configure(cfg.controller().clone()).map_err(|e| err(&e))?;
         controller.activate();
-        let law = match &cfg.observer {
-            ObserverConfig::None => ObserverLaw::None { dof: n },
-            ObserverConfig::SuperTwisting(g) => ObserverLaw::SuperTwisting {
-                model: cfg.nominal.clone(),
-                gains: *g,
-            },
-            ObserverConfig::Chen(g) => ObserverLaw::Chen {
-                model: cfg.nominal.clone(),
-                gain: *g,
-            },
-        };
-        let mut observer = ObserverComponent::configure(ObserverComponentConfig {
-            law,
-            period: if cfg.sampled_observer {
-                control_period
-            } else {
-                cfg.dt
-            },
-            period_tolerance: OBSERVER_PERIOD_TOLERANCE,
-        })
-        .map_err(|e| err(&e))?;
+        let mut observer =
+            ObserverComponent::configure(cfg.observer().clone()).map_err(|e| err(&e))?;
         observer.activate();
-        let x0: Vec<f64> = cfg.q0.iter().chain(&cfg.qd0).copied().collect();
+        let x0: Vec<f64> = cfg.q0().iter().chain(cfg.qd0()).copied().collect();
         let z = vec![0.0; n];
-        let rate = (1.0 / cfg.dt).round();
-        let rate = if (rate * cfg.dt - 1.0).abs() < 1e-12 {
+        let rate = (1.0 / cfg.dt()).round();
+        let rate = if (rate * cfg.dt() - 1.0).abs() < 1e-12 {
             rate
         } else {
             0.0
         };
-        let measurements = DelayLine::new(2 * n, cfg.state_history, &x0, cfg.state_interpolation)
-            .map_err(|e| err(&e))?;
-        let commands = DelayLine::new(n, cfg.command_history, &z, cfg.command_interpolation)
+        let measurements =
+            DelayLine::new(2 * n, cfg.state_history(), &x0, cfg.state_interpolation())
+                .map_err(|e| err(&e))?;
+        let commands = DelayLine::new(n, cfg.command_history(), &z, cfg.command_interpolation())
             .map_err(|e| err(&e))?;
         Ok(Simulator {
-            dt: cfg.dt,
+            dt: cfg.dt(),
             rate,
-            steps: cfg.steps,
-            control_every: cfg.control_every,
-            plant: Plant::new(cfg.robot.clone(), &cfg.q0, &cfg.qd0),
+            steps: cfg.steps(),
+            control_every: cfg.control_every(),
+            plant: Plant::new(cfg.robot().clone(), cfg.q0(), cfg.qd0()),
             controller,
             observer,
-            reference: cfg.reference.clone(),
-            disturbance: cfg.disturbance.clone(),
-            tau_s: cfg.tau_s,
-            tau_u: cfg.tau_u,
-            position_funnel: cfg.position_funnel.clone(),
+            reference: cfg.reference().clone(),
+            disturbance: cfg.disturbance().clone(),
+            tau_s: cfg.tau_s(),
+            tau_u: cfg.tau_u(),
+            position_funnel: cfg.position_funnel().to_vec(),
             same_funnel: (0..n)
                 .map(|i| {
                     let bits = |f: &Funnel| [f.start, f.end, f.rate].map(f64::to_bits);
-                    i > 0 && bits(&cfg.position_funnel[i]) == bits(&cfg.position_funnel[i - 1])
+                    i > 0 && bits(&cfg.position_funnel()[i]) == bits(&cfg.position_funnel()[i - 1])
                 })
                 .collect(),
-            sampled_observer: cfg.sampled_observer,
-            position_noise: Noise::new(cfg.noise.seed, Stream::Position, &cfg.noise.position_std),
-            velocity_noise: Noise::new(cfg.noise.seed, Stream::Velocity, &cfg.noise.velocity_std),
-            torque_noise: Noise::new(cfg.noise.seed, Stream::Torque, &cfg.noise.torque_std),
+            sampled_observer: cfg.sampled_observer(),
+            position_noise: Noise::new(
+                cfg.noise().seed,
+                Stream::Position,
+                &cfg.noise().position_std,
+            ),
+            velocity_noise: Noise::new(
+                cfg.noise().seed,
+                Stream::Velocity,
+                &cfg.noise().velocity_std,
+            ),
+            torque_noise: Noise::new(cfg.noise().seed, Stream::Torque, &cfg.noise().torque_std),
             measurements,
             commands,
             k: 0,

@@ -14,14 +14,14 @@ fn the_hand_written_delay1_loop_ends_in_the_simulators_state_bit_for_bit() {
     let outcome = sim.run(&mut [], None).unwrap();
     assert_eq!(outcome.status, ppc_sim::RunStatus::Completed);
     let setup = baseline::Setup::delay1();
-    assert_eq!(setup.steps as u64, cfg.steps);
+    assert_eq!(setup.steps as u64, cfg.steps());
     let (q, qd, u) = baseline::run(&setup).expect("the loop stays in the funnel");
     assert_eq!(sim.q(), &q, "q(t_end)");
     assert_eq!(sim.qd(), &qd, "qd(t_end)");
     // The simulator's last tick (t_end) computes one more command than the loop: compare the
     // command after as many ticks as the loop has steps.
     let mut sim = ppc_sim::Simulator::new(&cfg).unwrap();
-    for _ in 0..cfg.steps {
+    for _ in 0..cfg.steps() {
         assert!(sim.tick(&mut []).is_none());
     }
     assert_eq!(

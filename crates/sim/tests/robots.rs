@@ -98,7 +98,7 @@ fn the_urdf_two_link_arm_reproduces_the_closed_form_paper_run() {
     let closed = simulate(&load("paper/delay3.toml", &[])).unwrap();
     let urdf_cfg = load("robots/two_link_urdf.toml", &[]);
     assert!(
-        urdf_cfg.robot.two_link_params().is_none(),
+        urdf_cfg.robot().two_link_params().is_none(),
         "must be a chain"
     );
     let urdf = simulate(&urdf_cfg).unwrap();
@@ -121,8 +121,8 @@ fn the_urdf_two_link_arm_reproduces_the_closed_form_paper_run() {
 #[test]
 fn the_paper_scenario_still_resolves_to_the_closed_form_arm() {
     let cfg = Config::load(&Source::builtin()).unwrap();
-    assert!(cfg.robot.two_link_params().is_some());
-    let r = &cfg.scenario.robot;
+    assert!(cfg.robot().two_link_params().is_some());
+    let r = &cfg.scenario().robot;
     assert_eq!(r.kind.as_deref(), Some("two_link"));
     assert_eq!(r.mass.as_deref(), Some(&[0.8, 0.5][..]));
     assert_eq!(r.length.as_deref(), Some(&[0.4, 0.2][..]));
@@ -130,8 +130,8 @@ fn the_paper_scenario_still_resolves_to_the_closed_form_arm() {
     assert!(r.urdf.is_none() && r.mass_scale.is_none());
     // An empty [robot] is the paper's arm too, with its parameters filled in.
     let cfg = Config::load(&text_source("", Path::new("."), &[])).unwrap();
-    assert_eq!(cfg.scenario.robot.kind.as_deref(), Some("two_link"));
-    assert_eq!(cfg.scenario.robot.mass.as_deref(), Some(&[0.8, 0.5][..]));
+    assert_eq!(cfg.scenario().robot.kind.as_deref(), Some("two_link"));
+    assert_eq!(cfg.scenario().robot.mass.as_deref(), Some(&[0.8, 0.5][..]));
 }
 
 #[test]
@@ -149,9 +149,9 @@ fn a_urdf_path_is_relative_to_the_scenario_file_and_resolved_absolute() {
         .with_overrides(&sets.map(String::from));
     let cfg = Config::load(&src).unwrap_or_else(|e| panic!("{e}"));
     let builtin = load("robots/planar3.toml", &sets);
-    assert_eq!(cfg.robot.dof(), 3);
+    assert_eq!(cfg.robot().dof(), 3);
     // `urdf` alone means kind = "urdf"; the resolved file holds the absolute path.
-    let r = &cfg.scenario.robot;
+    let r = &cfg.scenario().robot;
     assert_eq!(r.kind.as_deref(), Some("urdf"));
     let resolved = PathBuf::from(r.urdf.as_deref().unwrap());
     assert!(resolved.is_absolute(), "{resolved:?}");
@@ -167,7 +167,7 @@ fn a_urdf_path_is_relative_to_the_scenario_file_and_resolved_absolute() {
         b.recorder.row(b.recorder.rows() - 1)
     );
     // The resolved scenario reruns from anywhere (here: another directory), bit for bit.
-    let again = toml::to_string(&cfg.scenario).unwrap();
+    let again = toml::to_string(&cfg.scenario()).unwrap();
     let elsewhere = temp_dir("elsewhere");
     let cfg2 =
         Config::load(&text_source(&again, &elsewhere, &[])).unwrap_or_else(|e| panic!("{e}"));
@@ -291,12 +291,12 @@ fn mass_scale_names_the_movable_links_and_scales_only_its_model() {
         &["nominal.mass_scale={panda_link7 = 1.5}"],
     );
     let plain = load("robots/panda.toml", &[]);
-    assert_eq!(cfg.robot.body_mass(6), plain.robot.body_mass(6));
-    assert!((cfg.nominal.body_mass(6) - 1.5 * plain.robot.body_mass(6)).abs() < 1e-12);
-    assert_eq!(cfg.nominal.body_mass(5), plain.robot.body_mass(5));
+    assert_eq!(cfg.robot().body_mass(6), plain.robot().body_mass(6));
+    assert!((cfg.nominal().body_mass(6) - 1.5 * plain.robot().body_mass(6)).abs() < 1e-12);
+    assert_eq!(cfg.nominal().body_mass(5), plain.robot().body_mass(5));
     // robot.mass_scale: copied into the nominal model unless nominal.mass_scale is given.
     let cfg = load("robots/panda.toml", &["robot.mass_scale={panda_link7 = 2}"]);
-    assert_eq!(cfg.nominal.body_mass(6), cfg.robot.body_mass(6));
+    assert_eq!(cfg.nominal().body_mass(6), cfg.robot().body_mass(6));
     let cfg = load(
         "robots/panda.toml",
         &[
@@ -304,40 +304,40 @@ fn mass_scale_names_the_movable_links_and_scales_only_its_model() {
             "nominal.mass_scale={}",
         ],
     );
-    assert!((cfg.robot.body_mass(6) - 2.0 * cfg.nominal.body_mass(6)).abs() < 1e-12);
+    assert!((cfg.robot().body_mass(6) - 2.0 * cfg.nominal().body_mass(6)).abs() < 1e-12);
     // The closed-form arm's links are link1 and link2.
     let cfg = load("paper/delay1.toml", &["nominal.mass_scale={link2 = 2}"]);
-    assert_eq!(cfg.nominal.body_mass(1), 1.0);
-    assert_eq!(cfg.robot.body_mass(1), 0.5);
+    assert_eq!(cfg.nominal().body_mass(1), 1.0);
+    assert_eq!(cfg.robot().body_mass(1), 0.5);
 }
 
 #[test]
 fn the_nominal_model_may_be_another_robot_with_as_many_joints() {
     // The payload scenario: the plant carries 2 kg more than the observer's model.
     let cfg = load("robots/panda-payload.toml", &[]);
-    assert_eq!(cfg.robot.name(), "panda_payload");
-    assert_eq!(cfg.nominal.name(), "panda");
-    assert!((cfg.robot.body_mass(6) - cfg.nominal.body_mass(6) - 2.0).abs() < 1e-12);
+    assert_eq!(cfg.robot().name(), "panda_payload");
+    assert_eq!(cfg.nominal().name(), "panda");
+    assert!((cfg.robot().body_mass(6) - cfg.nominal().body_mass(6) - 2.0).abs() < 1e-12);
     assert!(
-        cfg.scenario
+        cfg.scenario()
             .robot
             .urdf
             .as_deref()
             .is_some_and(|p| Path::new(p).is_absolute())
     );
-    assert_eq!(cfg.scenario.nominal.kind.as_deref(), Some("panda"));
+    assert_eq!(cfg.scenario().nominal.kind.as_deref(), Some("panda"));
     let p = problems(&source("robots/panda.toml", &["nominal.kind=ur5"]));
     expect(&p, "nominal.kind", &["`ur5` has 6 joints", "`panda` has 7"]);
     let p = problems(&source("robots/panda.toml", &["nominal.kind=urdf"]));
     expect(&p, "nominal.urdf", &["is missing"]);
     // nominal.g alone changes only the nominal model's gravity.
     let cfg = load("robots/panda.toml", &["nominal.g=0"]);
-    assert_eq!(cfg.nominal.gravity_vector(), [0.0, 0.0, 0.0]);
-    assert_eq!(cfg.robot.gravity_vector(), [0.0, 0.0, -9.81]);
+    assert_eq!(cfg.nominal().gravity_vector(), [0.0, 0.0, 0.0]);
+    assert_eq!(cfg.robot().gravity_vector(), [0.0, 0.0, -9.81]);
     // robot.g is (0, 0, -g) for URDF robots.
     let cfg = load("robots/ur5.toml", &["robot.g=3"]);
-    assert_eq!(cfg.robot.gravity_vector(), [0.0, 0.0, -3.0]);
-    assert_eq!(cfg.nominal.gravity_vector(), [0.0, 0.0, -3.0]);
+    assert_eq!(cfg.robot().gravity_vector(), [0.0, 0.0, -3.0]);
+    assert_eq!(cfg.nominal().gravity_vector(), [0.0, 0.0, -3.0]);
 }
 
 #[test]
@@ -370,7 +370,7 @@ fn per_joint_keys_are_checked_against_the_robots_joints() {
         "robots/panda.toml",
         &["observer.kind=chen", "observer.y=lower_triangular"],
     ));
-    expect(&p, "observer.y", &["needs 2 joints, the robot has 7"]);
+    expect(&p, "observer.y", &["needs 2 joints"]);
 }
 
 #[test]

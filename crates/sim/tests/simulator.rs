@@ -27,7 +27,7 @@ fn the_tick_shows_itself_to_every_probe_in_order_and_accessors_follow() {
     let cfg = common::load("delay1", &["sim.t_end=0.01"]);
     let mut sim = Simulator::new(&cfg).unwrap();
     assert_eq!((sim.step_index(), sim.time(), sim.steps()), (0, 0.0, 100));
-    assert_eq!(sim.q(), &cfg.q0[..]);
+    assert_eq!(sim.q(), cfg.q0());
     let (mut a, mut b) = (Seen::default(), Seen::default());
     for k in 0..100u64 {
         assert_eq!(sim.tick(&mut [&mut a, &mut b]), None);
@@ -88,7 +88,7 @@ fn a_cancelled_run_stops_at_a_check_and_resumes_to_the_same_result() {
     let cfg = common::load("delay3", &["sim.t_end=2"]);
     let want = simulate(&cfg).unwrap();
     let mut sim = Simulator::new(&cfg).unwrap();
-    let mut rec = Recorder::new(cfg.dof(), cfg.record_every, cfg.steps);
+    let mut rec = Recorder::new(cfg.dof(), cfg.record_every(), cfg.steps());
     let mut metrics = MetricsProbe::new(cfg.dof());
     let cancel = AtomicBool::new(true);
     let r = sim.run(&mut [&mut rec, &mut metrics], Some(&cancel));

@@ -118,13 +118,13 @@ pub fn run_one(
         Err(e) => return Some(Err(e.to_string())),
     };
     let every = match trajectory {
-        Trajectory::Keep => cfg.record_every,
-        Trajectory::EndsOnly => cfg.steps.max(1) + 1,
+        Trajectory::Keep => cfg.record_every(),
+        Trajectory::EndsOnly => cfg.steps().max(1) + 1,
     };
-    let mut recorder = Recorder::new(cfg.dof(), every, cfg.steps);
+    let mut recorder = Recorder::new(cfg.dof(), every, cfg.steps());
     let mut metrics = MetricsProbe::new(cfg.dof());
     let outcome = sim.run(&mut [&mut recorder, &mut metrics], cancel).ok()?;
-    let metrics = RunMetrics::new(&cfg.scenario.name, cfg.t_end(), &outcome, &metrics);
+    let metrics = RunMetrics::new(&cfg.scenario().name, cfg.t_end(), &outcome, &metrics);
     Some(Ok(RunResult {
         outcome,
         metrics,

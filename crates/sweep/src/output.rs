@@ -226,7 +226,7 @@ impl Sweep {
                     .zip(&run.point)
                     .map(|(a, &i)| toml_text(&a.values[i])),
             );
-            row.push(self.configs[run.index].noise.seed.to_string());
+            row.push(self.configs[run.index].noise().seed.to_string());
             match record {
                 Ok(m) => {
                     row.push(m.status.to_string());

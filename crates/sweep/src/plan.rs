@@ -460,7 +460,7 @@ impl Sweep {
         let mut warnings = Vec::new();
         if file.seeds > 1
             && configs.iter().all(|c| {
-                let n = &c.noise;
+                let n = &c.noise();
                 n.position_std
                     .iter()
                     .chain(&n.velocity_std)

@@ -83,10 +83,10 @@ values = [0.0001, 0.0002, 0.0003]
         for every in [1, 2, 3] {
             for seed in 0..2 {
                 let c = &s.configs[i];
-                assert_eq!(c.scenario.controller.k_position, vec![k, 0.25], "run {i}");
+                assert_eq!(c.scenario().controller.k_position, vec![k, 0.25], "run {i}");
                 // control_period = every * dt, dt = 1e-4.
-                assert_eq!(c.control_every, every, "run {i}");
-                assert_eq!(c.noise.seed, derive_seed(11, seed), "run {i}");
+                assert_eq!(c.control_every(), every, "run {i}");
+                assert_eq!(c.noise().seed, derive_seed(11, seed), "run {i}");
                 assert_eq!(c.t_end(), 0.5);
                 assert_eq!(s.runs[i].index, i);
                 i += 1;
@@ -94,8 +94,8 @@ values = [0.0001, 0.0002, 0.0003]
         }
     }
     // Seeds depend on the seed index only: the same in every combination.
-    assert_eq!(s.configs[0].noise.seed, s.configs[10].noise.seed);
-    assert_ne!(s.configs[0].noise.seed, s.configs[1].noise.seed);
+    assert_eq!(s.configs[0].noise().seed, s.configs[10].noise().seed);
+    assert_ne!(s.configs[0].noise().seed, s.configs[1].noise().seed);
 }
 
 #[test]
@@ -121,9 +121,9 @@ values = [0.001, 0.003, 0.005]
         .iter()
         .map(|c| {
             (
-                c.scenario.delay.state.offset.unwrap(),
-                c.scenario.delay.input.offset.unwrap(),
-                c.noise.seed,
+                c.scenario().delay.state.offset.unwrap(),
+                c.scenario().delay.input.offset.unwrap(),
+                c.noise().seed,
             )
         })
         .collect();
@@ -152,7 +152,7 @@ values = [[25.0, 10.0], [30.0, 10.0]]
 "#,
     )
     .unwrap();
-    assert!(s.configs.iter().all(|c| c.noise.seed == 5));
+    assert!(s.configs.iter().all(|c| c.noise().seed == 5));
     assert!(s.runs.iter().all(|r| r.seed.is_none()));
     let csv = s.results_csv(&vec![None; 2]).unwrap();
     assert_eq!(
@@ -175,7 +175,7 @@ range = { start = 0.001, stop = 0.01, step = 0.001 }
     )
     .unwrap();
     // Exactly ten values, 1 ms apart (dt = 0.1 ms): every 10, 20, ..., 100 plant steps.
-    let got: Vec<u64> = s.configs.iter().map(|c| c.control_every).collect();
+    let got: Vec<u64> = s.configs.iter().map(|c| c.control_every()).collect();
     assert_eq!(got, (1..=10).map(|i| 10 * i).collect::<Vec<u64>>());
     assert_eq!(s.runs[2].overrides, vec!["sim.control_period=0.003"]);
     assert_eq!(s.runs[8].overrides, vec!["sim.control_period=0.009"]);
@@ -207,7 +207,7 @@ range = { start = 1, stop = 7, step = 3 }
     let got: Vec<u64> = s
         .configs
         .iter()
-        .map(|c| c.scenario.sim.record_every)
+        .map(|c| c.scenario().sim.record_every)
         .collect();
     assert_eq!(got, vec![1, 4, 7]);
 }

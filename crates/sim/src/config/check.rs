@@ -64,10 +64,20 @@ impl<'s> Validator<'s> {
         ok
     }
 
-    /// A per-joint vector of length `n` with finite entries (a copy, zero-padded on error).
-    /// A length mismatch of a key the user did not write says that its default is the
-    /// paper's two-joint value.
+    /// A per-joint vector of length `n` with finite entries (a copy, zero-padded on error),
+    /// for the values no component checks (initial state, noise).
     pub(crate) fn vector(&mut self, key: &str, x: &[f64], n: usize) -> Vec<f64> {
+        let v = self.shape(key, x, n);
+        for (i, &xi) in x.iter().enumerate() {
+            self.finite(&format!("{key}[{}]", i + 1), xi);
+        }
+        v
+    }
+
+    /// A per-joint vector of length `n` (a copy, zero-padded on error); its values are checked
+    /// by the component that uses them. A length mismatch of a key the user did not write
+    /// says that its default is the paper's two-joint value.
+    pub(crate) fn shape(&mut self, key: &str, x: &[f64], n: usize) -> Vec<f64> {
         if x.len() != n {
             let p = if self.given(key) {
                 Problem::new(
@@ -89,12 +99,62 @@ impl<'s> Validator<'s> {
             };
             self.push(p);
         }
-        for (i, &xi) in x.iter().enumerate() {
-            self.finite(&format!("{key}[{}]", i + 1), xi);
-        }
         let mut v = x.to_vec();
         v.resize(n, 0.0);
         v
+    }
+
+    /// The problems of a component's configuration, each at the scenario key its field path
+    /// maps to ([`component_key`]); `prefix` is put before the paths of a signal checked on
+    /// its own (`"disturbance."`), `scalar` says which funnel parts were given as one number
+    /// for every joint (their problems are reported once, without a joint index).
+    pub(crate) fn component(
+        &mut self,
+        errors: &ppc_control::ConfigErrors,
+        prefix: &str,
+        scalar: &dyn Fn(&str) -> bool,
+    ) {
+        for e in errors.errors() {
+            let path = format!("{prefix}{}", e.path);
+            let base = component_key(&path);
+            let key = match e.joint {
+                Some(j) if !scalar(&path) => format!("{base}[{}]", j + 1),
+                _ => base,
+            };
+            if self
+                .problems
+                .iter()
+                .any(|p| p.key == key && p.message == e.why)
+            {
+                continue;
+            }
+            let mut p = Problem::new(key, fmt(e.value), e.why);
+            if !e.fix.is_empty() {
+                p = p.fix(e.fix);
+            }
+            self.push(p);
+        }
+    }
+}
+
+/// The scenario key of a component's field path (`ppc_control::FIELD_PATHS`), the one place
+/// the two names meet: `k_position` is `controller.k_position`, `input_delay_bound` is
+/// `delay.input.bound`, `max_state_delay` the state delay's table, `min_period` the control
+/// period, `observer.*` the observer's keys. Paths of a signal checked on its own keep their
+/// prefix (`disturbance.amplitude`).
+pub fn component_key(path: &str) -> String {
+    match path {
+        "sign" | "kp" | "kd" | "k_position" | "k_velocity" | "position_funnel"
+        | "velocity_funnel" => format!("controller.{path}"),
+        p if p.starts_with("position_funnel.") || p.starts_with("velocity_funnel.") => {
+            format!("controller.{p}")
+        }
+        "input_delay_bound" => "delay.input.bound".into(),
+        "max_state_delay" => "delay.state".into(),
+        "min_period" | "observer.period" => "sim.control_period".into(),
+        "stamp_tolerance" | "observer.period_tolerance" => "sim".into(),
+        "observer.dof" => "robot".into(),
+        other => other.to_string(),
     }
 }
 
@@ -167,6 +227,39 @@ mod tests {
         let l = list(&v);
         assert!(l.ends_with("(1000000 entries)]") && l.len() < 80, "{l}");
         assert_eq!(list(&[1.0, 2.5]), "[1, 2.5]");
+    }
+
+    #[test]
+    fn every_component_path_has_a_scenario_key() {
+        // The scenario's tables and keys (a key path's first segment must be a table).
+        let tables = [
+            "controller",
+            "delay",
+            "reference",
+            "observer",
+            "sim",
+            "robot",
+            "disturbance",
+        ];
+        for path in ppc_control::FIELD_PATHS {
+            let key = component_key(path);
+            let table = key.split('.').next().unwrap();
+            assert!(tables.contains(&table), "{path} -> {key}");
+            assert!(
+                !key.contains("min_period") && !key.contains("max_state"),
+                "{key}"
+            );
+        }
+        assert_eq!(component_key("input_delay_bound"), "delay.input.bound");
+        assert_eq!(
+            component_key("position_funnel.end"),
+            "controller.position_funnel.end"
+        );
+        assert_eq!(
+            component_key("reference.frequency_hz"),
+            "reference.frequency_hz"
+        );
+        assert_eq!(component_key("observer.alpha3"), "observer.alpha3");
     }
 
     #[test]

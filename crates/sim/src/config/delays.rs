@@ -42,14 +42,8 @@ impl Validator<'_> {
                 .fix("remove it; put the input-delay bound in delay.input.bound"));
         }
         let bound = match (d.input.bound, d.input.kind) {
-            (Some(b), _) => {
-                self.nonnegative(
-                    "delay.input.bound",
-                    b,
-                    "the known bound taubar_u of tau_u, e.g. 0.015",
-                );
-                b
-            }
+            // Its range (finite, >= 0) is the controller's rule, checked by its component.
+            (Some(b), _) => b,
             (None, DelayKind::None) => 0.0,
             (None, _) => {
                 self.push(Problem::new("delay.input.bound", "", "is missing: the controller needs a known bound taubar_u of the input delay")
@@ -62,7 +56,7 @@ impl Validator<'_> {
         };
         let max_state = tau_s.max_over(0.0, grid.t_end);
         let max_input = tau_u.max_over(0.0, grid.t_end);
-        if bound.is_finite() && max_input > bound * (1.0 + 1e-12) {
+        if bound.is_finite() && bound >= 0.0 && max_input > bound * (1.0 + 1e-12) {
             self.push(
                 Problem::new(
                     "delay.input.bound",

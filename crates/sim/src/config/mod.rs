@@ -5,7 +5,10 @@
 //! `[initial]`, `[reference]`, `[disturbance]`; `delays`; `controller`; `observer`; `noise`),
 //! then the cross-table checks: sizes (memory, disk), the mass matrix at `q(0)`, condition (9).
 
-use ppc_control::{ChenGain, Funnel, Interpolation, ModelBasedLaw, PpcConfig, StaGains};
+use ppc_control::{
+    ControllerComponent, ControllerComponentConfig, Funnel, Interpolation, LawConfig,
+    ObserverComponent, ObserverComponentConfig, PpcConfig,
+};
 
 use ppc_dynamics::Model;
 
@@ -37,32 +40,9 @@ use check::Validator;
 const DEFAULT_KP: f64 = 100.0;
 const DEFAULT_KD: f64 = 20.0;
 
-/// The observer to build.
-#[derive(Debug, Clone, PartialEq)]
-pub enum ObserverConfig {
-    /// No observer.
-    None,
-    /// The super-twisting observer with these gains.
-    SuperTwisting(StaGains),
-    /// Chen's observer with this gain.
-    Chen(ChenGain),
-}
-
-/// The controller to build.
-#[derive(Debug, Clone, PartialEq)]
-pub enum ControllerConfig {
-    /// The proposed PPC or Bechlioulis's baseline (a preset of the same law).
-    Ppc(PpcConfig),
-    /// PD + gravity or computed torque over the nominal model.
-    ModelBased {
-        /// Which law.
-        law: ModelBasedLaw,
-        /// Proportional gains.
-        kp: Vec<f64>,
-        /// Derivative gains.
-        kd: Vec<f64>,
-    },
-}
+/// Accepted relative deviation of a simulated observer update from its period (rounding of
+/// `t = k dt` only).
+pub const OBSERVER_PERIOD_TOLERANCE: f64 = 1e-6;
 
 /// Noise standard deviations per joint, and the seed.
 #[derive(Debug, Clone, PartialEq)]
@@ -77,54 +57,33 @@ pub struct NoiseConfig {
     pub torque_std: Vec<f64>,
 }
 
-/// A validated scenario: every value typed and checked.
+/// A validated scenario: every value typed and checked, read through accessors (a front end
+/// cannot build an invalid one). The controller and the observer are held as the
+/// configurations of their components, which every front end (the simulator, the networked
+/// controller and robot, the bindings) configures the same way.
 #[derive(Debug, Clone)]
 pub struct Config {
-    /// The resolved scenario (every optional key filled in): rerunning it gives the same run.
-    pub scenario: Scenario,
-    /// The true robot.
-    pub robot: Model,
-    /// The observer's nominal model.
-    pub nominal: Model,
-    /// `q(0)` (and the pre-history).
-    pub q0: Vec<f64>,
-    /// `qd(0)` (and the pre-history).
-    pub qd0: Vec<f64>,
-    /// `x_d(t)`.
-    pub reference: Sinusoids,
-    /// `d(t)`.
-    pub disturbance: Sinusoids,
-    /// `tau_s(t)`.
-    pub tau_s: Delay,
-    /// `tau_u(t)`.
-    pub tau_u: Delay,
-    /// The controller's parameters.
-    pub controller: ControllerConfig,
-    /// The position funnels `lambda_i1`: the prescribed performance, against which the true
-    /// error is measured whatever the controller.
-    pub position_funnel: Vec<Funnel>,
-    /// The observer's parameters.
-    pub observer: ObserverConfig,
-    /// Whether the observer runs only at control instants (sampled).
-    pub sampled_observer: bool,
-    /// Noise.
-    pub noise: NoiseConfig,
-    /// Plant step \[s\].
-    pub dt: f64,
-    /// Number of plant steps: `t_end = steps dt`.
-    pub steps: u64,
-    /// The controller runs every this many plant steps.
-    pub control_every: u64,
-    /// Recording decimation.
-    pub record_every: u64,
-    /// Interpolation of the measurement history.
-    pub state_interpolation: Interpolation,
-    /// Interpolation of the command history.
-    pub command_interpolation: Interpolation,
-    /// Capacity (samples) of the measurement history.
-    pub state_history: usize,
-    /// Capacity (samples) of the command history.
-    pub command_history: usize,
+    scenario: Scenario,
+    robot: Model,
+    nominal: Model,
+    q0: Vec<f64>,
+    qd0: Vec<f64>,
+    disturbance: Sinusoids,
+    tau_s: Delay,
+    tau_u: Delay,
+    controller: ControllerComponentConfig,
+    observer: ObserverComponentConfig,
+    position_funnel: Vec<Funnel>,
+    sampled_observer: bool,
+    noise: NoiseConfig,
+    dt: f64,
+    steps: u64,
+    control_every: u64,
+    record_every: u64,
+    state_interpolation: Interpolation,
+    command_interpolation: Interpolation,
+    state_history: usize,
+    command_history: usize,
 }
 
 impl Config {
@@ -139,12 +98,131 @@ impl Config {
         self.q0.len()
     }
 
+    /// The resolved scenario (every optional key filled in): rerunning it gives the same run.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The scenario's name.
+    pub fn name(&self) -> &str {
+        &self.scenario.name
+    }
+
+    /// The true robot.
+    pub fn robot(&self) -> &Model {
+        &self.robot
+    }
+
+    /// The nominal model (the observer's and the model-based controllers').
+    pub fn nominal(&self) -> &Model {
+        &self.nominal
+    }
+
+    /// `q(0)`, also the pre-history.
+    pub fn q0(&self) -> &[f64] {
+        &self.q0
+    }
+
+    /// `qd(0)`, also the pre-history.
+    pub fn qd0(&self) -> &[f64] {
+        &self.qd0
+    }
+
+    /// The reference `x_d(t)` (the controller component's).
+    pub fn reference(&self) -> &Sinusoids {
+        &self.controller.reference
+    }
+
+    /// The disturbance `d(t)`.
+    pub fn disturbance(&self) -> &Sinusoids {
+        &self.disturbance
+    }
+
+    /// `tau_s(t)`.
+    pub fn tau_s(&self) -> Delay {
+        self.tau_s
+    }
+
+    /// `tau_u(t)`.
+    pub fn tau_u(&self) -> Delay {
+        self.tau_u
+    }
+
+    /// The controller component's configuration: the law, the reference, the largest state
+    /// delay over `[0, t_end]` and the control period. Validated:
+    /// `ControllerComponent::configure` accepts it.
+    pub fn controller(&self) -> &ControllerComponentConfig {
+        &self.controller
+    }
+
+    /// The observer component's configuration (its period is `dt`, or the control period
+    /// with `sim.sampled_observer`). Validated.
+    pub fn observer(&self) -> &ObserverComponentConfig {
+        &self.observer
+    }
+
     /// The PPC parameters, if the controller is a PPC kind.
     pub fn ppc(&self) -> Option<&PpcConfig> {
-        match &self.controller {
-            ControllerConfig::Ppc(p) => Some(p),
-            ControllerConfig::ModelBased { .. } => None,
+        match &self.controller.law {
+            LawConfig::Ppc(p) => Some(p),
+            LawConfig::ModelBased { .. } => None,
         }
+    }
+
+    /// The position funnels `lambda_i1`: the prescribed performance, against which the true
+    /// error is measured whatever the controller.
+    pub fn position_funnel(&self) -> &[Funnel] {
+        &self.position_funnel
+    }
+
+    /// Whether the observer runs only at control instants (sampled).
+    pub fn sampled_observer(&self) -> bool {
+        self.sampled_observer
+    }
+
+    /// The noise.
+    pub fn noise(&self) -> &NoiseConfig {
+        &self.noise
+    }
+
+    /// The plant step \[s\].
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Plant steps: `t_end = steps dt`.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The controller runs every this many plant steps.
+    pub fn control_every(&self) -> u64 {
+        self.control_every
+    }
+
+    /// `trajectory.csv` keeps every this many steps (and the last).
+    pub fn record_every(&self) -> u64 {
+        self.record_every
+    }
+
+    /// How delayed measurements are read.
+    pub fn state_interpolation(&self) -> Interpolation {
+        self.state_interpolation
+    }
+
+    /// How delayed commands are read.
+    pub fn command_interpolation(&self) -> Interpolation {
+        self.command_interpolation
+    }
+
+    /// Capacity (samples) of the measurement history.
+    pub fn state_history(&self) -> usize {
+        self.state_history
+    }
+
+    /// Capacity (samples) of the command history.
+    pub fn command_history(&self) -> usize {
+        self.command_history
     }
 
     /// `t_end` \[s\].
@@ -183,11 +261,13 @@ impl Config {
 
         let grid = v.grid(&s.sim, n);
         let (q0, qd0) = v.initial(&s.initial, n);
-        let reference = v.sinusoids("reference", &s.reference, n, grid.as_ref());
-        let disturbance = v.sinusoids("disturbance", &s.disturbance, n, grid.as_ref());
+        let shapes = v.count();
+        let reference = v.sinusoids("reference", &s.reference, n, grid.as_ref(), false);
+        let disturbance = v.sinusoids("disturbance", &s.disturbance, n, grid.as_ref(), true);
         let delays = grid.as_ref().and_then(|g| v.delays(&s.delay, g));
-        let (controller, position_funnel) = v.controller(&s.controller, n, delays.as_ref());
-        let observer = v.observer(&s.observer, n);
+        let bound = s.delay.input.bound.unwrap_or(0.0);
+        let (law, position_funnel) = v.controller(&s.controller, n, bound, models.nominal.as_ref());
+        let shapes_ok = v.count() == shapes;
         let noise = v.noise(&s.noise, n);
         let sim = &s.sim;
         if sim.sampled_observer && sim.control_period.is_none() {
@@ -213,27 +293,92 @@ impl Config {
             v.positive_definite("nominal", "nominal", nominal, &q0);
         }
 
+        // The components check every range of their parameters (once, there); with a bad
+        // shape the values are not worth checking.
+        // Without a valid grid or delays (reported), the ranges are still checked, with
+        // placeholder timing; the timing's own rules wait for those problems' fixes.
+        let timing = match (&grid, &delays) {
+            (Some(g), Some(d)) => Some((d.max_state, g.dt * g.control_every as f64, g.dt)),
+            _ => None,
+        };
+        let checked_timing = timing.unwrap_or((0.0, 1.0, 1.0));
+        let scalar_funnel = |path: &str| {
+            let part = |f: &FunnelSpec, p: &str| match p {
+                "start" => matches!(f.start, PerJoint::Scalar(_)),
+                "end" => matches!(f.end, PerJoint::Scalar(_)),
+                _ => matches!(f.rate, PerJoint::Scalar(_)),
+            };
+            match path.split_once('.') {
+                Some(("position_funnel", p)) => part(&s.controller.position_funnel, p),
+                Some(("velocity_funnel", p)) => part(&s.controller.velocity_funnel, p),
+                _ => false,
+            }
+        };
+        let mut controller = None;
+        if let (Some(law), (max_state_delay, control_period, _), true) =
+            (law, checked_timing, shapes_ok)
+        {
+            let config = ControllerComponentConfig {
+                law,
+                reference,
+                max_state_delay,
+                min_period: control_period,
+                stamp_tolerance: 0.0,
+            };
+            match ControllerComponent::configure(config.clone()) {
+                Ok(_) if timing.is_some() => controller = Some(config),
+                Ok(_) => {}
+                Err(e) => v.component(&e, "", &scalar_funnel),
+            }
+        }
+        let mut observer = None;
+        if let (Some(nominal), (_, control_period, dt)) = (&models.nominal, checked_timing) {
+            let config = ObserverComponentConfig {
+                law: observer::observer(&s.observer, n, nominal),
+                period: if sim.sampled_observer {
+                    control_period
+                } else {
+                    dt
+                },
+                period_tolerance: OBSERVER_PERIOD_TOLERANCE,
+            };
+            match ObserverComponent::configure(config.clone()) {
+                Ok(_) if timing.is_some() => observer = Some(config),
+                Ok(_) => {}
+                Err(e) => v.component(&e, "", &|_| false),
+            }
+        }
+
         let mut problems = v.problems;
-        let (Some(grid), Some(delays), Some(histories), Some(robot), Some(nominal), true) = (
+        let (
+            Some(grid),
+            Some(delays),
+            Some(histories),
+            Some(robot),
+            Some(nominal),
+            Some(controller),
+            Some(observer),
+            true,
+        ) = (
             grid,
             delays,
             histories,
             models.robot.clone(),
             models.nominal.clone(),
+            controller,
+            observer,
             problems.is_empty(),
-        ) else {
+        )
+        else {
             return Err(finish(problems, source));
         };
         // Condition (9): the normalised errors must start inside the funnel.
-        if let ControllerConfig::Ppc(ppc) = &controller {
-            problems.extend(initial::initial_condition(
-                ppc,
-                delays.tau_s,
-                &q0,
-                &qd0,
-                &reference,
-            ));
-        }
+        problems.extend(initial::initial_condition(
+            &controller,
+            delays.tau_s,
+            &q0,
+            &qd0,
+        ));
         if !problems.is_empty() {
             return Err(finish(problems, source));
         }
@@ -244,7 +389,7 @@ impl Config {
         scenario.initial.qd.clone_from(&qd0);
         scenario.sim.control_period = Some(grid.control_every as f64 * grid.dt);
         scenario.delay.input.bound = Some(delays.bound);
-        resolve_controller(&mut scenario.controller, &controller);
+        resolve_controller(&mut scenario.controller, &controller.law);
         let interp = |i: InterpolationSpec| match i {
             InterpolationSpec::Linear => Interpolation::Linear,
             InterpolationSpec::Zoh => Interpolation::ZeroOrderHold,
@@ -260,13 +405,12 @@ impl Config {
             nominal,
             q0,
             qd0,
-            reference,
             disturbance,
             tau_s: delays.tau_s,
             tau_u: delays.tau_u,
             controller,
-            position_funnel,
             observer,
+            position_funnel,
             sampled_observer,
             noise,
             dt: grid.dt,
@@ -283,7 +427,7 @@ impl Config {
 
 /// Resolves the kind-specific controller keys: fills those the kind uses, drops the others
 /// (a file written for one kind can be rerun as another with `--set`).
-fn resolve_controller(cs: &mut ControllerSpec, controller: &ControllerConfig) {
+fn resolve_controller(cs: &mut ControllerSpec, controller: &LawConfig) {
     let is_ppc = cs.kind == ControllerKind::Ppc;
     let reference_time = cs.reference_time.unwrap_or_default();
     let velocity_law = cs.velocity_law.unwrap_or_default();
@@ -293,11 +437,11 @@ fn resolve_controller(cs: &mut ControllerSpec, controller: &ControllerConfig) {
     let variant = cs.variant.unwrap_or_default();
     cs.variant = (cs.kind == ControllerKind::Bechlioulis).then_some(variant);
     match controller {
-        ControllerConfig::ModelBased { kp, kd, .. } => {
+        LawConfig::ModelBased { kp, kd, .. } => {
             cs.kp = Some(kp.clone());
             cs.kd = Some(kd.clone());
         }
-        ControllerConfig::Ppc(_) => {
+        LawConfig::Ppc(_) => {
             cs.kp = None;
             cs.kd = None;
         }

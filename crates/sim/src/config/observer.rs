@@ -1,60 +1,32 @@
-//! `[observer]`: the robot-side disturbance observer.
+//! `[observer]`: the robot-side disturbance observer. Its gains are checked once, by the
+//! observer component's constructor (`ppc_control::ObserverComponent::configure`).
 
-use ppc_control::{ChenGain, StaGains};
+use ppc_control::{ChenGain, ObserverLaw, StaGains};
+use ppc_dynamics::Model;
 
-use super::ObserverConfig;
-use super::check::Validator;
-use crate::error::Problem;
 use crate::scenario::{ChenYSpec, ObserverKind, ObserverSpec};
 
-impl Validator<'_> {
-    /// The observer's configuration for a robot of `n` joints.
-    pub(crate) fn observer(&mut self, o: &ObserverSpec, n: usize) -> ObserverConfig {
-        match o.kind {
-            ObserverKind::None => ObserverConfig::None,
-            ObserverKind::SuperTwisting => {
-                for (key, x) in [
-                    ("alpha1", o.alpha1),
-                    ("alpha2", o.alpha2),
-                    ("alpha3", o.alpha3),
-                    ("alpha4", o.alpha4),
-                    ("alpha5", o.alpha5),
-                    ("beta", o.beta),
-                ] {
-                    self.positive(
-                        &format!("observer.{key}"),
-                        x,
-                        "the paper's gains are alpha = (3, 1, 1, 1, 0.15), beta = 1.1",
-                    );
-                }
-                ObserverConfig::SuperTwisting(StaGains {
-                    alpha1: o.alpha1,
-                    alpha2: o.alpha2,
-                    alpha3: o.alpha3,
-                    alpha4: o.alpha4,
-                    alpha5: o.alpha5,
-                    beta: o.beta,
-                })
-            }
-            ObserverKind::Chen => {
-                self.positive("observer.c", o.c, "a gain such as 5");
-                match o.y {
-                    ChenYSpec::Identity => ObserverConfig::Chen(ChenGain::Identity(o.c)),
-                    ChenYSpec::LowerTriangular => {
-                        if n != 2 {
-                            self.push(
-                                Problem::new(
-                                    "observer.y",
-                                    "\"lower_triangular\"",
-                                    format!("needs 2 joints, the robot has {n}"),
-                                )
-                                .fix("use y = \"identity\""),
-                            );
-                        }
-                        ObserverConfig::Chen(ChenGain::LowerTriangular(o.c))
-                    }
-                }
-            }
-        }
+/// The observer's law for `n` joints over the `nominal` model.
+pub(crate) fn observer(o: &ObserverSpec, n: usize, nominal: &Model) -> ObserverLaw {
+    match o.kind {
+        ObserverKind::None => ObserverLaw::None { dof: n },
+        ObserverKind::SuperTwisting => ObserverLaw::SuperTwisting {
+            model: nominal.clone(),
+            gains: StaGains {
+                alpha1: o.alpha1,
+                alpha2: o.alpha2,
+                alpha3: o.alpha3,
+                alpha4: o.alpha4,
+                alpha5: o.alpha5,
+                beta: o.beta,
+            },
+        },
+        ObserverKind::Chen => ObserverLaw::Chen {
+            model: nominal.clone(),
+            gain: match o.y {
+                ChenYSpec::Identity => ChenGain::Identity(o.c),
+                ChenYSpec::LowerTriangular => ChenGain::LowerTriangular(o.c),
+            },
+        },
     }
 }

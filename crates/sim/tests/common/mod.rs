@@ -25,7 +25,7 @@ pub fn load(name: &str, sets: &[&str]) -> Config {
 pub fn run_allocations(cfg: &Config) -> (usize, ppc_sim::Outcome, u64) {
     use ppc_sim::{MetricsProbe, Recorder, Simulator};
     let mut sim = Simulator::new(cfg).unwrap();
-    let mut rec = Recorder::new(cfg.dof(), cfg.record_every, cfg.steps);
+    let mut rec = Recorder::new(cfg.dof(), cfg.record_every(), cfg.steps());
     let mut metrics = MetricsProbe::new(cfg.dof());
     let mut outcome = None;
     let n = ppc_testkit::allocations_during(|| {
