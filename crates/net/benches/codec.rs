@@ -35,9 +35,11 @@ fn message<'a>(kind: &str, n: usize, d: &'a Data) -> Message<'a> {
         state_period_ns: 1_000_000,
         control_period_ns: 1_000_000,
         scenario_hash: 42,
+        origin_ns: 7,
     };
     let body = match kind {
         "state" => Body::State {
+            measured_ns: 4_999_000_000,
             q: &d.q,
             qd: &d.qd,
             tau: &d.tau,

@@ -11,7 +11,7 @@ use serde::Serialize;
 /// The first four bytes of every datagram: `PPCW`.
 pub const MAGIC: [u8; 4] = *b"PPCW";
 /// The wire protocol version written in every header and required of every datagram.
-pub const VERSION: u8 = 1;
+pub const VERSION: u8 = 2;
 /// Header length \[bytes\].
 pub const HEADER_LEN: usize = 56;
 /// Trailing CRC32 length \[bytes\].
@@ -20,11 +20,11 @@ pub const CRC_LEN: usize = 4;
 pub const MIN_LEN: usize = HEADER_LEN + CRC_LEN;
 /// The largest joint count.
 pub const MAX_JOINTS: usize = 64;
-/// The largest datagram: a state of [`MAX_JOINTS`] joints (1340 bytes, under a 1400-byte
+/// The largest datagram: a state of [`MAX_JOINTS`] joints (1348 bytes, under a 1400-byte
 /// budget for one Ethernet frame).
 pub const MAX_DATAGRAM: usize = HEADER_LEN + state_payload_len(MAX_JOINTS) + CRC_LEN;
 /// Payload length of a handshake or a handshake reply \[bytes\].
-pub const HELLO_PAYLOAD_LEN: usize = 32;
+pub const HELLO_PAYLOAD_LEN: usize = 40;
 /// Payload length of a stop \[bytes\].
 pub const STOP_PAYLOAD_LEN: usize = 8;
 
@@ -56,9 +56,10 @@ pub mod offset {
     pub const PAYLOAD: usize = 56;
 }
 
-/// Payload length of a state of `n` joints: `q` and `qd` as f64, `tau` as f32.
+/// Payload length of a state of `n` joints: the measurement instant, `q` and `qd` as f64,
+/// `tau` as f32.
 pub const fn state_payload_len(n: usize) -> usize {
-    20 * n
+    8 + 20 * n
 }
 
 /// Payload length of a command of `n` joints: the state's sequence and stamp, `u` as f64.
@@ -189,6 +190,8 @@ pub enum StopReason {
     ProtocolError,
     /// 6: an internal error.
     InternalError,
+    /// 7: the controller's normalised error reached its funnel (the controller stopped).
+    FunnelLeft,
     /// Any other code.
     Other(u8),
 }
@@ -203,6 +206,7 @@ impl StopReason {
             StopReason::SafeState => 4,
             StopReason::ProtocolError => 5,
             StopReason::InternalError => 6,
+            StopReason::FunnelLeft => 7,
             StopReason::Other(c) => c,
         }
     }
@@ -216,6 +220,7 @@ impl StopReason {
             4 => StopReason::SafeState,
             5 => StopReason::ProtocolError,
             6 => StopReason::InternalError,
+            7 => StopReason::FunnelLeft,
             c => StopReason::Other(c),
         }
     }
@@ -256,6 +261,10 @@ pub struct Hello {
     pub control_period_ns: u64,
     /// A 64-bit hash of the resolved scenario ([`crate::scenario_hash`]).
     pub scenario_hash: u64,
+    /// The time base: the sender's clock at task time `t = 0` \[ns\]. A robot's accepting
+    /// reply carries it (the controller's `t` is `(clock + offset - origin_ns) 1e-9`); 0 in a
+    /// controller's handshake and in a refusal.
+    pub origin_ns: u64,
 }
 
 /// A handshake's outcome, in the reply.
@@ -293,6 +302,9 @@ pub enum Body<'a> {
     },
     /// The robot's state (`q`, `qd`, `tau` of one length `n`, 1 to 64).
     State {
+        /// When `q`, `qd` were measured, on the robot's clock \[ns\] (at or before the
+        /// header's send stamp): the stamp the controller's law uses.
+        measured_ns: u64,
         /// Joint positions \[rad\].
         q: &'a [f64],
         /// Joint velocities \[rad/s\].
@@ -447,7 +459,12 @@ pub enum Payload {
         status: HandshakeStatus,
     },
     /// A state (arrays in `Arrays::q`, `qd`, `tau`).
-    State(StateFlags),
+    State {
+        /// The robot's flags.
+        flags: StateFlags,
+        /// When `q`, `qd` were measured (the robot's clock) \[ns\].
+        measured_ns: u64,
+    },
     /// A command (array in `Arrays::u`).
     Command {
         /// The state it was computed from.
@@ -546,6 +563,7 @@ fn put_hello(p: &mut [u8], h: &Hello, status: u8) {
     put(p, 8, &h.state_period_ns.to_le_bytes());
     put(p, 16, &h.control_period_ns.to_le_bytes());
     put(p, 24, &h.scenario_hash.to_le_bytes());
+    put(p, 32, &h.origin_ns.to_le_bytes());
 }
 
 /// Writes `msg` into `buf` and returns the datagram's length. Allocates nothing. Refuses
@@ -567,6 +585,7 @@ pub fn encode(msg: &Message<'_>, buf: &mut [u8]) -> Result<usize, EncodeError> {
             qd,
             tau,
             flags: f,
+            ..
         } => {
             check_finite("q", q)?;
             check_finite("qd", qd)?;
@@ -607,12 +626,19 @@ pub fn encode(msg: &Message<'_>, buf: &mut [u8]) -> Result<usize, EncodeError> {
             };
             put_hello(p, hello, code);
         }
-        Body::State { q, qd, tau, .. } => {
+        Body::State {
+            q,
+            qd,
+            tau,
+            measured_ns,
+            ..
+        } => {
             let n = q.len();
+            put(p, 0, &measured_ns.to_le_bytes());
             for i in 0..n {
-                put(p, 8 * i, &q[i].to_le_bytes());
-                put(p, 8 * (n + i), &qd[i].to_le_bytes());
-                put(p, 16 * n + 4 * i, &(tau[i] as f32).to_le_bytes());
+                put(p, 8 + 8 * i, &q[i].to_le_bytes());
+                put(p, 8 + 8 * (n + i), &qd[i].to_le_bytes());
+                put(p, 8 + 16 * n + 4 * i, &(tau[i] as f32).to_le_bytes());
             }
         }
         Body::Command {
@@ -693,6 +719,7 @@ fn hello_at(p: &[u8], joints: u16) -> Result<(Hello, u8), Reject> {
             state_period_ns: u64_at(p, 8)?,
             control_period_ns: u64_at(p, 16)?,
             scenario_hash: u64_at(p, 24)?,
+            origin_ns: u64_at(p, 32)?,
         },
         status,
     ))
@@ -773,20 +800,23 @@ pub fn decode(datagram: &[u8], out: &mut Arrays) -> Result<Decoded, Reject> {
         MessageType::State => {
             // Validate everything first: `out` is untouched by a rejected datagram.
             for i in 0..2 * n {
-                f64_at(p, 8 * i)?;
+                f64_at(p, 8 + 8 * i)?;
             }
             for i in 0..n {
-                f32_at(p, 16 * n + 4 * i)?;
+                f32_at(p, 8 + 16 * n + 4 * i)?;
             }
             let (q, qd, tau) = (&mut out.q, &mut out.qd, &mut out.tau);
             for i in 0..n {
                 if let (Some(a), Some(v), Some(t)) = (q.get_mut(i), qd.get_mut(i), tau.get_mut(i)) {
-                    *a = f64_at(p, 8 * i)?;
-                    *v = f64_at(p, 8 * (n + i))?;
-                    *t = f32_at(p, 16 * n + 4 * i)?;
+                    *a = f64_at(p, 8 + 8 * i)?;
+                    *v = f64_at(p, 8 + 8 * (n + i))?;
+                    *t = f32_at(p, 8 + 16 * n + 4 * i)?;
                 }
             }
-            Payload::State(StateFlags(u32_at(b, offset::FLAGS)?))
+            Payload::State {
+                flags: StateFlags(u32_at(b, offset::FLAGS)?),
+                measured_ns: u64_at(p, 0)?,
+            }
         }
         MessageType::Command => {
             for i in 0..n {

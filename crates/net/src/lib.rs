@@ -21,15 +21,15 @@
 //!     seq: 1,
 //!     stamp_ns: 1_000_000,
 //!     echo: Echo::default(),
-//!     body: Body::State { q: &q, qd: &qd, tau: &tau, flags: StateFlags::default() },
+//!     body: Body::State { measured_ns: 900_000, q: &q, qd: &qd, tau: &tau, flags: StateFlags::default() },
 //! };
 //! let mut buf = [0u8; MAX_DATAGRAM];
 //! let len = encode(&msg, &mut buf).unwrap();
-//! assert_eq!(len, 56 + 2 * 20 + 4);
+//! assert_eq!(len, 56 + 8 + 2 * 20 + 4);
 //! let mut out = Arrays::new(2);
 //! let d = decode(&buf[..len], &mut out).unwrap();
 //! assert_eq!(d.seq, 1);
-//! assert!(matches!(d.payload, Payload::State(_)));
+//! assert!(matches!(d.payload, Payload::State { measured_ns: 900_000, .. }));
 //! assert_eq!(out.q, q);
 //! ```
 

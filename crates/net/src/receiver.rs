@@ -130,7 +130,7 @@ impl Receiver {
                 self.counters.lost = self.counters.lost.saturating_add(d.seq - self.newest - 1);
                 self.newest = d.seq;
                 match d.payload {
-                    Payload::State(_) => {
+                    Payload::State { .. } => {
                         std::mem::swap(&mut self.current.q, &mut self.scratch.q);
                         std::mem::swap(&mut self.current.qd, &mut self.scratch.qd);
                         std::mem::swap(&mut self.current.tau, &mut self.scratch.tau);

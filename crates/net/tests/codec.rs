@@ -15,6 +15,7 @@ fn hello(role: Role, joints: u16) -> Hello {
         state_period_ns: 1_000_000,
         control_period_ns: 2_000_000,
         scenario_hash: 0x0123_4567_89ab_cdef,
+        origin_ns: 0x1122_3344_5566_7788,
     }
 }
 
@@ -58,15 +59,22 @@ fn round_trip_every_message_type() {
 
         let flags = StateFlags(StateFlags::SAFE_STATE | StateFlags::HOLDING);
         let b = bytes_of(&msg(Body::State {
+            measured_ns: 4_999_000_000,
             q: &q,
             qd: &qd,
             tau: &tau,
             flags,
         }));
-        assert_eq!(b.len(), HEADER_LEN + 20 * n + 4);
+        assert_eq!(b.len(), HEADER_LEN + 8 + 20 * n + 4);
         let d = decode(&b, &mut out).unwrap();
         check_header(&d, MessageType::State, n as u16);
-        assert_eq!(d.payload, Payload::State(flags));
+        assert_eq!(
+            d.payload,
+            Payload::State {
+                flags,
+                measured_ns: 4_999_000_000
+            }
+        );
         assert!(flags.safe_state() && flags.holding() && !StateFlags(0).safe_state());
         assert_eq!((&out.q, &out.qd, &out.tau), (&q, &qd, &tau));
 
@@ -132,17 +140,18 @@ fn round_trip_every_message_type() {
 fn layout_matches_the_documented_table() {
     let mut e = Vec::new();
     e.extend_from_slice(b"PPCW"); // magic
-    e.push(1); // version
+    e.push(2); // version
     e.push(3); // type: state
     e.extend_from_slice(&2u16.to_le_bytes()); // joints
     e.extend_from_slice(&1u32.to_le_bytes()); // flags: safe_state
-    e.extend_from_slice(&40u32.to_le_bytes()); // payload length 20 n
+    e.extend_from_slice(&48u32.to_le_bytes()); // payload length 8 + 20 n
     e.extend_from_slice(&42u64.to_le_bytes()); // seq
     e.extend_from_slice(&5_000_000_007u64.to_le_bytes()); // stamp
     e.extend_from_slice(&41u64.to_le_bytes()); // echo seq
     e.extend_from_slice(&123_456_789u64.to_le_bytes()); // echo stamp
     e.extend_from_slice(&987_654_321u64.to_le_bytes()); // echo recv
     assert_eq!(e.len(), HEADER_LEN);
+    e.extend_from_slice(&4_999_000_000u64.to_le_bytes()); // measured
     for x in [0.5f64, -0.25, 1.0, 2.0] {
         e.extend_from_slice(&x.to_le_bytes()); // q0 q1 qd0 qd1
     }
@@ -152,6 +161,7 @@ fn layout_matches_the_documented_table() {
     let crc = crc32fast::hash(&e);
     e.extend_from_slice(&crc.to_le_bytes());
     let got = bytes_of(&msg(Body::State {
+        measured_ns: 4_999_000_000,
         q: &[0.5, -0.25],
         qd: &[1.0, 2.0],
         tau: &[3.0, -4.0],
@@ -165,11 +175,51 @@ fn layout_matches_the_documented_table() {
     assert!(!crc_ok(&got[..3]));
 }
 
+/// A handshake reply written byte by byte from the table in docs/wire-protocol.md.
+#[test]
+fn hello_layout_matches_the_documented_table() {
+    let h = Hello {
+        role: Role::Robot,
+        joints: 7,
+        state_period_ns: 1_000_000,
+        control_period_ns: 2_000_000,
+        scenario_hash: 0x0123_4567_89ab_cdef,
+        origin_ns: 0x1122_3344_5566_7788,
+    };
+    let mut e = Vec::new();
+    e.extend_from_slice(b"PPCW");
+    e.push(2); // version
+    e.push(2); // type: handshake reply
+    e.extend_from_slice(&7u16.to_le_bytes()); // joints
+    e.extend_from_slice(&0u32.to_le_bytes()); // flags
+    e.extend_from_slice(&40u32.to_le_bytes()); // payload length
+    e.extend_from_slice(&42u64.to_le_bytes()); // seq
+    e.extend_from_slice(&5_000_000_007u64.to_le_bytes()); // stamp
+    e.extend_from_slice(&41u64.to_le_bytes()); // echo seq
+    e.extend_from_slice(&123_456_789u64.to_le_bytes()); // echo stamp
+    e.extend_from_slice(&987_654_321u64.to_le_bytes()); // echo recv
+    e.push(1); // role: robot
+    e.push(5); // status: refused, scenario hash
+    e.extend_from_slice(&[0; 6]); // reserved
+    e.extend_from_slice(&1_000_000u64.to_le_bytes());
+    e.extend_from_slice(&2_000_000u64.to_le_bytes());
+    e.extend_from_slice(&0x0123_4567_89ab_cdefu64.to_le_bytes());
+    e.extend_from_slice(&0x1122_3344_5566_7788u64.to_le_bytes()); // origin
+    let crc = crc32fast::hash(&e);
+    e.extend_from_slice(&crc.to_le_bytes());
+    let got = bytes_of(&msg(Body::HandshakeReply {
+        hello: h,
+        status: HandshakeStatus::Refused(RefuseReason::ScenarioHash),
+    }));
+    assert_eq!(got, e);
+}
+
 #[test]
 fn the_largest_datagram_fits_an_ethernet_frame() {
-    assert_eq!(MAX_DATAGRAM, 1340);
+    assert_eq!(MAX_DATAGRAM, 1348);
     let z = vec![0.0; MAX_JOINTS];
     let b = bytes_of(&msg(Body::State {
+        measured_ns: 4_999_000_000,
         q: &z,
         qd: &z,
         tau: &z,
@@ -200,6 +250,7 @@ fn encode_refuses_what_cannot_be_sent() {
     );
     let e = encode(
         &msg(Body::State {
+            measured_ns: 4_999_000_000,
             q: &ok,
             qd: &nan,
             tau: &ok,
@@ -218,6 +269,7 @@ fn encode_refuses_what_cannot_be_sent() {
     let big = [1e39, 0.0];
     let e = encode(
         &msg(Body::State {
+            measured_ns: 4_999_000_000,
             q: &ok,
             qd: &ok,
             tau: &big,
@@ -234,6 +286,7 @@ fn encode_refuses_what_cannot_be_sent() {
     );
     let e = encode(
         &msg(Body::State {
+            measured_ns: 4_999_000_000,
             q: &ok,
             qd: &ok,
             tau: &[0.0],
@@ -291,6 +344,7 @@ fn reseal(b: &mut [u8]) {
 fn every_reject_reason() {
     let q = [0.1, 0.2];
     let state = bytes_of(&msg(Body::State {
+        measured_ns: 4_999_000_000,
         q: &q,
         qd: &q,
         tau: &q,
@@ -310,8 +364,8 @@ fn every_reject_reason() {
     b[0] = b'X';
     assert_eq!(rej(&b, &mut out), Reject::BadMagic);
     let mut b = state.clone();
-    b[offset::VERSION] = 2;
-    assert_eq!(rej(&b, &mut out), Reject::BadVersion { found: 2 });
+    b[offset::VERSION] = 1;
+    assert_eq!(rej(&b, &mut out), Reject::BadVersion { found: 1 });
     let mut b = state.clone();
     b[HEADER_LEN] ^= 0x10;
     assert_eq!(rej(&b, &mut out), Reject::BadCrc);
@@ -331,7 +385,7 @@ fn every_reject_reason() {
     );
     // A consistent CRC over an inconsistent length.
     let mut b = state.clone();
-    b[offset::PAYLOAD_LEN] = 41;
+    b[offset::PAYLOAD_LEN] = 49;
     reseal(&mut b);
     assert_eq!(rej(&b, &mut out), Reject::WrongSize);
     let mut b = state.clone();
@@ -351,14 +405,14 @@ fn every_reject_reason() {
         Reject::WrongJointCount { found: 65, .. }
     ));
     // Non-finite values in each array: q (f64), tau (f32), u (f64).
-    for at in [HEADER_LEN, HEADER_LEN + 8 * 3] {
+    for at in [HEADER_LEN + 8, HEADER_LEN + 8 + 8 * 3] {
         let mut b = state.clone();
         b[at..at + 8].copy_from_slice(&f64::INFINITY.to_le_bytes());
         reseal(&mut b);
         assert_eq!(rej(&b, &mut out), Reject::NonFinite);
     }
     let mut b = state.clone();
-    let at = HEADER_LEN + 32 + 4;
+    let at = HEADER_LEN + 8 + 32 + 4;
     b[at..at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
     reseal(&mut b);
     assert_eq!(rej(&b, &mut out), Reject::NonFinite);
@@ -383,6 +437,7 @@ fn state_dgram(seq: u64, x: f64) -> Vec<u8> {
         stamp_ns: seq * 1000,
         echo: Echo::default(),
         body: Body::State {
+            measured_ns: 4_999_000_000,
             q: &q,
             qd: &q,
             tau: &q,

@@ -30,9 +30,11 @@ fn valid(kind: u8, seq: u64, stamp: u64, values: &[f64], code: u8) -> Vec<u8> {
         state_period_ns: stamp / 3,
         control_period_ns: stamp / 7,
         scenario_hash: seq ^ stamp,
+        origin_ns: stamp / 2,
     };
     let body = match kind % 5 {
         0 => Body::State {
+            measured_ns: stamp / 5,
             q,
             qd,
             tau: &tau32,
@@ -178,8 +180,9 @@ proptest! {
             prop_assert_eq!(d.seq, *seq);
             prop_assert_eq!(d.stamp_ns, *stamp);
             match d.payload {
-                Payload::State(f) => {
+                Payload::State { flags: f, measured_ns } => {
                     prop_assert_eq!(f.0, *code as u32);
+                    prop_assert_eq!(measured_ns, *stamp / 5);
                     prop_assert_eq!(&out.q[..], &values[..N]);
                     prop_assert_eq!(&out.qd[..], &values[N..2 * N]);
                 }

@@ -66,6 +66,7 @@ fn codec_and_receiver_do_not_allocate() {
         state_period_ns: 1,
         control_period_ns: 1,
         scenario_hash: 1,
+        origin_ns: 1,
     };
     let mut r = Receiver::new(n);
     let mut out = Arrays::new(n);
@@ -75,6 +76,7 @@ fn codec_and_receiver_do_not_allocate() {
         for seq in 1..=2000u64 {
             let body = match seq % 5 {
                 0 => Body::State {
+                    measured_ns: 4_999_000_000,
                     q: &q,
                     qd: &qd,
                     tau: &tau,

@@ -67,6 +67,7 @@ fn datagram(direction: Direction, seq: u64) -> Vec<u8> {
             u: &x,
         },
         Direction::State => Body::State {
+            measured_ns: 4_999_000_000,
             q: &x,
             qd: &x,
             tau: &x,
