@@ -87,6 +87,39 @@ macro_rules! direction_args {
         }
 
         impl $name {
+            /// `base` with every field given on the command line replaced (`ppc net`: the
+            /// scenario's delays, then the flags).
+            pub(crate) fn overlay(&self, base: LinkParams) -> LinkParams {
+                LinkParams {
+                    delay: self.delay.unwrap_or(base.delay),
+                    jitter: self.jitter.unwrap_or(base.jitter),
+                    distribution: self.distribution.or(base.distribution),
+                    pareto_shape: self.pareto_shape.or(base.pareto_shape),
+                    loss: self.loss.unwrap_or(base.loss),
+                    loss_model: self.loss_model.or(base.loss_model),
+                    ge_p: self.ge_p.or(base.ge_p),
+                    ge_r: self.ge_r.or(base.ge_r),
+                    loss_good: self.loss_good.or(base.loss_good),
+                    loss_bad: self.loss_bad.or(base.loss_bad),
+                    duplicate: self.duplicate.unwrap_or(base.duplicate),
+                    reorder: self.reorder.unwrap_or(base.reorder),
+                    corrupt: self.corrupt.unwrap_or(base.corrupt),
+                    rate_bps: self.rate_bps.or(base.rate_bps),
+                    trace: self.trace.clone().or(base.trace),
+                }
+            }
+
+            /// Whether a delay-model flag (delay, jitter, distribution, shape, loss, loss
+            /// model) was given: a scenario's trace gives way to them.
+            pub(crate) fn models_delay(&self) -> bool {
+                self.delay.is_some()
+                    || self.jitter.is_some()
+                    || self.distribution.is_some()
+                    || self.pareto_shape.is_some()
+                    || self.loss.is_some()
+                    || self.loss_model.is_some()
+            }
+
             fn params(&self) -> LinkParams {
                 LinkParams {
                     delay: self.delay.unwrap_or(0.0),

@@ -10,9 +10,12 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use ppc_sim::ScenarioError;
 
+mod controller;
 mod dynamics;
 mod link;
+mod net;
 mod reproduce;
+mod robot;
 mod run;
 mod sweep;
 
@@ -69,6 +72,15 @@ enum Command {
     /// Relay UDP between a controller and a robot, impairing each direction (delay, jitter,
     /// loss, bursts, duplicates, reordering, corruption, rate, traces).
     Link(link::Args),
+    /// Run a scenario's plant in real time behind a UDP port: robot-side observer, states
+    /// published, the newest command applied, a watchdog (hold, then a latched safe state).
+    Robot(robot::Args),
+    /// Run a scenario's controller in real time against `ppc robot` (directly or through
+    /// `ppc link`): tau_s measured from stamps, deadlines and misses reported.
+    Controller(controller::Args),
+    /// Run robot, link and controller on 127.0.0.1 in real time and write a run directory
+    /// (metrics with a link section, trajectory, delays.csv, plots).
+    Net(net::Args),
 }
 
 /// An error with its exit code.
@@ -114,6 +126,9 @@ fn main() -> ExitCode {
         Command::Dynamics(args) => dynamics::dynamics(&args),
         Command::Reproduce(args) => reproduce::reproduce(&args),
         Command::Link(args) => link::link(&args),
+        Command::Robot(args) => robot::robot(&args),
+        Command::Controller(args) => controller::controller(&args),
+        Command::Net(args) => net::net(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

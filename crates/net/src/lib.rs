@@ -33,9 +33,19 @@
 //! assert_eq!(out.q, q);
 //! ```
 
+pub mod clock;
 pub mod codec;
+pub mod controller;
+pub mod events;
+pub mod histogram;
+pub mod loopback;
+pub mod packets;
+mod port;
 pub mod proxy;
 pub mod receiver;
+pub mod record;
+pub mod robot;
+pub mod runtime;
 pub mod session;
 
 pub use codec::{

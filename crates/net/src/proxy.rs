@@ -54,6 +54,10 @@ pub struct ProxyConfig {
     pub queue_capacity: usize,
     /// How long before a release the scheduler stops sleeping and spins.
     pub spin: Duration,
+    /// The instant of `t = 0` of the models' clock (the send time a model and a trace are
+    /// read at); `None`: the proxy's start. `ppc net` sets it to the robot's `t = 0`, so that a
+    /// trace replays on the task's clock. Arrivals before it have negative times.
+    pub epoch: Option<Instant>,
 }
 
 impl ProxyConfig {
@@ -69,6 +73,7 @@ impl ProxyConfig {
             duration: None,
             queue_capacity: 65_536,
             spin: Duration::from_micros(200),
+            epoch: None,
         }
     }
 }
@@ -304,6 +309,7 @@ impl Proxy {
             .local_addr()
             .map_err(socket_err("read the address of", config.listen))?;
         let t0 = Instant::now();
+        let epoch = config.epoch.unwrap_or(t0);
         let deadline = config.duration.map(|d| t0 + d);
         let halted =
             || stop.load(Ordering::Relaxed) || deadline.is_some_and(|d| Instant::now() >= d);
@@ -315,7 +321,7 @@ impl Proxy {
                 let tx = tx.clone();
                 let (sock, controller, halted) = (&controller_side, &controller, &halted);
                 s.spawn(move || {
-                    receive_loop(sock, Direction::Input, input, t0, tx, halted, |src| {
+                    receive_loop(sock, Direction::Input, input, epoch, tx, halted, |src| {
                         let known = *controller.get_or_init(|| src);
                         if known == src {
                             Ok(())
@@ -328,7 +334,7 @@ impl Proxy {
             let state_thread = {
                 let (sock, controller, halted) = (&robot_side, &controller, &halted);
                 s.spawn(move || {
-                    receive_loop(sock, Direction::State, state, t0, tx, halted, |_| {
+                    receive_loop(sock, Direction::State, state, epoch, tx, halted, |_| {
                         if controller.get().is_some() {
                             Ok(())
                         } else {
@@ -411,7 +417,7 @@ fn receive_loop(
     sock: &UdpSocket,
     direction: Direction,
     mut link: Impairment,
-    t0: Instant,
+    epoch: Instant,
     tx: mpsc::Sender<Arrival>,
     halted: &(dyn Fn() -> bool + Sync),
     admit: impl Fn(SocketAddr) -> Result<(), Skip>,
@@ -450,7 +456,11 @@ fn receive_loop(
             }
         }
         let index = link.packets();
-        let decision = link.decide((at - t0).as_secs_f64(), len);
+        let t = match at.checked_duration_since(epoch) {
+            Some(d) => d.as_secs_f64(),
+            None => -(epoch - at).as_secs_f64(),
+        };
+        let decision = link.decide(t, len);
         c.decided += 1;
         if decision.lost {
             c.lost += 1;

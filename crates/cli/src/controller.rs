@@ -1,0 +1,110 @@
+//! `ppc controller SCENARIO --robot ADDR`: the scenario's controller component in real time
+//! against a robot (see `ppc_net::controller`): hand-shakes, runs at the control period to
+//! `t_end` (or a funnel exit, or a lost link), and writes a record (`updates.csv` of every
+//! update, `controller.json` with its status and link counters, `delays.csv` of the states
+//! received, `events.csv`). Exit codes: 0 the run ended (a funnel exit or a lost link is a
+//! result), 2 invalid input, a refused handshake or no robot (nothing written), 1 internal
+//! error, 130 interrupted (a partial record, marked so, is published).
+
+use std::net::SocketAddr;
+
+use ppc_net::controller::{Controller, ControllerEnd, ControllerOptions};
+
+use crate::Failure;
+use crate::net::{Common, ControllerTuning, options_failure};
+use crate::run::{INTERRUPTED, cancel_on_ctrl_c, outdir_failure};
+
+/// Arguments of `ppc controller`.
+#[derive(clap::Args, Debug)]
+pub(crate) struct Args {
+    #[command(flatten)]
+    common: Common,
+    /// The robot's address (or the link's --listen address).
+    #[arg(long, value_name = "ADDR")]
+    robot: SocketAddr,
+    /// Wait at most this long for the robot's handshake reply [s].
+    #[arg(long, default_value_t = 5.0, value_name = "SECONDS")]
+    connect_timeout: f64,
+    #[command(flatten)]
+    tuning: ControllerTuning,
+}
+
+pub(crate) fn controller(args: &Args) -> Result<(), Failure> {
+    let cfg = args.common.config()?;
+    let mut o = ControllerOptions::new(&cfg, args.robot);
+    o.state_every = args.common.state_every(&cfg)?;
+    o.connect_timeout = args.connect_timeout;
+    o.clock = args.common.clock;
+    o.spin = args.common.spin_us * 1e-6;
+    if let Some(s) = args.tuning.state_timeout {
+        o.state_timeout = s;
+    }
+    o.check().map_err(options_failure)?;
+    let out = args.common.out(&cfg, "controller");
+    let kind = ppc_outdir::Kind::Other("controller");
+    let policy = ppc_outdir::Policy {
+        force: args.common.force,
+    };
+    ppc_outdir::check_target(&out, kind, policy).map_err(outdir_failure)?;
+    let controller = Controller::bind(&cfg, &o).map_err(Failure::input)?;
+    let staging = ppc_outdir::Staging::begin(&out, kind, policy).map_err(outdir_failure)?;
+    let cancel = cancel_on_ctrl_c("controller")?;
+    let report = controller.run(&cancel).map_err(|e| {
+        if e.is_input() {
+            Failure::input(format!("{e}; nothing was written"))
+        } else {
+            Failure::internal(e)
+        }
+    })?;
+    let interrupted = report.end == ControllerEnd::Interrupted;
+    let files = ppc_net::record::write_controller_run(staging.path(), &cfg, &report)
+        .map_err(|e| Failure::internal(format!("writing the record: {e}")))?
+        .len();
+    staging
+        .commit(
+            &format!("controller of scenario {}", cfg.name()),
+            !interrupted,
+        )
+        .map_err(outdir_failure)?;
+    println!("scenario {}", cfg.name());
+    println!("status  {}", report.end.status());
+    if let Some(m) = &report.message {
+        println!("        {m}");
+    }
+    let (l, k, t) = (
+        report.lateness.summary(),
+        report.compute.summary(),
+        report.tau_s.summary(),
+    );
+    println!(
+        "control {} updates to t = {:.4} s, {} deadline misses; lateness p50 {:.0} us, p99 {:.0} us, max {:.0} us; compute p50 {:.1} us, p99 {:.1} us",
+        report.updates,
+        report.t_last,
+        report.deadline_misses,
+        l.p50_s * 1e6,
+        l.p99_s * 1e6,
+        l.max_s * 1e6,
+        k.p50_s * 1e6,
+        k.p99_s * 1e6
+    );
+    println!(
+        "tau_s   p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms; states received {}, lost {}, reordered {}",
+        t.p50_s * 1e3,
+        t.p99_s * 1e3,
+        t.max_s * 1e3,
+        report.states_received.received,
+        report.sequence_gaps,
+        report.states_received.reordered
+    );
+    println!("wrote   {files} files to {}", out.display());
+    if interrupted {
+        return Err(Failure {
+            code: INTERRUPTED,
+            message: format!(
+                "interrupted: a partial record (marked partial) was published in {}",
+                out.display()
+            ),
+        });
+    }
+    Ok(())
+}

@@ -1,0 +1,573 @@
+//! `ppc net SCENARIO [link options]`: the robot, the impairment proxy and the controller on
+//! 127.0.0.1 (three threads, ephemeral ports), the scenario's `t_end` in real time, then a
+//! run directory like `ppc run`'s. Also what `ppc robot` and `ppc controller` share.
+//!
+//! The link's defaults come from the scenario's delay keys: a constant `tau_s` is a constant
+//! delay on the state direction, a constant `tau_u` on the input direction, a sine a
+//! `t,delay` trace sampled every millisecond (written into the run as
+//! `link-state-trace.csv` / `link-input-trace.csv`) replayed on the task's clock; the
+//! `--state-*` / `--input-*` flags override field by field (a delay-model flag replaces a
+//! sine's trace). Exit codes: 0 the run ended (a funnel exit or a lost link is a result), 2
+//! invalid input (nothing written), 1 internal error, 130 interrupted (a partial run,
+//! marked so, is published).
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use ppc_link::{Direction, LinkError, LinkParams};
+use ppc_net::clock::ClockMode;
+use ppc_net::controller::ControllerReport;
+use ppc_net::histogram::Histogram;
+use ppc_net::loopback::{LinkSetup, NetOptions, run_loopback, scenario_link};
+use ppc_net::robot::{RobotOptions, RobotReport};
+use ppc_net::runtime::{OptionError, steps_of_period};
+use ppc_sim::{Config, RunMetrics};
+
+use crate::Failure;
+use crate::run::{INTERRUPTED, cancel_on_ctrl_c, outdir_failure};
+
+/// The options `ppc robot`, `ppc controller` and `ppc net` share.
+#[derive(clap::Args, Debug)]
+pub(crate) struct Common {
+    /// Scenario file (TOML). Without it, the paper's Delay-1 scenario.
+    pub(crate) scenario: Option<PathBuf>,
+    /// Output directory [default: runs/NAME-net, runs/NAME-robot, runs/NAME-controller].
+    #[arg(long)]
+    pub(crate) out: Option<PathBuf>,
+    /// Override a key: --set sim.t_end=2 --set sim.control_period=0.001.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub(crate) set: Vec<String>,
+    /// Replace an output directory that holds files other than an earlier ppc output (they
+    /// are moved aside to DIR.replaced-N, never deleted).
+    #[arg(long)]
+    pub(crate) force: bool,
+    /// Seconds between two published states, a whole number of plant steps [default: the
+    /// control period]. The robot and the controller must agree (checked at the handshake).
+    #[arg(long, value_name = "SECONDS")]
+    pub(crate) state_period: Option<f64>,
+    /// shared: both ends read this host's CLOCK_MONOTONIC; estimated: the offset is estimated
+    /// from round trips (across hosts; off by (tau_s - tau_u) / 2 on an asymmetric link).
+    #[arg(long, default_value = "shared", value_name = "MODE")]
+    pub(crate) clock: ClockMode,
+    /// Poll without sleeping this many microseconds before each deadline (precision against
+    /// CPU time).
+    #[arg(long, default_value_t = 0.0, value_name = "MICROSECONDS")]
+    pub(crate) spin_us: f64,
+}
+
+impl Common {
+    /// The validated scenario.
+    pub(crate) fn config(&self) -> Result<Config, Failure> {
+        let src = crate::run::source(self.scenario.as_deref(), &self.set)?;
+        Ok(Config::load(&src)?)
+    }
+
+    /// The state period in plant steps.
+    pub(crate) fn state_every(&self, cfg: &Config) -> Result<u64, Failure> {
+        match self.state_period {
+            None => Ok(cfg.control_every()),
+            Some(p) => steps_of_period(p, cfg.dt()).ok_or_else(|| {
+                Failure::input(format!(
+                    "--state-period = {p}: must be a whole, positive number of plant steps (dt = {} s)",
+                    cfg.dt()
+                ))
+            }),
+        }
+    }
+
+    /// `--out`, or `runs/<name>-<suffix>`.
+    pub(crate) fn out(&self, cfg: &Config, suffix: &str) -> PathBuf {
+        self.out
+            .clone()
+            .unwrap_or_else(|| Path::new("runs").join(format!("{}-{suffix}", cfg.name())))
+    }
+}
+
+/// Option problems as one input failure, one per line.
+pub(crate) fn options_failure(e: Vec<OptionError>) -> Failure {
+    Failure::input(
+        e.iter()
+            .map(ToString::to_string)
+            .collect::<Vec<_>>()
+            .join("\n       "),
+    )
+}
+
+/// The watchdog and lead-in options of the robot.
+#[derive(clap::Args, Debug)]
+#[command(next_help_heading = "Robot")]
+pub(crate) struct RobotTuning {
+    /// Hold the last command (flagged) after this long without a fresh one [s] [default: 3
+    /// control periods].
+    #[arg(long, value_name = "SECONDS")]
+    pub(crate) hold: Option<f64>,
+    /// Latch the safe state (zero torque and joint damping, until the controller hand-shakes
+    /// again) after this long without a fresh command [s].
+    #[arg(long, default_value_t = 0.02, value_name = "SECONDS")]
+    pub(crate) timeout: f64,
+    /// Joint damping of the safe state [N m s/rad].
+    #[arg(long, default_value_t = 2.0, value_name = "NMS_PER_RAD")]
+    pub(crate) damping: f64,
+    /// Lead-in from the handshake to t = 0 [s]: the initial state is published meanwhile
+    /// (the simulator's pre-history).
+    #[arg(long, default_value_t = 0.1, value_name = "SECONDS")]
+    pub(crate) lead: f64,
+}
+
+impl RobotTuning {
+    pub(crate) fn apply(&self, o: &mut RobotOptions) {
+        if let Some(h) = self.hold {
+            o.hold = h;
+        }
+        o.timeout = self.timeout;
+        o.damping = self.damping;
+        o.lead = self.lead;
+    }
+}
+
+/// The controller's state timeout.
+#[derive(clap::Args, Debug)]
+#[command(next_help_heading = "Controller")]
+pub(crate) struct ControllerTuning {
+    /// Stop commanding when the newest state is older than this [s] [default: the scenario's
+    /// largest tau_s + 0.02].
+    #[arg(long, value_name = "SECONDS")]
+    pub(crate) state_timeout: Option<f64>,
+}
+
+/// Arguments of `ppc net`.
+#[derive(clap::Args, Debug)]
+pub(crate) struct Args {
+    #[command(flatten)]
+    common: Common,
+    /// Connect the controller to the robot directly: no link, no delays.
+    #[arg(long)]
+    no_link: bool,
+    /// Seed of the link's random streams (the same seed: the same decision for each packet).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// The link scheduler's spin before each release [us] (precision against CPU time).
+    #[arg(long, default_value_t = 0.0, value_name = "MICROSECONDS")]
+    link_spin_us: f64,
+    /// Skip the plots.
+    #[arg(long)]
+    no_plots: bool,
+    #[command(flatten)]
+    robot: RobotTuning,
+    #[command(flatten)]
+    controller: ControllerTuning,
+    #[command(flatten)]
+    state: Box<crate::link::StateArgs>,
+    #[command(flatten)]
+    input: Box<crate::link::InputArgs>,
+}
+
+/// The estimate of the plots, the delays and the small files of a run \[bytes\].
+const EXTRA_BYTES: u64 = 24 * 1024 * 1024;
+/// Most trajectory rows drawn (longer runs are decimated for the plots).
+const MAX_PLOT_ROWS: usize = 20_000;
+
+fn link_failure(direction: Direction, e: LinkError) -> Failure {
+    match e {
+        LinkError::Param(p) => Failure::input(format!(
+            "--{direction}-{} = {}: {}",
+            p.field.replace('_', "-"),
+            p.value,
+            p.problem
+        )),
+        other => Failure::input(format!("--{direction}-trace: {other}")),
+    }
+}
+
+/// The link parameters of one direction: the scenario's delay, then the flags.
+fn direction_params(
+    direction: Direction,
+    scenario: LinkParams,
+    models_delay: bool,
+    overlay: impl Fn(LinkParams) -> LinkParams,
+    seed: u64,
+) -> Result<LinkParams, Failure> {
+    let mut base = scenario;
+    if models_delay && base.trace.is_some() {
+        eprintln!(
+            "note: the scenario's sine delay on the {direction} direction is replaced by the --{direction}-* delay flags"
+        );
+        base.trace = None;
+    }
+    let p = overlay(base);
+    ppc_link::Impairment::new(&p, seed, direction).map_err(|e| link_failure(direction, e))?;
+    for w in p.warnings() {
+        eprintln!("warning: {direction} link: {w}");
+    }
+    Ok(p)
+}
+
+pub(crate) fn net(args: &Args) -> Result<(), Failure> {
+    let cfg = args.common.config()?;
+    let state_every = args.common.state_every(&cfg)?;
+    let localhost = std::net::SocketAddr::from(([127, 0, 0, 1], 0));
+    let mut ro = RobotOptions::new(&cfg, localhost);
+    ro.state_every = state_every;
+    args.robot.apply(&mut ro);
+    ro.clock = args.common.clock;
+    ro.spin = args.common.spin_us * 1e-6;
+    let mut co = ppc_net::controller::ControllerOptions::new(&cfg, localhost);
+    co.state_every = state_every;
+    co.clock = args.common.clock;
+    co.spin = args.common.spin_us * 1e-6;
+    if let Some(s) = args.controller.state_timeout {
+        co.state_timeout = s;
+    }
+    let mut problems = ro.check(&cfg).err().unwrap_or_default();
+    problems.extend(co.check().err().unwrap_or_default());
+    if !(args.link_spin_us.is_finite() && (0.0..=10_000.0).contains(&args.link_spin_us)) {
+        problems.push(OptionError::new(
+            "link-spin-us",
+            args.link_spin_us,
+            "must be between 0 and 10000 microseconds",
+        ));
+    }
+    if !problems.is_empty() {
+        return Err(options_failure(problems));
+    }
+    let out = args.common.out(&cfg, "net");
+    let policy = ppc_outdir::Policy {
+        force: args.common.force,
+    };
+    ppc_outdir::check_target(&out, ppc_outdir::Kind::Net, policy).map_err(outdir_failure)?;
+    let delays_bytes = (2 * (cfg.steps() / state_every.min(cfg.control_every()) + 16)) * 64;
+    ppc_outdir::check_space(
+        &out,
+        cfg.trajectory_bytes() as u64 + delays_bytes + EXTRA_BYTES,
+    )
+    .map_err(outdir_failure)?;
+    let staging =
+        ppc_outdir::Staging::begin(&out, ppc_outdir::Kind::Net, policy).map_err(outdir_failure)?;
+    for note in staging.notes() {
+        eprintln!("note: {note}");
+    }
+    let link = if args.no_link {
+        None
+    } else {
+        let trace_dt = cfg.control_period().min(1e-3);
+        let base = |delay, name: &str| {
+            scenario_link(
+                delay,
+                cfg.t_end(),
+                ro.lead + 0.5,
+                trace_dt,
+                &staging.path().join(name),
+            )
+            .map_err(|e| Failure::internal(format!("writing {name}: {e}")))
+        };
+        let state = direction_params(
+            Direction::State,
+            base(cfg.tau_s(), "link-state-trace.csv")?,
+            args.state.models_delay(),
+            |b| args.state.overlay(b),
+            args.seed,
+        )?;
+        let input = direction_params(
+            Direction::Input,
+            base(cfg.tau_u(), "link-input-trace.csv")?,
+            args.input.models_delay(),
+            |b| args.input.overlay(b),
+            args.seed,
+        )?;
+        Some(LinkSetup {
+            state,
+            input,
+            seed: args.seed,
+            spin: Duration::from_secs_f64(args.link_spin_us * 1e-6),
+        })
+    };
+    let cancel = cancel_on_ctrl_c("networked run")?;
+    let opts = NetOptions {
+        robot: ro,
+        controller: co,
+        link,
+        start_delay: 0.5,
+    };
+    eprintln!(
+        "ppc net: {} on 127.0.0.1 ({}), {} s in real time",
+        cfg.name(),
+        if opts.link.is_some() {
+            "robot <- link -> controller"
+        } else {
+            "robot <-> controller, no link"
+        },
+        cfg.t_end()
+    );
+    let run = run_loopback(&cfg, &opts, &cancel).map_err(|e| match e {
+        ppc_net::loopback::NetError::Runtime(r) if r.is_input() => Failure::input(r),
+        other => Failure::internal(other),
+    })?;
+    if let (Some(e), false) = (&run.controller_error, run.interrupted) {
+        return Err(Failure::internal(format!(
+            "the controller could not start: {e}"
+        )));
+    }
+    let mut files = ppc_net::record::write_run(
+        staging.path(),
+        &cfg,
+        &run.robot,
+        run.controller.as_ref(),
+        run.proxy.as_ref(),
+        run.direct,
+        run.interrupted,
+    )
+    .map_err(|e| Failure::internal(format!("writing the run: {e}")))?
+    .len();
+    files += std::fs::read_dir(staging.path())
+        .map(|d| {
+            d.flatten()
+                .filter(|e| e.file_name().to_string_lossy().starts_with("link-"))
+                .count()
+        })
+        .unwrap_or(0);
+    if !args.no_plots {
+        files += render_plots(
+            staging.path(),
+            cfg.dof(),
+            Some(&run.robot),
+            run.controller.as_ref(),
+        )?;
+    }
+    let metrics =
+        ppc_net::record::run_metrics(&cfg, &run.robot, run.controller.as_ref(), run.interrupted);
+    let committed = staging
+        .commit(
+            &format!("scenario {} over the network", cfg.name()),
+            !run.interrupted,
+        )
+        .map_err(outdir_failure)?;
+    for note in &committed.notes {
+        eprintln!("note: {note}");
+    }
+    print_summary(
+        &cfg,
+        &metrics,
+        Some(&run.robot),
+        run.controller.as_ref(),
+        run.wall_s,
+    );
+    println!("wrote   {files} files to {}", out.display());
+    if run.interrupted {
+        return Err(Failure {
+            code: INTERRUPTED,
+            message: format!(
+                "interrupted: a partial run (marked partial) was published in {}",
+                out.display()
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// The run's plots (`ppc run`'s, from `trajectory.csv`) and the delay histogram; returns the
+/// number of files written.
+pub(crate) fn render_plots(
+    dir: &Path,
+    n: usize,
+    robot: Option<&RobotReport>,
+    controller: Option<&ControllerReport>,
+) -> Result<usize, Failure> {
+    let mut files = 0;
+    let csv = dir.join("trajectory.csv");
+    if csv.exists() {
+        let rows = robot.map_or(0, |r| r.rows.len() / r.width.max(1));
+        if rows > 0 {
+            let every = rows.div_ceil(MAX_PLOT_ROWS).max(1);
+            let table = ppc_plot::Table::read_csv_every(&csv, every).map_err(Failure::internal)?;
+            files += ppc_plot::render_run(&table, n, dir)
+                .map_err(Failure::internal)?
+                .len();
+        }
+    }
+    let mut figure = ppc_plot::Figure::new("Measured one-way delays per packet");
+    let panels: [(&str, Option<&Histogram>); 2] = [
+        (
+            "state (robot → controller): arrival − measurement instant",
+            controller.map(|c| &c.state_delay),
+        ),
+        (
+            "input (controller → robot): arrival − send stamp",
+            robot.map(|r| &r.tau_u_packets),
+        ),
+    ];
+    for (i, (title, h)) in panels.into_iter().enumerate() {
+        let mut panel = ppc_plot::Panel::new(title, "delay [ms]", "packets");
+        if let Some(h) = h.filter(|h| h.count() > 0) {
+            let (x, y) = histogram_steps(h);
+            panel = panel.with(ppc_plot::Series::new(
+                if i == 0 {
+                    "τₛ packets"
+                } else {
+                    "τᵤ packets"
+                },
+                x,
+                y,
+                ppc_plot::Style::Solid(i),
+            ));
+        }
+        figure = figure.with(panel);
+    }
+    ppc_plot::render(&figure, &dir.join("delay_histogram")).map_err(Failure::internal)?;
+    Ok(files + 2)
+}
+
+/// A step outline of a histogram in milliseconds: about 100 bins over its range up to the
+/// 99.9th percentile (the rest in the last bin).
+fn histogram_steps(h: &Histogram) -> (Vec<f64>, Vec<f64>) {
+    let res = h.resolution_ns();
+    let lo = (h.quantile_ns(0.0) - res as i64).max(0) as u64 / res;
+    let hi = (h.quantile_ns(0.999) as u64 / res + 1).max(lo + 1);
+    let per = (hi - lo).div_ceil(100).max(1);
+    let mut x = vec![lo as f64 * res as f64 * 1e-6];
+    let mut y = vec![0.0];
+    let bins = h.bins();
+    let mut b = lo;
+    while b < hi {
+        let end = (b + per).min(hi);
+        let mut c: u64 = (b..end)
+            .map(|i| u64::from(bins.get(i as usize).copied().unwrap_or(0)))
+            .sum();
+        if end == hi {
+            c += bins[hi as usize..]
+                .iter()
+                .map(|&v| u64::from(v))
+                .sum::<u64>();
+        }
+        let (x0, x1) = (b as f64 * res as f64 * 1e-6, end as f64 * res as f64 * 1e-6);
+        x.extend([x0, x1]);
+        y.extend([c as f64, c as f64]);
+        b = end;
+    }
+    x.push(*x.last().unwrap_or(&0.0));
+    y.push(0.0);
+    (x, y)
+}
+
+fn us(s: f64) -> f64 {
+    s * 1e6
+}
+
+fn ms(s: f64) -> f64 {
+    s * 1e3
+}
+
+/// The summary printed after a run (the same table as `ppc run`, then the link).
+pub(crate) fn print_summary(
+    cfg: &Config,
+    m: &RunMetrics,
+    robot: Option<&RobotReport>,
+    controller: Option<&ControllerReport>,
+    wall_s: f64,
+) {
+    println!("scenario {}", cfg.name());
+    let ended = match &m.violation {
+        Some(v) => format!(
+            "{}: the controller's normalised error reached +-1 at t = {} s (joint {}, {} stage, value {:.6})",
+            m.status, v.t, v.joint, v.stage, v.value
+        ),
+        None => m.status.to_string(),
+    };
+    println!("status  {ended}");
+    if let Some(msg) = &m.message {
+        println!("        {msg}");
+    }
+    println!(
+        "time    t = {} of {} s under control, in {:.3} s of real time",
+        m.t_stop, m.t_end, wall_s
+    );
+    println!("joint   rmse [rad]   max|e| [rad]  max|e|/lambda  observer rmse [N m]  max|F| [N m]");
+    for (i, j) in m.joints.iter().enumerate() {
+        let obs = j
+            .observer_rmse
+            .map(|x| format!("{x:.6}"))
+            .unwrap_or_else(|| "-".into());
+        println!(
+            "{:<7} {:<12.6} {:<13.6} {:<14.4} {:<20} {:.4}",
+            i + 1,
+            j.rmse,
+            j.max_abs_error,
+            j.max_error_over_bound,
+            obs,
+            j.max_abs_torque
+        );
+    }
+    if let Some(r) = robot {
+        let link = ppc_net::record::link_report(r, controller, None, false);
+        for (name, d) in [("state", &link.state), ("input", &link.input)] {
+            if d.received == 0 && d.sent.is_none() {
+                continue;
+            }
+            println!(
+                "{name:<7} {} sent, {} received, {} lost, {} reordered, {} duplicated, {} corrupt, {} garbage; delay p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms",
+                d.sent.map_or("?".to_string(), |s| s.to_string()),
+                d.received,
+                d.lost,
+                d.reordered,
+                d.duplicated,
+                d.corrupt,
+                d.garbage,
+                ms(d.delay.p50_s),
+                ms(d.delay.p99_s),
+                ms(d.delay.max_s)
+            );
+        }
+        if let Some(t) = link.tau_s {
+            println!(
+                "tau_s   at the updates: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms",
+                ms(t.p50_s),
+                ms(t.p99_s),
+                ms(t.max_s)
+            );
+        }
+        let e = link.tau_u_effective;
+        println!(
+            "tau_u   effective: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms; above taubar_u = {} s for {:.4} s",
+            ms(e.p50_s),
+            ms(e.p99_s),
+            ms(e.max_s),
+            r.taubar_u,
+            r.time_above_taubar_u
+        );
+        let l = r.lateness.summary();
+        let w = &r.watchdog;
+        println!(
+            "robot   {} ticks, wake-up lateness p50 {:.0} us, p99 {:.0} us, max {:.0} us, {} catch-up steps; watchdog: {} holds ({:.4} s), {} safe states",
+            r.ticks,
+            us(l.p50_s),
+            us(l.p99_s),
+            us(l.max_s),
+            r.catch_up_steps,
+            w.hold_entries,
+            w.hold_time_s,
+            w.safe_entries
+        );
+    }
+    if let Some(c) = controller {
+        let (l, k) = (c.lateness.summary(), c.compute.summary());
+        println!(
+            "control {} updates, {} deadline misses; lateness p50 {:.0} us, p99 {:.0} us, max {:.0} us; compute p50 {:.1} us, p99 {:.1} us, max {:.1} us",
+            c.updates,
+            c.deadline_misses,
+            us(l.p50_s),
+            us(l.p99_s),
+            us(l.max_s),
+            us(k.p50_s),
+            us(k.p99_s),
+            us(k.max_s)
+        );
+        if c.clock == ClockMode::Estimated || c.offset.samples > 0 {
+            println!(
+                "clock   {}: offset used {:.3} ms; NTP-style estimate {:.3} ms (round trip {:.3} ms): on one host its error, (tau_u - tau_s) / 2",
+                c.clock.as_str(),
+                ms(c.offset_used_s),
+                ms(c.offset.offset_s),
+                ms(c.offset.rtt_min_s)
+            );
+        }
+    }
+}
