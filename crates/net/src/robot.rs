@@ -880,10 +880,9 @@ impl Core {
     }
 
     fn version_mismatch(&mut self, found: u8, from: SocketAddr, at: u64, sock: &UdpSocket) {
-        // A peer in a live session is not talked over; others get a refusal, spaced out.
-        if (self.link == Link::Active && self.peer != Some(from) && self.mode != Mode::Safe)
-            || at.saturating_sub(self.last_version_reply_ns) < VERSION_REPLY_SPACING_NS
-                && self.last_version_reply_ns != 0
+        // Every sender learns why (a refusal in our version), spaced out against a flood.
+        if self.last_version_reply_ns != 0
+            && at.saturating_sub(self.last_version_reply_ns) < VERSION_REPLY_SPACING_NS
         {
             return;
         }

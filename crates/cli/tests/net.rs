@@ -1,0 +1,323 @@
+//! `ppc net` end to end on 127.0.0.1: the paper's Delay-1 scenario over the link against
+//! `ppc run`, a lossy and jittery link whose counters are the seeded decisions packet by
+//! packet, and Ctrl-C leaving a published run marked partial.
+//!
+//! Real time on a shared machine: the tests run one at a time (a lock), use 1 kHz control
+//! (the paper's 10 kHz loop on a loaded 2-core machine would measure the machine, not the
+//! link) and widen the watchdog and state timeouts (a starved thread must not latch the safe
+//! state); nothing asserts a speed.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use common::{paper, ppc, text};
+use ppc_link::{Direction, Impairment, LinkParams, Trace};
+use serde_json::Value;
+
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+const SHORT: [&str; 4] = ["--set", "sim.t_end=2", "--set", "sim.control_period=0.001"];
+const WIDE: [&str; 4] = ["--timeout", "0.2", "--state-timeout", "0.25"];
+
+fn json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn net(cwd: &Path, out: &str, extra: &[&str]) -> Value {
+    let scenario = paper("delay1");
+    let mut args = vec!["net", scenario.as_str(), "--out", out];
+    args.extend_from_slice(&SHORT);
+    args.extend_from_slice(&WIDE);
+    args.extend_from_slice(extra);
+    let o = ppc(&args, cwd);
+    assert!(
+        o.status.success(),
+        "{}\n{}",
+        text(&o.stdout),
+        text(&o.stderr)
+    );
+    json(&cwd.join(out).join("metrics.json"))
+}
+
+/// `delays.csv` rows: (direction, seq, sent, arrived).
+fn delays(path: &Path) -> Vec<(String, u64, f64, Option<f64>)> {
+    let s = std::fs::read_to_string(path).unwrap();
+    let mut lines = s.lines();
+    assert_eq!(lines.next(), Some("direction,seq,sent,arrived"));
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (
+                f[0].to_string(),
+                f[1].parse().unwrap(),
+                f[2].parse().unwrap(),
+                (!f[3].is_empty()).then(|| f[3].parse().unwrap()),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn delay1_over_the_link_tracks_like_the_simulation() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = paper("delay1");
+    let mut args = vec!["run", scenario.as_str(), "--out", "sim", "--no-plots"];
+    args.extend_from_slice(&SHORT);
+    let o = ppc(&args, tmp.path());
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let sim = json(&tmp.path().join("sim/metrics.json"));
+    let m = net(tmp.path(), "net", &[]);
+    let dir = tmp.path().join("net");
+
+    // The same schema as ppc run's, plus the link.
+    for k in sim.as_object().unwrap().keys() {
+        assert!(m.get(k).is_some(), "metrics.json lacks {k}");
+    }
+    assert!(m["link"].is_object());
+    assert_eq!(m["status"], "completed", "{m:#}");
+    assert_eq!(m["t_stop"], 2.0);
+    // Inside the funnel, RMSE within 10 % of the simulation's. What differs is real: the
+    // states are published every control period (up to 1 ms older than the simulator's
+    // continuous history), the loops wake late by tens of microseconds (more on a loaded
+    // machine), and the proxy releases late by as much; each adds delay the law compensates
+    // through the stamps. Measured here: within about 2 %; 10 % leaves room for a loaded
+    // machine.
+    for (j, (a, b)) in m["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(sim["joints"].as_array().unwrap())
+        .enumerate()
+    {
+        let ratio = a["max_error_over_bound"].as_f64().unwrap();
+        assert!(ratio < 1.0, "joint {j}: max |e|/lambda = {ratio}");
+        assert!(a["bound_exceeded_at"].is_null());
+        let (r_net, r_sim) = (a["rmse"].as_f64().unwrap(), b["rmse"].as_f64().unwrap());
+        assert!(
+            (r_net - r_sim).abs() <= 0.1 * r_sim,
+            "joint {j}: rmse {r_net} over the link, {r_sim} simulated"
+        );
+    }
+    // The link delays are the scenario's: never below the constant 8 ms, each way.
+    let link = &m["link"];
+    assert_eq!(link["path"], "proxy");
+    for d in ["state", "input"] {
+        let min = link[d]["delay"]["min_s"].as_f64().unwrap();
+        assert!(
+            min >= 0.008 - 1e-9,
+            "{d}: a packet faster than the link: {min}"
+        );
+        assert_eq!(link[d]["lost"], 0, "{d}");
+        assert_eq!(link[d]["garbage"], 0, "{d}");
+        assert_eq!(link[d]["sent"], link[d]["received"], "{d}");
+    }
+    assert!(link["tau_s"]["min_s"].as_f64().unwrap() >= 0.008 - 1e-9);
+    assert_eq!(link["robot"]["watchdog"]["safe_entries"], 0);
+    assert_eq!(link["controller"]["end"], "completed");
+    // trajectory.csv: ppc run's columns, every recorded tick.
+    let traj = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+    let sim_traj = std::fs::read_to_string(tmp.path().join("sim/trajectory.csv")).unwrap();
+    assert_eq!(traj.lines().next(), sim_traj.lines().next());
+    assert_eq!(traj.lines().count(), sim_traj.lines().count());
+    // delays.csv reads back as a trace of either direction, one row per packet sent.
+    let rows = delays(&dir.join("delays.csv"));
+    for (d, name) in [(Direction::State, "state"), (Direction::Input, "input")] {
+        let t = Trace::from_file(&dir.join("delays.csv"), d).unwrap();
+        let sent = link[name]["sent"].as_u64().unwrap() as usize;
+        assert_eq!(t.len(), sent, "{name}");
+        assert_eq!(t.lost_count(), 0);
+        assert_eq!(rows.iter().filter(|r| r.0 == name).count(), sent);
+    }
+    for f in [
+        "tracking.png",
+        "position_error.svg",
+        "delays.png",
+        "delay_histogram.png",
+        "delay_histogram.svg",
+        "events.csv",
+        "scenario.toml",
+    ] {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    let marker = ppc_outdir::read_marker(&dir).unwrap();
+    assert!(marker.complete && marker.kind == "net", "{marker:?}");
+}
+
+#[test]
+fn a_lossy_jittery_link_runs_to_the_end_and_its_counters_are_the_seeded_decisions() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().unwrap();
+    let m = net(
+        tmp.path(),
+        "lossy",
+        &[
+            "--seed",
+            "7",
+            "--state-loss",
+            "0.05",
+            "--state-jitter",
+            "0.002",
+            "--input-loss",
+            "0.05",
+            "--input-jitter",
+            "0.002",
+        ],
+    );
+    assert_eq!(m["status"], "completed", "{m:#}");
+    assert_eq!(m["t_stop"], 2.0);
+    let link = &m["link"];
+    let proxy = &link["proxy"];
+    let rows = delays(&tmp.path().join("lossy/delays.csv"));
+    for (d, name) in [(Direction::State, "state"), (Direction::Input, "input")] {
+        // The scenario's 8 ms, then the flags.
+        let params = LinkParams {
+            delay: 0.008,
+            jitter: 0.002,
+            loss: 0.05,
+            ..LinkParams::default()
+        };
+        let mut model = Impairment::new(&params, 7, d).unwrap();
+        let decided = proxy[name]["decided"].as_u64().unwrap();
+        // Packet k of a direction is its sender's datagram k + 1 (every datagram reaches the
+        // model on loopback).
+        let lost: std::collections::BTreeSet<u64> = (0..decided)
+            .filter(|_| model.decide(0.0, 100).lost)
+            .map(|k| k + 1)
+            .collect();
+        assert_eq!(
+            proxy[name]["lost"].as_u64().unwrap(),
+            lost.len() as u64,
+            "{name}"
+        );
+        assert!(
+            lost.len() > 20,
+            "{name}: 5 % of about {decided} packets: {}",
+            lost.len()
+        );
+        // Every data packet the model dropped is a lost row of delays.csv, and no other.
+        let dir_rows: Vec<_> = rows.iter().filter(|r| r.0 == name).collect();
+        let seqs: std::collections::BTreeSet<u64> = dir_rows.iter().map(|r| r.1).collect();
+        let lost_rows: std::collections::BTreeSet<u64> = dir_rows
+            .iter()
+            .filter(|r| r.3.is_none())
+            .map(|r| r.1)
+            .collect();
+        let expected: std::collections::BTreeSet<u64> = lost.intersection(&seqs).copied().collect();
+        assert_eq!(lost_rows, expected, "{name}");
+        assert_eq!(link[name]["lost"].as_u64().unwrap(), expected.len() as u64);
+        // The delays of the delivered: the base delay plus at most the jitter, never less
+        // than base - jitter (the proxy can release late, never early).
+        for r in dir_rows.iter().filter(|r| r.3.is_some()) {
+            let delay = r.3.unwrap() - r.2;
+            assert!(delay >= 0.006 - 1e-9, "{name} seq {}: {delay}", r.1);
+        }
+        // Reordering as recorded: first arrivals after a higher sequence number.
+        let mut by_arrival: Vec<(f64, u64)> = dir_rows
+            .iter()
+            .filter_map(|r| r.3.map(|a| (a, r.1)))
+            .collect();
+        by_arrival.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut newest = 0;
+        let mut reordered = 0;
+        for (_, s) in by_arrival {
+            if s < newest {
+                reordered += 1;
+            }
+            newest = newest.max(s);
+        }
+        assert_eq!(
+            link[name]["reordered"].as_u64().unwrap(),
+            reordered,
+            "{name}"
+        );
+        assert!(
+            reordered > 0,
+            "{name}: 2 ms of jitter on 1 ms spacing reorders"
+        );
+        assert_eq!(proxy[name]["pending_at_exit"], 0);
+    }
+    // Every state datagram that reached the controller was used or dropped as older.
+    let c = &link["controller"]["inbound"];
+    let s = &link["state"];
+    assert_eq!(
+        s["received"].as_u64().unwrap() + s["duplicated"].as_u64().unwrap(),
+        c["accepted"].as_u64().unwrap()
+            + c["rejects"]["stale"].as_u64().unwrap()
+            + c["rejects"]["duplicate"].as_u64().unwrap()
+    );
+    assert_eq!(
+        proxy["state"]["forwarded"].as_u64().unwrap(),
+        c["datagrams"].as_u64().unwrap()
+    );
+    assert_eq!(
+        proxy["input"]["forwarded"].as_u64().unwrap(),
+        link["robot"]["inbound"]["datagrams"].as_u64().unwrap()
+    );
+}
+
+#[test]
+fn ctrl_c_stops_everything_and_publishes_a_run_marked_partial() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let child = Command::new(env!("CARGO_BIN_EXE_ppc"))
+        .args([
+            "net",
+            &paper("delay1"),
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            "sim.t_end=30",
+            "--set",
+            "sim.control_period=0.001",
+            "--no-plots",
+        ])
+        .current_dir(tmp.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The staging directory appears before the threads start; t = 0 is 0.5 s later.
+    let started = Instant::now();
+    let staging = || {
+        std::fs::read_dir(tmp.path()).unwrap().flatten().any(|e| {
+            e.file_name()
+                .to_string_lossy()
+                .starts_with(".out.ppc-staging-")
+        })
+    };
+    while !staging() {
+        assert!(started.elapsed() < Duration::from_secs(60), "did not start");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(1500));
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let o = child.wait_with_output().unwrap();
+    let stderr = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("interrupted: a partial run"), "{stderr}");
+    let marker = ppc_outdir::read_marker(&out).unwrap();
+    assert!(!marker.complete && marker.kind == "net", "{marker:?}");
+    let m = json(&out.join("metrics.json"));
+    assert_eq!(m["status"], "interrupted");
+    let t = m["t_stop"].as_f64().unwrap();
+    assert!(t > 0.1 && t < 29.0, "stopped at {t}");
+    assert_eq!(m["link"]["controller"]["end"], "interrupted");
+    assert_eq!(m["link"]["robot"]["end"], "interrupted");
+    // A valid record up to the stop: as many trajectory rows as ticks recorded.
+    let rows = std::fs::read_to_string(out.join("trajectory.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert!(rows > 100 && rows < 30_001, "{rows}");
+    Trace::from_file(&out.join("delays.csv"), Direction::State).unwrap();
+}
