@@ -22,7 +22,7 @@ pub(crate) struct Args {
     /// The robot's address (or the link's --listen address).
     #[arg(long, value_name = "ADDR")]
     robot: SocketAddr,
-    /// Wait at most this long for the robot's handshake reply [s].
+    /// Wait at most this long for the robot's handshake reply.
     #[arg(long, default_value_t = 5.0, value_name = "SECONDS")]
     connect_timeout: f64,
     #[command(flatten)]
@@ -36,6 +36,7 @@ pub(crate) fn controller(args: &Args) -> Result<(), Failure> {
     o.connect_timeout = args.connect_timeout;
     o.clock = args.common.clock;
     o.spin = args.common.spin_us * 1e-6;
+    o.nice = args.common.nice();
     if let Some(s) = args.tuning.state_timeout {
         o.state_timeout = s;
     }

@@ -53,9 +53,19 @@ pub(crate) struct Common {
     /// CPU time).
     #[arg(long, default_value_t = 0.0, value_name = "MICROSECONDS")]
     pub(crate) spin_us: f64,
+    /// The nice value of the real-time threads: a negative one lets them preempt busy
+    /// processes when they wake (needs root or CAP_SYS_NICE; otherwise a note and the default
+    /// priority). 0 leaves the priority alone.
+    #[arg(long, default_value_t = -10, allow_negative_numbers = true, value_name = "N")]
+    pub(crate) nice: i32,
 }
 
 impl Common {
+    /// The nice value, if one is to be set.
+    pub(crate) fn nice(&self) -> Option<i32> {
+        (self.nice != 0).then_some(self.nice)
+    }
+
     /// The validated scenario.
     pub(crate) fn config(&self) -> Result<Config, Failure> {
         let src = crate::run::source(self.scenario.as_deref(), &self.set)?;
@@ -97,18 +107,18 @@ pub(crate) fn options_failure(e: Vec<OptionError>) -> Failure {
 #[derive(clap::Args, Debug)]
 #[command(next_help_heading = "Robot")]
 pub(crate) struct RobotTuning {
-    /// Hold the last command (flagged) after this long without a fresh one [s] [default: 3
+    /// Hold the last command (flagged) after this long without a fresh one [default: 3
     /// control periods].
     #[arg(long, value_name = "SECONDS")]
     pub(crate) hold: Option<f64>,
     /// Latch the safe state (zero torque and joint damping, until the controller hand-shakes
-    /// again) after this long without a fresh command [s].
+    /// again) after this long without a fresh command.
     #[arg(long, default_value_t = 0.02, value_name = "SECONDS")]
     pub(crate) timeout: f64,
     /// Joint damping of the safe state [N m s/rad].
     #[arg(long, default_value_t = 2.0, value_name = "NMS_PER_RAD")]
     pub(crate) damping: f64,
-    /// Lead-in from the handshake to t = 0 [s]: the initial state is published meanwhile
+    /// Lead-in from the handshake to t = 0: the initial state is published meanwhile
     /// (the simulator's pre-history).
     #[arg(long, default_value_t = 0.1, value_name = "SECONDS")]
     pub(crate) lead: f64,
@@ -129,7 +139,7 @@ impl RobotTuning {
 #[derive(clap::Args, Debug)]
 #[command(next_help_heading = "Controller")]
 pub(crate) struct ControllerTuning {
-    /// Stop commanding when the newest state is older than this [s] [default: the scenario's
+    /// Stop commanding when the newest state is older than this [default: the scenario's
     /// largest tau_s + 0.02].
     #[arg(long, value_name = "SECONDS")]
     pub(crate) state_timeout: Option<f64>,
@@ -146,7 +156,8 @@ pub(crate) struct Args {
     /// Seed of the link's random streams (the same seed: the same decision for each packet).
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// The link scheduler's spin before each release [us] (precision against CPU time).
+    /// The link scheduler's spin before each release, in microseconds (precision against CPU
+    /// time).
     #[arg(long, default_value_t = 0.0, value_name = "MICROSECONDS")]
     link_spin_us: f64,
     /// Skip the plots.
@@ -211,10 +222,12 @@ pub(crate) fn net(args: &Args) -> Result<(), Failure> {
     args.robot.apply(&mut ro);
     ro.clock = args.common.clock;
     ro.spin = args.common.spin_us * 1e-6;
+    ro.nice = args.common.nice();
     let mut co = ppc_net::controller::ControllerOptions::new(&cfg, localhost);
     co.state_every = state_every;
     co.clock = args.common.clock;
     co.spin = args.common.spin_us * 1e-6;
+    co.nice = args.common.nice();
     if let Some(s) = args.controller.state_timeout {
         co.state_timeout = s;
     }
@@ -279,6 +292,7 @@ pub(crate) fn net(args: &Args) -> Result<(), Failure> {
             input,
             seed: args.seed,
             spin: Duration::from_secs_f64(args.link_spin_us * 1e-6),
+            nice: args.common.nice(),
         })
     };
     let cancel = cancel_on_ctrl_c("networked run")?;
@@ -433,7 +447,9 @@ fn histogram_steps(h: &Histogram) -> (Vec<f64>, Vec<f64>) {
             .map(|i| u64::from(bins.get(i as usize).copied().unwrap_or(0)))
             .sum();
         if end == hi {
-            c += bins[hi as usize..]
+            c += bins
+                .get(hi as usize..)
+                .unwrap_or(&[])
                 .iter()
                 .map(|&v| u64::from(v))
                 .sum::<u64>();

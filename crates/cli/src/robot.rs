@@ -23,7 +23,7 @@ pub(crate) struct Args {
     /// Address to listen on (e.g. 127.0.0.1:9002; port 0: a free port, printed at start).
     #[arg(long, value_name = "ADDR")]
     listen: SocketAddr,
-    /// Wait at most this long for a controller [s] (default: until Ctrl-C).
+    /// Wait at most this long for a controller (default: until Ctrl-C).
     #[arg(long, value_name = "SECONDS")]
     wait: Option<f64>,
     /// Skip the plots.
@@ -41,6 +41,7 @@ pub(crate) fn robot(args: &Args) -> Result<(), Failure> {
     o.wait = args.wait;
     o.clock = args.common.clock;
     o.spin = args.common.spin_us * 1e-6;
+    o.nice = args.common.nice();
     o.check(&cfg).map_err(options_failure)?;
     let out = args.common.out(&cfg, "robot");
     let kind = ppc_outdir::Kind::Other("robot");

@@ -240,6 +240,11 @@ fn a_lossy_jittery_link_runs_to_the_end_and_its_counters_are_the_seeded_decision
             "{name}: 2 ms of jitter on 1 ms spacing reorders"
         );
         assert_eq!(proxy[name]["pending_at_exit"], 0);
+        // The delay summary covers every packet that arrived (late ones too).
+        assert_eq!(
+            link[name]["delay"]["count"], link[name]["received"],
+            "{name}"
+        );
     }
     // Every state datagram that reached the controller was used or dropped as older.
     let c = &link["controller"]["inbound"];
@@ -320,4 +325,83 @@ fn ctrl_c_stops_everything_and_publishes_a_run_marked_partial() {
         .count();
     assert!(rows > 100 && rows < 30_001, "{rows}");
     Trace::from_file(&out.join("delays.csv"), Direction::State).unwrap();
+}
+
+#[test]
+fn a_funnel_exit_is_the_controllers_status_and_the_robot_goes_safe() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().unwrap();
+    // A funnel that shrinks faster than the arm can follow: `ppc run` leaves it at
+    // t = 0.078 s (joint 2, position stage).
+    let m = net(
+        tmp.path(),
+        "fv",
+        &[
+            "--set",
+            "controller.position_funnel.rate=30",
+            "--set",
+            "controller.position_funnel.end=0.005",
+        ],
+    );
+    assert_eq!(m["status"], "funnel_violated", "{m:#}");
+    let v = &m["violation"];
+    assert_eq!(
+        (v["joint"].as_u64(), v["stage"].as_str()),
+        (Some(2), Some("position"))
+    );
+    let t = v["t"].as_f64().unwrap();
+    assert!(t > 0.03 && t < 0.3, "left at {t}");
+    assert!(v["value"].as_f64().unwrap().abs() >= 1.0);
+    assert_eq!(m["t_stop"].as_f64().unwrap(), t);
+    assert_eq!(m["link"]["controller"]["end"], "funnel_violated");
+    // The robot latched its safe state on the controller's stop ("funnel left", code 7),
+    // after the violation, and ran on to t_end.
+    let r = &m["link"]["robot"];
+    assert_eq!(r["end"], "completed");
+    assert_eq!(r["watchdog"]["safe_entries"], 1);
+    let events = std::fs::read_to_string(tmp.path().join("fv/events.csv")).unwrap();
+    let safe: Vec<&str> = events
+        .lines()
+        .find(|l| l.starts_with("robot,") && l.contains(",safe_state,"))
+        .unwrap()
+        .split(',')
+        .collect();
+    assert_eq!(safe[5], "7", "{events}");
+    let safe_t: f64 = safe[1].parse().unwrap();
+    assert!(safe_t >= t - 1e-3 && safe_t < t + 0.1, "{safe_t} vs {t}");
+    assert!(events.contains("controller,") && events.contains(",funnel_left,"));
+}
+
+#[test]
+fn an_estimated_clock_on_an_asymmetric_link_is_off_by_half_the_difference() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().unwrap();
+    // 8 ms robot to controller, 2 ms back; one host, so the true offset is 0 and the
+    // NTP-style estimate (robot minus controller) is (d_out - d_back) / 2 = (2 - 8) / 2 ms.
+    let m = net(
+        tmp.path(),
+        "est",
+        &[
+            "--clock",
+            "estimated",
+            "--state-delay",
+            "0.008",
+            "--input-delay",
+            "0.002",
+        ],
+    );
+    assert_eq!(m["status"], "completed", "{m:#}");
+    let c = &m["link"]["clock"];
+    assert_eq!(c["mode"], "estimated");
+    for k in ["estimated_offset_s", "offset_used_s"] {
+        let o = c[k].as_f64().unwrap();
+        assert!((o + 0.003).abs() < 0.001, "{k} = {o}");
+    }
+    // The measured tau_s carries the same bias: about 3 ms short of the link's 8 ms.
+    let tau_s = &m["link"]["tau_s"];
+    assert!(tau_s["min_s"].as_f64().unwrap() < 0.0065, "{tau_s}");
+    assert!(tau_s["min_s"].as_f64().unwrap() > 0.004, "{tau_s}");
+    // And the robot's tau_u per packet is as far above the link's 2 ms.
+    let d = &m["link"]["input"]["delay"];
+    assert!(d["min_s"].as_f64().unwrap() > 0.004, "{d}");
 }

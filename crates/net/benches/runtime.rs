@@ -1,2 +1,156 @@
-//! placeholder
-fn main() {}
+//! The work of one period of each real-time loop, without the wait: what a tick or an update
+//! costs against its budget (100 us at 10 kHz, 1 ms at 1 kHz). The paper's Delay-1 arm.
+//!
+//! - `robot_tick`: the plant's RK4 step, the observer component's update, the state encoded
+//!   and sent over 127.0.0.1 (to a socket drained by another thread);
+//! - `controller_period`: a state decoded, the controller component's update, the command
+//!   encoded and sent.
+//!
+//! The loops' wake-up lateness and deadline misses are measured by `ppc net` runs (their
+//! `metrics.json`, `link.robot.lateness`, `link.controller.lateness` and
+//! `deadline_misses`): see the README's section "The networked loop".
+//!
+//! `cargo bench -p ppc-net --bench runtime`
+
+use std::net::UdpSocket;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use divan::{Bencher, black_box};
+use ppc_control::{ControllerComponent, Measurement, ObserverComponent};
+use ppc_net::{Arrays, Body, Echo, MAX_DATAGRAM, Message, StateFlags, decode, encode};
+use ppc_sim::{Config, Plant, Source};
+
+fn main() {
+    divan::main();
+}
+
+fn config() -> Config {
+    Config::load(&Source::builtin()).unwrap()
+}
+
+/// A socket pair on 127.0.0.1: the sender, and a thread draining the receiver until `stop`.
+fn sink() -> (UdpSocket, std::net::SocketAddr, Arc<AtomicBool>) {
+    let rx = UdpSocket::bind("127.0.0.1:0").unwrap();
+    rx.set_read_timeout(Some(std::time::Duration::from_millis(20)))
+        .unwrap();
+    let addr = rx.local_addr().unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    std::thread::spawn(move || {
+        let mut b = [0u8; 2048];
+        while !s.load(Ordering::Relaxed) {
+            let _ = rx.recv(&mut b);
+        }
+    });
+    (UdpSocket::bind("127.0.0.1:0").unwrap(), addr, stop)
+}
+
+#[divan::bench]
+fn robot_tick(bencher: Bencher) {
+    let cfg = config();
+    let mut plant = Plant::new(cfg.robot().clone(), cfg.q0(), cfg.qd0());
+    let mut observer = ObserverComponent::configure(cfg.observer().clone()).unwrap();
+    observer.activate();
+    let (tx, to, stop) = sink();
+    let (mut k, dt) = (0u64, cfg.dt());
+    let mut f = vec![0.0; 2];
+    let mut tau = vec![0.0; 2];
+    let mut d = vec![0.0; 2];
+    let u = [0.1, -0.05];
+    let mut out = [0u8; MAX_DATAGRAM];
+    let (mut q, mut qd) = (vec![0.0; 2], vec![0.0; 2]);
+    bencher.bench_local(|| {
+        let t = k as f64 * dt;
+        q.copy_from_slice(plant.q());
+        qd.copy_from_slice(plant.qd());
+        let _ = observer.update(t, &q, &qd, &f);
+        for ((f, u), e) in f.iter_mut().zip(&u).zip(observer.estimate()) {
+            *f = u - e;
+        }
+        cfg.disturbance().value(t, &mut d);
+        for i in 0..2 {
+            tau[i] = f[i] + d[i];
+        }
+        plant.step(dt, &tau);
+        let len = encode(
+            &Message {
+                seq: k + 1,
+                stamp_ns: k,
+                echo: Echo::default(),
+                body: Body::State {
+                    measured_ns: k,
+                    q: plant.q(),
+                    qd: plant.qd(),
+                    tau: &f,
+                    flags: StateFlags(0),
+                },
+            },
+            &mut out,
+        )
+        .unwrap();
+        let _ = tx.send_to(black_box(&out[..len]), to);
+        k += 1;
+    });
+    stop.store(true, Ordering::Relaxed);
+}
+
+#[divan::bench]
+fn controller_period(bencher: Bencher) {
+    let cfg = config();
+    let mut c = ControllerComponent::configure(cfg.controller().clone()).unwrap();
+    c.activate();
+    let (tx, to, stop) = sink();
+    let mut arrays = Arrays::new(2);
+    let mut state = [0u8; MAX_DATAGRAM];
+    let mut out = [0u8; MAX_DATAGRAM];
+    let mut k = 0u64;
+    let period = cfg.control_period();
+    bencher.bench_local(|| {
+        let t = k as f64 * period;
+        let len = encode(
+            &Message {
+                seq: k + 1,
+                stamp_ns: k,
+                echo: Echo::default(),
+                body: Body::State {
+                    measured_ns: k,
+                    q: &[0.01 * t.sin(), 0.2],
+                    qd: &[0.0, 0.1],
+                    tau: &[0.0, 0.0],
+                    flags: StateFlags(0),
+                },
+            },
+            &mut state,
+        )
+        .unwrap();
+        let d = decode(black_box(&state[..len]), &mut arrays).unwrap();
+        let m = Measurement {
+            stamp: t - 0.008,
+            q: &arrays.q,
+            qd: &arrays.qd,
+        };
+        let _ = c.update(t, &m);
+        let len = encode(
+            &Message {
+                seq: k + 1,
+                stamp_ns: k,
+                echo: Echo {
+                    seq: d.seq,
+                    stamp_ns: d.stamp_ns,
+                    recv_ns: k,
+                },
+                body: Body::Command {
+                    state_seq: d.seq,
+                    state_stamp_ns: k,
+                    u: c.command(),
+                },
+            },
+            &mut out,
+        )
+        .unwrap();
+        let _ = tx.send_to(&out[..len], to);
+        k += 1;
+    });
+    stop.store(true, Ordering::Relaxed);
+}

@@ -65,6 +65,24 @@ pub fn tighten_timer_slack() -> bool {
     rustix::thread::set_current_timer_slack(NonZeroU64::new(1)).is_ok()
 }
 
+/// Sets this thread's nice value (Linux: `setpriority` of the thread id): a negative value
+/// lets a sleeping real-time loop preempt the busy processes beside it when it wakes (the
+/// loops use little CPU). Lowering the nice value needs root or `CAP_SYS_NICE`.
+pub fn set_thread_nice(nice: i32) -> std::io::Result<()> {
+    rustix::process::setpriority_process(Some(rustix::thread::gettid()), nice)
+        .map_err(std::io::Error::from)
+}
+
+/// Applies `nice` to this thread if given; on failure, a sentence for the log.
+pub fn apply_nice(nice: Option<i32>) -> Option<String> {
+    let n = nice?;
+    set_thread_nice(n).err().map(|e| {
+        format!(
+            "cannot set the loop thread's nice value to {n} ({e}): it runs at the default priority; run as root or with CAP_SYS_NICE, or pass --nice 0"
+        )
+    })
+}
+
 /// How the controller relates its clock to the robot's.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]

@@ -37,7 +37,7 @@ use crate::codec::{
 };
 use crate::events::{Event, EventKind, EventLog};
 use crate::histogram::Histogram;
-use crate::packets::{Inbound, PacketLog};
+use crate::packets::{Arrival, Inbound, PacketLog};
 use crate::port::{Port, Waited};
 use crate::robot::stop_name;
 use crate::runtime::{OptionError, RuntimeError, TimeGrid, check_positive, scenario_hello};
@@ -45,6 +45,8 @@ use crate::session::{RoundTrip, check_hello, describe_refusal};
 
 /// Handshakes are repeated this often until answered \[ns\].
 const HANDSHAKE_EVERY_NS: u64 = 20_000_000;
+/// Round-trip probes (handshakes) during the lead-in with an estimated clock \[ns\].
+const PROBE_EVERY_NS: u64 = 10_000_000;
 /// Copies of a final stop (each its own datagram, against loss).
 const STOP_COPIES: usize = 3;
 
@@ -68,6 +70,8 @@ pub struct ControllerOptions {
     pub spin: f64,
     /// Print events to stderr.
     pub print: bool,
+    /// The loop thread's nice value (`None`: leave it).
+    pub nice: Option<i32>,
 }
 
 impl ControllerOptions {
@@ -83,6 +87,7 @@ impl ControllerOptions {
             clock: ClockMode::Shared,
             spin: 0.0,
             print: true,
+            nice: None,
         }
     }
 
@@ -214,8 +219,8 @@ pub struct ControllerReport {
     pub cycle: Histogram,
     /// `tau_s = t - stamp` of each update.
     pub tau_s: Histogram,
-    /// One-way delay of each accepted state (arrival, as robot time, minus its measurement
-    /// instant).
+    /// One-way delay of each state that arrived (arrival, as robot time, minus its
+    /// measurement instant).
     pub state_delay: Histogram,
     /// The largest command sent per joint \[N m\].
     pub max_abs_command: Vec<f64>,
@@ -261,6 +266,7 @@ struct Core {
     state_timeout: f64,
     connect_timeout: f64,
     spin_ns: u64,
+    nice: Option<i32>,
     grace_ns: u64,
     min_spacing: f64,
     component_config: ppc_control::ControllerComponentConfig,
@@ -364,6 +370,7 @@ impl Controller {
             updates_due,
             state_timeout: opts.state_timeout,
             connect_timeout: opts.connect_timeout,
+            nice: opts.nice,
             spin_ns: (opts.spin * 1e9).round() as u64,
             grace_ns: ((0.1 + 2.0 * (cfg.controller().max_state_delay + taubar_u)) * 1e9) as u64,
             min_spacing: cfg.control_period() / 4.0,
@@ -399,6 +406,9 @@ impl Controller {
     /// stop, late packets. Handshake failures are errors; every end after it is in the report.
     pub fn run(mut self, cancel: &AtomicBool) -> Result<ControllerReport, RuntimeError> {
         crate::clock::tighten_timer_slack();
+        if let Some(why) = crate::clock::apply_nice(self.core.nice) {
+            self.core.report.events.note(format_args!("{why}"));
+        }
         if !self.connect(cancel)? {
             return Ok(self.finish());
         }
@@ -468,20 +478,32 @@ impl Controller {
                 core.report.connect_s * 1e3
             ),
         );
-        // The clock: one clock, or the estimate of the lead-in frozen 20 ms before t = 0.
+        // The clock: one clock, or the estimate of the lead-in frozen 20 ms before t = 0. The
+        // lead-in's states all echo one handshake (a handshake that waited in the robot's
+        // socket biases every such sample alike): probe with a handshake every 10 ms, each
+        // answered by a reply and echoed by the states after it.
         if core.report.clock == ClockMode::Estimated {
             let guess = TimeBase {
                 origin_ns: origin,
                 offset_ns: core.report.offset.offset_ns().unwrap_or(0),
             };
             let freeze = guess.local_at(-0.02);
-            if port.wait_until(freeze, 0, cancel, &mut |b, from, at, s| {
-                core.ingest(b, from, at, s);
-                false
-            }) == Waited::Cancelled
-            {
-                core.report.end = ControllerEnd::Interrupted;
-                return Ok(false);
+            loop {
+                let now = now_ns();
+                if now >= freeze {
+                    break;
+                }
+                core.send(&port.sock, Body::Handshake(core.hello), now);
+                core.report.handshakes_sent += 1;
+                let until = (now + PROBE_EVERY_NS).min(freeze);
+                if port.wait_until(until, 0, cancel, &mut |b, from, at, s| {
+                    core.ingest(b, from, at, s);
+                    false
+                }) == Waited::Cancelled
+                {
+                    core.report.end = ControllerEnd::Interrupted;
+                    return Ok(false);
+                }
             }
             let offset_ns = core.report.offset.offset_ns().unwrap_or(0);
             core.report.time_base.offset_ns = offset_ns;
@@ -643,11 +665,11 @@ impl Core {
         match d.payload {
             Payload::HandshakeReply { hello, status } => {
                 self.report.inbound.session += 1;
-                if self.report.time_base.origin_ns != 0 || self.reply.is_some() {
-                    return; // an answer to a retransmission
-                }
                 if let Some(rt) = RoundTrip::from_echo(&d.echo, d.stamp_ns, at) {
                     self.report.offset.add(rt);
+                }
+                if self.report.time_base.origin_ns != 0 || self.reply.is_some() {
+                    return; // an answer to a retransmission or a probe
                 }
                 self.reply = Some(match status {
                     HandshakeStatus::Refused(reason) => Err(RuntimeError::Refused(format!(
@@ -669,9 +691,18 @@ impl Core {
                 });
             }
             Payload::State { flags, measured_ns } => {
-                self.report
+                if self
+                    .report
                     .states_received
-                    .record_arrival(d.seq, d.stamp_ns, measured_ns, at);
+                    .record_arrival(d.seq, d.stamp_ns, measured_ns, at)
+                    == Arrival::First
+                {
+                    // The link's delays, of every state that arrived (late ones too).
+                    let at_robot = at as i128 + self.report.time_base.offset_ns as i128;
+                    self.report
+                        .state_delay
+                        .add((at_robot - measured_ns as i128) as i64);
+                }
                 if d.seq == self.echo.seq {
                     self.report.inbound.rejects.add(Reject::Duplicate);
                     return;
@@ -699,10 +730,6 @@ impl Core {
                 self.state_measured = measured_ns;
                 self.state_flags = flags;
                 self.have_state = true;
-                let at_robot = at as i128 + self.report.time_base.offset_ns as i128;
-                self.report
-                    .state_delay
-                    .add((at_robot - measured_ns as i128) as i64);
             }
             Payload::Stop(reason) => {
                 self.report.inbound.session += 1;

@@ -31,6 +31,8 @@ pub struct LinkSetup {
     pub seed: u64,
     /// The proxy scheduler's spin before each release.
     pub spin: Duration,
+    /// The nice value of the proxy's threads.
+    pub nice: Option<i32>,
 }
 
 /// Everything a loopback run takes besides the scenario.
@@ -137,6 +139,7 @@ pub fn run_loopback(
             pc.input = l.input.clone();
             pc.seed = l.seed;
             pc.spin = l.spin;
+            pc.nice = l.nice;
             // CLOCK_MONOTONIC is Instant's clock: t = 0 as an Instant.
             let (now_i, now_n) = (Instant::now(), now_ns());
             pc.epoch = Some(now_i + Duration::from_nanos(origin.saturating_sub(now_n)));
@@ -161,6 +164,7 @@ pub fn run_loopback(
     let controller_stop = AtomicBool::new(false);
     let proxy_stop = AtomicBool::new(false);
     let direct = proxy.is_none();
+    let nice = opts.link.as_ref().and_then(|l| l.nice);
     let (robot_r, controller_r, proxy_r, interrupted) = std::thread::scope(|s| {
         let rh = s.spawn(|| robot.run(&robot_stop));
         let ch = s.spawn(|| {
@@ -174,6 +178,7 @@ pub fn run_loopback(
         let ph = proxy.map(|p| {
             s.spawn(|| {
                 tighten_timer_slack();
+                let _ = crate::clock::apply_nice(nice);
                 p.run(&proxy_stop)
             })
         });

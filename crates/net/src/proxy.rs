@@ -58,6 +58,9 @@ pub struct ProxyConfig {
     /// read at); `None`: the proxy's start. `ppc net` sets it to the robot's `t = 0`, so that a
     /// trace replays on the task's clock. Arrivals before it have negative times.
     pub epoch: Option<Instant>,
+    /// The nice value of the proxy's threads (`None`: leave it); see
+    /// [`crate::clock::set_thread_nice`].
+    pub nice: Option<i32>,
 }
 
 impl ProxyConfig {
@@ -74,6 +77,7 @@ impl ProxyConfig {
             queue_capacity: 65_536,
             spin: Duration::from_micros(200),
             epoch: None,
+            nice: None,
         }
     }
 }
@@ -320,7 +324,9 @@ impl Proxy {
             let input_thread = {
                 let tx = tx.clone();
                 let (sock, controller, halted) = (&controller_side, &controller, &halted);
+                let nice = config.nice;
                 s.spawn(move || {
+                    let _ = crate::clock::apply_nice(nice);
                     receive_loop(sock, Direction::Input, input, epoch, tx, halted, |src| {
                         let known = *controller.get_or_init(|| src);
                         if known == src {
@@ -333,7 +339,9 @@ impl Proxy {
             };
             let state_thread = {
                 let (sock, controller, halted) = (&robot_side, &controller, &halted);
+                let nice = config.nice;
                 s.spawn(move || {
+                    let _ = crate::clock::apply_nice(nice);
                     receive_loop(sock, Direction::State, state, epoch, tx, halted, |_| {
                         if controller.get().is_some() {
                             Ok(())

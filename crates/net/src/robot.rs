@@ -47,7 +47,7 @@ use crate::codec::{
 };
 use crate::events::{Event, EventKind, EventLog};
 use crate::histogram::{Histogram, Summary};
-use crate::packets::{Inbound, PacketLog};
+use crate::packets::{Arrival, Inbound, PacketLog};
 use crate::port::{Port, Waited};
 use crate::runtime::{OptionError, RuntimeError, TimeGrid, check_positive, scenario_hello};
 use crate::session::{RoundTrip, check_hello, describe_refusal};
@@ -85,6 +85,8 @@ pub struct RobotOptions {
     pub spin: f64,
     /// Print events to stderr.
     pub print: bool,
+    /// The loop thread's nice value (`None`: leave it).
+    pub nice: Option<i32>,
 }
 
 impl RobotOptions {
@@ -103,6 +105,7 @@ impl RobotOptions {
             origin_ns: None,
             spin: 0.0,
             print: true,
+            nice: None,
         }
     }
 
@@ -254,9 +257,9 @@ pub struct RobotReport {
     pub catch_up_steps: u64,
     /// Time from each tick's deadline to the end of its processing.
     pub tick_cost: Histogram,
-    /// One-way delay of each accepted command (arrival - the controller's send stamp).
+    /// One-way delay of each command that arrived (arrival - the controller's send stamp).
     pub tau_u_packets: Histogram,
-    /// The loop delay of each accepted command (arrival - the stamp of the state it was
+    /// The loop delay of each command that arrived (arrival - the stamp of the state it was
     /// computed from; the robot's clock only).
     pub loop_delay: Histogram,
     /// The effective input delay per controlled tick: `t - (s + T_c)` with `s` the send stamp
@@ -417,6 +420,7 @@ struct Core {
     wait: Option<f64>,
     fixed_origin: Option<u64>,
     spin_ns: u64,
+    nice: Option<i32>,
     grace_ns: u64,
     taubar_u: f64,
     clock: ClockMode,
@@ -567,6 +571,7 @@ impl Robot {
             lead_ns: (opts.lead * 1e9).round() as u64,
             wait: opts.wait,
             fixed_origin: opts.origin_ns,
+            nice: opts.nice,
             spin_ns: (opts.spin * 1e9).round() as u64,
             grace_ns: ((0.1 + 2.0 * (max_tau_s + taubar_u)) * 1e9) as u64,
             taubar_u,
@@ -647,6 +652,9 @@ impl Robot {
     /// run returns its report too (`end = Interrupted`).
     pub fn run(mut self, cancel: &AtomicBool) -> Result<RobotReport, RuntimeError> {
         crate::clock::tighten_timer_slack();
+        if let Some(why) = crate::clock::apply_nice(self.core.nice) {
+            self.core.report.events.note(format_args!("{why}"));
+        }
         if !self.accept(cancel)? {
             return Ok(self.finish());
         }
@@ -1070,12 +1078,26 @@ impl Core {
             return;
         }
         // A later session's sequence numbers are recorded after the earlier ones'.
-        self.report.commands_received.record_arrival(
+        let first = self.report.commands_received.record_arrival(
             d.seq + self.seq_base,
             d.stamp_ns,
             state_stamp,
             at,
-        );
+        ) == Arrival::First;
+        if first {
+            // The round trip first: the tau_u below uses the estimate (estimated clock).
+            if let Some(rt) = RoundTrip::from_echo(&d.echo, d.stamp_ns, at) {
+                self.report.offset.add(rt);
+            }
+            // The link's delays, of every packet that arrived (late ones too).
+            let sent_robot = d.stamp_ns as i128 + self.controller_to_robot_ns() as i128;
+            self.report
+                .tau_u_packets
+                .add((at as i128 - sent_robot) as i64);
+            self.report
+                .loop_delay
+                .add((at as i128 - state_stamp as i128) as i64);
+        }
         if d.seq == self.echo.seq {
             self.report.inbound.rejects.add(Reject::Duplicate);
             return;
@@ -1086,9 +1108,6 @@ impl Core {
         }
         self.report.inbound.accepted += 1;
         self.report.sequence_gaps += d.seq - self.echo.seq - 1;
-        if let Some(rt) = RoundTrip::from_echo(&d.echo, d.stamp_ns, at) {
-            self.report.offset.add(rt);
-        }
         self.echo = Echo {
             seq: d.seq,
             stamp_ns: d.stamp_ns,
@@ -1097,14 +1116,6 @@ impl Core {
         for (m, u) in self.report.max_abs_command.iter_mut().zip(&self.scratch.u) {
             *m = m.max(u.abs());
         }
-        let c2r = self.controller_to_robot_ns();
-        let sent_robot = d.stamp_ns as i128 + c2r as i128;
-        self.report
-            .tau_u_packets
-            .add((at as i128 - sent_robot) as i64);
-        self.report
-            .loop_delay
-            .add((at as i128 - state_stamp as i128) as i64);
         if !self
             .pending
             .push(at, d.seq, d.stamp_ns, state_stamp, &self.scratch.u)
@@ -1457,7 +1468,10 @@ impl Core {
 
     /// Step 4: the state, measured at `deadline`.
     fn publish(&mut self, sock: &UdpSocket, deadline: u64) {
-        let Some(peer) = self.peer else { return };
+        // Only to a live session (after the peer's stop nobody reads them).
+        let Some(peer) = self.peer.filter(|_| self.link == Link::Active) else {
+            return;
+        };
         ppc_control::copy_slice(&mut self.y_q, &self.x_q);
         ppc_control::copy_slice(&mut self.y_qd, &self.x_qd);
         if self.position_noise.is_active() {
