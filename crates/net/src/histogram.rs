@@ -141,6 +141,10 @@ impl Histogram {
         for (i, &c) in self.bins.iter().enumerate() {
             seen += u64::from(c);
             if seen >= rank {
+                if i + 1 == self.bins.len() {
+                    // The last bin is open above: its values reach the exact maximum.
+                    return self.max_ns;
+                }
                 let edge = ((i as u64 + 1) * self.resolution_ns) as i64;
                 return edge.min(self.max_ns).max(self.min_ns);
             }
@@ -150,11 +154,11 @@ impl Histogram {
 
     /// The summary in seconds.
     pub fn summary(&self) -> Summary {
-        let s = |ns: i64| ns as f64 * 1e-9;
+        let s = |ns: i64| ns as f64 / 1e9;
         Summary {
             count: self.count,
             mean_s: if self.count > 0 {
-                self.sum_ns / self.count as f64 * 1e-9
+                self.sum_ns / self.count as f64 / 1e9
             } else {
                 0.0
             },
