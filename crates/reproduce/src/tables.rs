@@ -48,7 +48,7 @@ pub fn num(x: f64) -> String {
 
 /// Whether a run completed with the funnel held (the one place that reads a status).
 pub fn completed(m: &RunMetrics) -> bool {
-    m.status == "completed"
+    m.status == ppc_sim::RunStatus::Completed
 }
 
 /// "completed", or "funnel_violated at t = 4.42 s (joint 2, velocity stage)", or "diverged ...".
@@ -58,7 +58,7 @@ pub fn status(m: &RunMetrics) -> String {
             "{s} at t = {} s (joint {}, {} stage)",
             v.t, v.joint, v.stage
         ),
-        (None, "diverged") => format!("diverged at t = {} s", m.t_stop),
+        (None, ppc_sim::RunStatus::Diverged) => format!("diverged at t = {} s", m.t_stop),
         (None, s) => s.to_string(),
     }
 }

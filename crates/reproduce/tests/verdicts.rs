@@ -29,10 +29,10 @@ fn set_k11(r: &mut Results, value: &str, completed: bool) {
         if p.values[0].starts_with(&format!("[{value},")) {
             hit += 1;
             if completed {
-                p.metrics.status = "completed";
+                p.metrics.status = ppc_sim::RunStatus::Completed;
                 p.metrics.violation = None;
             } else {
-                p.metrics.status = "funnel_violated";
+                p.metrics.status = ppc_sim::RunStatus::FunnelViolated;
                 p.metrics.violation = Some(ppc_sim::metrics::ViolationJson {
                     t: 1.0,
                     joint: 1,
@@ -111,7 +111,9 @@ fn the_other_sentences_quote_the_runs() {
         "{md}"
     );
     let fails: Vec<String> = (1..=4)
-        .filter(|k| r.runs[&format!("bechlioulis_delay{k}")].metrics.status != "completed")
+        .filter(|k| {
+            r.runs[&format!("bechlioulis_delay{k}")].metrics.status != ppc_sim::RunStatus::Completed
+        })
         .map(|k| format!("Delay {k}"))
         .collect();
     if fails.is_empty() {
@@ -132,7 +134,7 @@ fn the_other_sentences_quote_the_runs() {
             .get_mut(&format!("bechlioulis_delay{k}"))
             .unwrap()
             .metrics;
-        m.status = "completed";
+        m.status = ppc_sim::RunStatus::Completed;
         m.violation = None;
     }
     let (md, _) = section(&r);

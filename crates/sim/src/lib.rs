@@ -53,7 +53,7 @@
 //! let source = Source::builtin().with_overrides(&["sim.t_end=0.5".to_string()]);
 //! let config = Config::load(&source).unwrap();
 //! let run = simulate(&config).unwrap();
-//! assert_eq!(run.metrics.status, "completed");
+//! assert_eq!(run.metrics.status, ppc_sim::RunStatus::Completed);
 //! assert_eq!(run.metrics.steps, 5000);
 //! assert!(run.metrics.joints[0].max_error_over_bound < 1.0);
 //! ```

@@ -12,7 +12,7 @@
 
 use serde::Serialize;
 
-use crate::simulator::{Outcome, Probe, TickView};
+use crate::simulator::{Outcome, Probe, RunStatus, TickView};
 
 /// Metrics of one joint.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -131,8 +131,8 @@ pub struct ViolationJson {
 pub struct RunMetrics {
     /// The scenario's name.
     pub scenario: String,
-    /// `"completed"`, `"funnel_violated"` or `"diverged"`.
-    pub status: &'static str,
+    /// How the run ended: `"completed"`, `"funnel_violated"` or `"diverged"` in the file.
+    pub status: RunStatus,
     /// The scenario's final time \[s\].
     pub t_end: f64,
     /// The time of the last tick \[s\] (`t_end` unless the run stopped early).
@@ -154,7 +154,7 @@ impl RunMetrics {
     pub fn new(scenario: &str, t_end: f64, outcome: &Outcome, probe: &MetricsProbe) -> RunMetrics {
         RunMetrics {
             scenario: scenario.to_string(),
-            status: outcome.status.as_str(),
+            status: outcome.status,
             t_end,
             t_stop: outcome.t_stop,
             steps: outcome.steps,

@@ -34,6 +34,19 @@ pub enum RunStatus {
     Diverged,
 }
 
+impl std::fmt::Display for RunStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl serde::Serialize for RunStatus {
+    /// As its [`RunStatus::as_str`] name.
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.as_str())
+    }
+}
+
 impl RunStatus {
     /// `"completed"`, `"funnel_violated"` or `"diverged"`, as in `metrics.json`.
     pub fn as_str(self) -> &'static str {

@@ -10,7 +10,12 @@ fn paper_delays_0_to_4_keep_the_true_error_inside_the_funnel() {
     for name in ["delay0", "delay1", "delay2", "delay3", "delay4"] {
         let run = simulate(&common::load(name, &[])).unwrap();
         let m = &run.metrics;
-        assert_eq!(m.status, "completed", "{name}: {:?}", m.violation);
+        assert_eq!(
+            m.status,
+            ppc_sim::RunStatus::Completed,
+            "{name}: {:?}",
+            m.violation
+        );
         assert_eq!(m.steps, 100_000);
         for (i, j) in m.joints.iter().enumerate() {
             assert!(
@@ -37,7 +42,7 @@ fn a_far_too_large_position_gain_leaves_the_funnel_and_says_when() {
     let v = run.outcome.violation.unwrap();
     assert!(v.t > 0.1 && v.t < 2.0, "violation at {}", v.t);
     assert!(v.value.abs() >= 1.0);
-    assert_eq!(run.metrics.status, "funnel_violated");
+    assert_eq!(run.metrics.status, ppc_sim::RunStatus::FunnelViolated);
     // The run stopped at the violation: fewer steps than planned, last row at that time.
     assert_eq!(run.metrics.t_stop, v.t);
     assert!(run.metrics.steps < 100_000);
@@ -212,7 +217,7 @@ fn model_based_yardsticks_track_without_delay() {
     for kind in ["pd_gravity", "computed_torque"] {
         let kind_set = format!("controller.kind={kind}");
         let run = simulate(&common::load("delay0", &[&kind_set])).unwrap();
-        assert_eq!(run.metrics.status, "completed", "{kind}");
+        assert_eq!(run.metrics.status, ppc_sim::RunStatus::Completed, "{kind}");
         // Computed torque with the exact model: error decays like a critically damped system
         // from e(0) = -pi/12 on joint 2 and ends tiny; PD + gravity keeps a small lag.
         assert!(

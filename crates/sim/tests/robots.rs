@@ -72,7 +72,12 @@ fn each_robot_scenario_keeps_the_true_error_inside_the_funnel() {
         assert_eq!(cfg.dof(), dof, "{file}");
         let run = simulate(&cfg).unwrap();
         let m = &run.metrics;
-        assert_eq!(m.status, "completed", "{file}: {:?}", m.violation);
+        assert_eq!(
+            m.status,
+            ppc_sim::RunStatus::Completed,
+            "{file}: {:?}",
+            m.violation
+        );
         assert_eq!(m.steps, 100_000, "{file}");
         assert_eq!(m.joints.len(), dof);
         for (i, j) in m.joints.iter().enumerate() {
@@ -102,7 +107,7 @@ fn the_urdf_two_link_arm_reproduces_the_closed_form_paper_run() {
         "must be a chain"
     );
     let urdf = simulate(&urdf_cfg).unwrap();
-    assert_eq!(urdf.metrics.status, "completed");
+    assert_eq!(urdf.metrics.status, ppc_sim::RunStatus::Completed);
     let (a, b) = (&closed.recorder, &urdf.recorder);
     assert_eq!(a.columns(), b.columns());
     assert_eq!(a.rows(), b.rows());
@@ -396,7 +401,11 @@ fn other_controllers_and_observers_run_on_the_panda() {
         let mut all = vec!["sim.t_end=1"];
         all.extend(&sets);
         let run = simulate(&load("robots/panda.toml", &all)).unwrap();
-        assert_eq!(run.metrics.status, "completed", "{sets:?}");
+        assert_eq!(
+            run.metrics.status,
+            ppc_sim::RunStatus::Completed,
+            "{sets:?}"
+        );
         assert_eq!(run.metrics.joints.len(), 7);
         for j in &run.metrics.joints {
             assert!(j.rmse.is_finite() && j.rmse < 0.1, "{sets:?}: {}", j.rmse);

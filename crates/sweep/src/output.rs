@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-use ppc_sim::RunMetrics;
+use ppc_sim::{RunMetrics, RunStatus};
 use serde::Serialize;
 
 use crate::error::SweepError;
@@ -79,8 +79,8 @@ impl Counts {
         for r in records.iter().flatten() {
             c.finished += 1;
             match r {
-                Ok(m) if m.status == "completed" => c.completed += 1,
-                Ok(m) if m.status == "funnel_violated" => c.funnel_violated += 1,
+                Ok(m) if m.status == RunStatus::Completed => c.completed += 1,
+                Ok(m) if m.status == RunStatus::FunnelViolated => c.funnel_violated += 1,
                 Ok(_) => c.diverged += 1,
                 Err(_) => c.failed += 1,
             }
