@@ -1,56 +1,21 @@
 //! After `Model::new_data`, no algorithm allocates: a counting global allocator (per thread,
 //! so that parallel tests do not interfere) sees zero allocations over 10,000 calls of each
 //! algorithm on every model.
-#![allow(unsafe_code)]
 
 mod common;
 
 use ppc_dynamics::{aba, crba_forward_dynamics, rnea};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-struct Counting;
-
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-// SAFETY: every call is forwarded unchanged to the system allocator; the counter is a
-// const-initialised thread-local `Cell` without destructor, so touching it never allocates.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use ppc_testkit::{CountingAllocator, allocations_during, is_counting};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations() -> usize {
-    ALLOCS.with(|c| c.get())
-}
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 const CALLS: usize = 10_000;
 
 #[test]
 fn the_allocator_counts() {
     // The oracle for the oracle: a Vec allocation is seen.
-    let before = allocations();
-    let v: Vec<u8> = std::hint::black_box(vec![1, 2, 3]);
-    assert_eq!(v.len(), 3);
-    assert!(allocations() > before);
+    assert!(is_counting());
 }
 
 #[test]
@@ -63,12 +28,12 @@ fn mass_times_allocates_nothing_on_the_real_files() {
         let (q, v) = (rng.vec(n, -3.0, 3.0), rng.vec(n, -1.0, 1.0));
         let mut out = vec![0.0; n];
         let mut sink = 0.0;
-        let before = allocations();
-        for _ in 0..CALLS {
-            m.mass_times(&mut d, &q, &v, &mut out);
-            sink += out[0];
-        }
-        let used = allocations() - before;
+        let used = allocations_during(|| {
+            for _ in 0..CALLS {
+                m.mass_times(&mut d, &q, &v, &mut out);
+                sink += out[0];
+            }
+        });
         assert_eq!(
             used, 0,
             "{case}: mass_times allocated {used} times in {CALLS} calls"
@@ -162,11 +127,11 @@ fn no_algorithm_allocates_after_new_data() {
             ),
         ];
         for (name, step) in &steps {
-            let before = allocations();
-            for _ in 0..CALLS {
-                sink += step(&mut d, &mut out);
-            }
-            let used = allocations() - before;
+            let used = allocations_during(|| {
+                for _ in 0..CALLS {
+                    sink += step(&mut d, &mut out);
+                }
+            });
             assert_eq!(
                 used,
                 0,
