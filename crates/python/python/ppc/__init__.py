@@ -1,0 +1,224 @@
+"""ppc from Python: prescribed performance control of robot manipulators over delayed links.
+
+The reference implementation of the delay-compensating PPC and super-twisting disturbance
+observer of Wang, Shen, Li and Zhang (Electronics 2025, 14, 4218). Every object here wraps
+the same Rust components and simulator as the ``ppc`` CLI:
+
+- :func:`run`, :func:`check`: a scenario (a path, a dict in the scenario format, or the
+  paper's Delay-1 scenario) validated and simulated, its ``metrics.json`` and trajectory;
+- :class:`Simulator`: the closed loop, tick by tick;
+- :class:`Controller`, :class:`Observer`: the real-time components, for a loop around a
+  plant of your own; :class:`Status` the outcome of an update, :class:`Code` its codes;
+- :class:`Model`: a robot's ``M``, ``C``, ``G`` and forward dynamics;
+- :func:`sweep`: a sweep file on a Dask cluster (or in this process), with the same
+  ``results.csv`` as ``ppc sweep``.
+
+Errors are exceptions (:class:`ScenarioError`, :class:`SweepError`, :class:`ModelError`,
+:class:`ConfigError`, :class:`OutputDirError`) with the CLI's messages.
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+import os
+from pathlib import Path
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Union
+
+import numpy as np
+
+from ._errors import (
+    ConfigError,
+    ConfigProblem,
+    ModelError,
+    OutputDirError,
+    PpcError,
+    Problem,
+    ScenarioError,
+    SweepError,
+)
+from . import _ppc
+from ._ppc import Controller, Model, Observer, Simulator, Status, column_names
+from ._sweep import SweepResult, sweep
+
+__version__: str = _ppc.VERSION
+
+#: A scenario: ``None`` (the paper's Delay 1), a path to a TOML file, or a dict in the
+#: scenario format (``{"sim": {"t_end": 2.0}, "controller": {"k_position": [2, 0.25]}}``).
+Scenario = Union[None, str, "os.PathLike[str]", Mapping[str, Any]]
+#: Overrides, as ``--set``: ``{"sim.t_end": 2.0}`` or ``["sim.t_end=2"]``.
+Overrides = Union[None, Mapping[str, Any], Sequence[str]]
+
+__all__ = [
+    "run",
+    "check",
+    "check_toml",
+    "RunResult",
+    "Simulator",
+    "Controller",
+    "Observer",
+    "Status",
+    "Code",
+    "Model",
+    "sweep",
+    "SweepResult",
+    "column_names",
+    "BUILTIN_ROBOTS",
+    "PpcError",
+    "Problem",
+    "ScenarioError",
+    "SweepError",
+    "ModelError",
+    "ConfigProblem",
+    "ConfigError",
+    "OutputDirError",
+    "Scenario",
+    "Overrides",
+]
+
+#: Names accepted by :class:`Model` and ``robot.kind``.
+BUILTIN_ROBOTS: List[str] = list(_ppc.BUILTIN_ROBOTS)
+
+
+class Code(enum.IntEnum):
+    """The stable status codes of :attr:`Status.code` (``ppc_control::status::code``).
+
+    ``value`` of a :class:`Status` per code: ``CLAMPED``/``FUNNEL_LEFT`` the normalised
+    error; ``NON_FINITE_MEASUREMENT`` the value of ``q`` or ``qd``; ``NON_FINITE_TIME`` the
+    time; ``STAMP_BACKWARDS`` ``stamp - previous stamp``; ``STAMP_IN_FUTURE`` ``stamp - t``;
+    ``STAMP_TOO_OLD`` ``tau_s``; ``TIME_NOT_INCREASING`` ``t - previous t``;
+    ``WRONG_LENGTH`` the length; ``HISTORY`` the time asked of the output history;
+    ``NON_FINITE_TORQUE`` the torque; ``PERIOD_MISMATCH`` ``t - t_last``.
+    """
+
+    OK = 0
+    CLAMPED = 1
+    FUNNEL_LEFT = 2
+    NON_FINITE_MEASUREMENT = 3
+    NON_FINITE_TIME = 4
+    STAMP_BACKWARDS = 5
+    STAMP_IN_FUTURE = 6
+    STAMP_TOO_OLD = 7
+    TIME_NOT_INCREASING = 8
+    WRONG_LENGTH = 9
+    NOT_ACTIVE = 10
+    HISTORY = 11
+    NON_FINITE_RESULT = 12
+    NON_FINITE_TORQUE = 13
+    PERIOD_MISMATCH = 14
+
+
+class RunResult:
+    """The result of :func:`run`.
+
+    Attributes:
+        metrics: ``metrics.json`` as a dict (``status``, ``t_end``, ``t_stop``, ``steps``,
+            ``violation``, ``clamped``, ``message``, ``joints``: one dict per joint).
+        trajectory: ``trajectory.csv`` as a dict of float64 arrays, keyed by its column
+            names (:func:`column_names`), in column order.
+        columns: the column names.
+        scenario: the resolved scenario (a dict: every default filled in).
+        out: the directory the run was published to (``out=``), else ``None``.
+        notes: what publishing repaired or moved aside, one sentence each.
+    """
+
+    def __init__(
+        self,
+        metrics: Dict[str, Any],
+        trajectory: Dict[str, np.ndarray],
+        scenario: Dict[str, Any],
+        out: Optional[Path] = None,
+        notes: Sequence[str] = (),
+    ) -> None:
+        self.metrics = metrics
+        self.trajectory = trajectory
+        self.columns: List[str] = list(trajectory)
+        self.scenario = scenario
+        self.out = out
+        self.notes = list(notes)
+
+    @property
+    def status(self) -> str:
+        """``"completed"``, ``"funnel_violated"`` or ``"diverged"``."""
+        return str(self.metrics["status"])
+
+    def to_pandas(self) -> "Any":
+        """The trajectory as a ``pandas.DataFrame`` (columns in ``trajectory.csv``'s order).
+
+        Raises ``ImportError`` with the install command when pandas is not installed.
+        """
+        try:
+            import pandas as pd
+        except ImportError as e:  # pragma: no cover - exercised with pandas hidden
+            raise ImportError(
+                "RunResult.to_pandas() needs pandas, which is not installed: "
+                "pip install pandas (the trajectory is in RunResult.trajectory as numpy "
+                "arrays without it)"
+            ) from e
+        return pd.DataFrame(self.trajectory, columns=self.columns)
+
+    def __repr__(self) -> str:
+        rows = len(next(iter(self.trajectory.values()))) if self.trajectory else 0
+        return (
+            f"RunResult(scenario={self.metrics.get('scenario')!r}, status={self.status!r}, "
+            f"rows={rows}, out={str(self.out) if self.out else None!r})"
+        )
+
+
+def run(
+    scenario: Scenario = None,
+    set: Overrides = None,
+    *,
+    out: Union[None, str, "os.PathLike[str]"] = None,
+    force: bool = False,
+) -> RunResult:
+    """Validates and simulates a scenario, as ``ppc run`` does.
+
+    Args:
+        scenario: ``None`` (the paper's Delay-1 scenario), a path to a scenario file, or a
+            dict in the scenario format (turned into TOML text and validated exactly as a
+            file: the same errors).
+        set: overrides on top of it, as ``--set``: ``{"sim.t_end": 2.0}`` or
+            ``["sim.t_end=2"]``.
+        out: also publish ``trajectory.csv``, ``metrics.json`` and ``scenario.toml`` into
+            this directory, under ``ppc run``'s output-directory policy (no plots).
+        force: replace an output directory that holds other files (moved aside to
+            ``<dir>.replaced-N``), as ``--force``.
+
+    Returns:
+        a :class:`RunResult`.
+
+    Raises:
+        ScenarioError: the scenario does not validate (the CLI's message; ``problems``).
+        OutputDirError: ``out`` is refused by the policy.
+        KeyboardInterrupt: Ctrl-C (the run stops within 4096 ticks; nothing is published).
+
+    The simulation runs without the GIL: other Python threads run meanwhile.
+    """
+    raw = _ppc.run(scenario, set, None if out is None else os.fspath(out), force)
+    data = raw["data"]
+    trajectory = {name: data[j] for j, name in enumerate(raw["columns"])}
+    return RunResult(
+        metrics=json.loads(raw["metrics_json"]),
+        trajectory=trajectory,
+        scenario=raw["scenario"],
+        out=None if raw["out"] is None else Path(raw["out"]),
+        notes=raw["notes"],
+    )
+
+
+def check(scenario: Scenario = None, set: Overrides = None) -> Dict[str, Any]:
+    """Validates a scenario and returns it resolved (a dict, every default filled in), as
+    ``ppc check`` prints it. ``run(check(s))`` is the run of ``s``.
+
+    Raises:
+        ScenarioError: the scenario does not validate.
+    """
+    result: Dict[str, Any] = _ppc.check(scenario, set)
+    return result
+
+
+def check_toml(scenario: Scenario = None, set: Overrides = None) -> str:
+    """The resolved scenario as TOML text (what ``ppc run`` writes to ``scenario.toml``)."""
+    text: str = _ppc.check_toml(scenario, set)
+    return text

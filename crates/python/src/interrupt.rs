@@ -1,0 +1,71 @@
+//! Long calls without the GIL, interruptible by Ctrl-C.
+//!
+//! The work runs on a scoped thread with a cancel flag (the simulator's and the sweep
+//! executor's own, checked every [`ppc_sim::CANCEL_CHECK_TICKS`] ticks); the calling thread
+//! waits for it without the GIL, waking every [`POLL`] to run Python's signal handlers
+//! (`py.check_signals()`). When a handler raises (Ctrl-C: `KeyboardInterrupt`), the flag is
+//! set, the work stops at its next check, and the exception is returned. Python runs signal
+//! handlers on its main thread only: called from another thread, the work runs to its end.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use pyo3::prelude::*;
+
+/// How often the waiting thread runs Python's signal handlers.
+pub const POLL: Duration = Duration::from_millis(20);
+
+/// Runs `work(cancel)` without the GIL on a scoped thread, polling Python's signal handlers.
+/// Returns its value, or the handler's exception after the work has stopped (the work's
+/// value is then dropped; whatever it published stays published).
+pub fn interruptible<T, F>(py: Python<'_>, work: F) -> PyResult<T>
+where
+    T: Send,
+    F: FnOnce(Arc<AtomicBool>) -> T + Send,
+{
+    let cancel = Arc::new(AtomicBool::new(false));
+    let flag = cancel.clone();
+    std::thread::scope(|scope| {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<T>(1);
+        // Waited on without the GIL, from closures that must be `Send`.
+        let rx = std::sync::Mutex::new(rx);
+        let recv_timeout = || match rx.lock() {
+            Ok(rx) => rx.recv_timeout(POLL),
+            Err(_) => Err(std::sync::mpsc::RecvTimeoutError::Disconnected),
+        };
+        let handle = scope.spawn(move || {
+            let out = work(flag);
+            // The receiver lives until the scope ends.
+            let _ = tx.send(out);
+        });
+        loop {
+            match py.detach(recv_timeout) {
+                Ok(out) => {
+                    let _ = handle.join();
+                    return Ok(out);
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                    if let Err(e) = py.check_signals() {
+                        cancel.store(true, Ordering::SeqCst);
+                        // The work stops at its next check (a bounded number of ticks).
+                        py.detach(|| {
+                            if let Ok(rx) = rx.lock() {
+                                let _ = rx.recv();
+                            }
+                        });
+                        let _ = handle.join();
+                        return Err(e);
+                    }
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                    // The work panicked: join re-raises it (a PanicException in Python).
+                    if let Err(panic) = handle.join() {
+                        std::panic::resume_unwind(panic);
+                    }
+                    return Err(crate::errors::internal("the work ended without a result"));
+                }
+            }
+        }
+    })
+}
