@@ -80,11 +80,16 @@ pub fn scenario_error(py: Python<'_>, e: &ScenarioError) -> PyErr {
     build().unwrap_or_else(|err| err)
 }
 
-/// A sweep error as `ppc.SweepError` (a `ValueError`), or `OSError` for a failed write.
+/// A sweep error as `ppc.SweepError` (a `ValueError`); a refused output directory is
+/// `ppc.OutputDirError`, as for a run; a failed write `OSError`.
 pub fn sweep_error(py: Python<'_>, e: &ppc_sweep::SweepError) -> PyErr {
     use ppc_sweep::SweepError as S;
-    if let S::Io { .. } = e {
-        return PyOSError::new_err(e.to_string());
+    match e {
+        S::Io { .. } => return PyOSError::new_err(e.to_string()),
+        S::OutDir { message } => {
+            return python_error(py, "OutputDirError", message, &PyDict::new(py));
+        }
+        _ => {}
     }
     let build = || -> PyResult<PyErr> {
         let kwargs = PyDict::new(py);
