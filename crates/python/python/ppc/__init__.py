@@ -148,7 +148,7 @@ class RunResult:
         Raises ``ImportError`` with the install command when pandas is not installed.
         """
         try:
-            import pandas as pd
+            import pandas as pd  # type: ignore[import-untyped,unused-ignore]
         except ImportError as e:  # pragma: no cover - exercised with pandas hidden
             raise ImportError(
                 "RunResult.to_pandas() needs pandas, which is not installed: "

@@ -4,7 +4,8 @@ Import :mod:`ppc`; this module is its native part.
 """
 
 import os
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from pathlib import Path
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -13,6 +14,23 @@ _Scenario = Union[None, str, "os.PathLike[str]", Mapping[str, Any]]
 _Overrides = Union[None, Mapping[str, Any], Sequence[str]]
 _Vec = Union[npt.NDArray[np.float64], npt.NDArray[np.integer[Any]], Sequence[float]]
 _F64 = npt.NDArray[np.float64]
+
+__all__ = [
+    "run",
+    "check",
+    "check_toml",
+    "column_names",
+    "code_name",
+    "Simulator",
+    "Controller",
+    "Observer",
+    "Status",
+    "Model",
+    "SweepPlan",
+    "VERSION",
+    "CANCEL_CHECK_TICKS",
+    "BUILTIN_ROBOTS",
+]
 
 VERSION: str
 CANCEL_CHECK_TICKS: int
@@ -32,6 +50,7 @@ def column_names(n: int) -> List[str]:
 def code_name(code: int) -> str:
     """The name of a status code (``"UNKNOWN"`` for an unknown number)."""
 
+@final
 class Status:
     """The outcome of one ``update`` (the component's status record)."""
 
@@ -48,10 +67,11 @@ class Status:
     @property
     def ok(self) -> bool: ...
 
+@final
 class Simulator:
     """The closed loop of one scenario, tick by tick (``ppc_sim::Simulator``)."""
 
-    def __init__(self, scenario: _Scenario = None, set: _Overrides = None) -> None: ...
+    def __new__(cls, scenario: _Scenario = None, set: _Overrides = None) -> "Simulator": ...
     def tick(self) -> Optional[Dict[str, Any]]: ...
     def run(self) -> Dict[str, Any]: ...
     def row(self) -> _F64: ...
@@ -113,12 +133,13 @@ class Simulator:
     @property
     def columns(self) -> List[str]: ...
 
+@final
 class Controller:
     """The controller component (``ppc_control::ControllerComponent``)."""
 
-    def __init__(
-        self, scenario: _Scenario = None, set: _Overrides = None, *, activate: bool = True
-    ) -> None: ...
+    def __new__(
+        cls, scenario: _Scenario = None, set: _Overrides = None, *, activate: bool = True
+    ) -> "Controller": ...
     @staticmethod
     def ppc(
         k_position: _Vec,
@@ -156,12 +177,13 @@ class Controller:
     @property
     def diagnostics(self) -> Dict[str, _F64]: ...
 
+@final
 class Observer:
     """The disturbance observer component (``ppc_control::ObserverComponent``)."""
 
-    def __init__(
-        self, scenario: _Scenario = None, set: _Overrides = None, *, activate: bool = True
-    ) -> None: ...
+    def __new__(
+        cls, scenario: _Scenario = None, set: _Overrides = None, *, activate: bool = True
+    ) -> "Observer": ...
     @staticmethod
     def super_twisting(
         model: "Model",
@@ -203,17 +225,18 @@ class Observer:
     @property
     def last_time(self) -> Optional[float]: ...
 
+@final
 class Model:
     """A robot's dynamics (``ppc_dynamics::Model``)."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         robot: Union[str, "os.PathLike[str]"],
         *,
         tip: Optional[str] = None,
         lock: Optional[Mapping[str, float]] = None,
         g: Optional[float] = None,
-    ) -> None: ...
+    ) -> "Model": ...
     @staticmethod
     def from_scenario(
         scenario: _Scenario = None, set: _Overrides = None, *, which: str = "robot"
@@ -237,6 +260,7 @@ class Model:
     def forward_dynamics(self, q: _Vec, qd: _Vec, tau: _Vec) -> _F64: ...
     def inverse_dynamics(self, q: _Vec, qd: _Vec, qdd: _Vec) -> _F64: ...
 
+@final
 class SweepPlan:
     """A sweep validated in Rust (``ppc_sweep::Sweep``), run in ranges."""
 
@@ -249,13 +273,13 @@ class SweepPlan:
     @property
     def text(self) -> str: ...
     @property
-    def path(self) -> str: ...
+    def path(self) -> Path: ...
     @property
     def force(self) -> bool: ...
     @property
     def name(self) -> str: ...
     @property
-    def default_out(self) -> str: ...
+    def default_out(self) -> Path: ...
     @property
     def warnings(self) -> List[str]: ...
     @property
@@ -269,7 +293,7 @@ class SweepPlan:
     def check_out(self, out: Union[str, "os.PathLike[str]"]) -> None: ...
     def publish(
         self, out: Union[str, "os.PathLike[str]"], rows: str, counts: Mapping[str, int]
-    ) -> Tuple[str, List[str]]: ...
+    ) -> Tuple[Path, List[str]]: ...
     def run_local(
         self, out: Union[str, "os.PathLike[str]"], jobs: int = 0
-    ) -> Tuple[str, Dict[str, int], List[str]]: ...
+    ) -> Tuple[Path, Dict[str, int], List[str]]: ...

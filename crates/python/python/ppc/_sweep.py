@@ -56,7 +56,7 @@ class SweepResult:
     def to_pandas(self) -> Any:
         """``results.csv`` as a ``pandas.DataFrame`` (``ImportError`` without pandas)."""
         try:
-            import pandas as pd
+            import pandas as pd  # type: ignore[import-untyped,unused-ignore]
         except ImportError as e:  # pragma: no cover - exercised with pandas hidden
             raise ImportError(
                 "SweepResult.to_pandas() needs pandas, which is not installed: pip install "
