@@ -176,10 +176,7 @@ impl Controller {
             q: vec![0.0; n],
             qd: vec![0.0; n],
             r: vec![0.0; n],
-            ok: Py::new(
-                py,
-                Status::new(ppc_control::UpdateStatus::Ok.record()),
-            )?,
+            ok: Py::new(py, Status::new(ppc_control::UpdateStatus::Ok.record()))?,
         })
     }
 

@@ -146,8 +146,28 @@ pub fn inline_toml(v: &toml::Value) -> String {
                 .collect();
             format!("{{ {} }}", items.join(", "))
         }
+        toml::Value::String(text) => basic_string(text),
         other => other.to_string(),
     }
+}
+
+/// A TOML basic string on one line: quotes, backslashes and control characters escaped.
+fn basic_string(text: &str) -> String {
+    let mut out = String::with_capacity(text.len() + 2);
+    out.push('"');
+    for c in text.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            '\r' => out.push_str("\\r"),
+            '\t' => out.push_str("\\t"),
+            c if c.is_control() => out.push_str(&format!("\\u{:04X}", c as u32)),
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
 }
 
 /// A key bare if it may be (`A-Z a-z 0-9 _ -`), else quoted.
@@ -158,7 +178,7 @@ fn inline_key(k: &str) -> String {
     {
         k.to_string()
     } else {
-        toml::Value::String(k.to_string()).to_string()
+        basic_string(k)
     }
 }
 
@@ -285,7 +305,10 @@ mod tests {
     fn inline_toml_is_one_parsable_line() {
         let mut t = toml::Table::new();
         t.insert("start".into(), toml::Value::Float(1.5));
-        t.insert("odd key".into(), toml::Value::String("a \"b\"\n".into()));
+        t.insert(
+            "odd key\t".into(),
+            toml::Value::String("a \"b\"\n\\ \u{1}".into()),
+        );
         let v = toml::Value::Array(vec![
             toml::Value::Table(t),
             toml::Value::Integer(3),

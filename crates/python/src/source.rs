@@ -118,7 +118,10 @@ pub fn for_python(src: &Source, mut e: ScenarioError) -> ScenarioError {
         && let ScenarioError::Invalid { problems, .. } = &mut e
     {
         for p in problems {
-            if p.location.as_deref().is_some_and(|l| l.starts_with("line ")) {
+            if p.location
+                .as_deref()
+                .is_some_and(|l| l.starts_with("line "))
+            {
                 p.location = None;
             }
         }

@@ -87,6 +87,9 @@ def test_overrides_as_dict_or_list_are_the_same():
     # a table value becomes an inline table
     c = ppc.check(set={"controller.position_funnel": {"start": 1.5, "end": 0.1, "rate": 2.0}})
     assert c["controller"]["position_funnel"] == {"start": 1.5, "end": 0.1, "rate": 2.0}
+    # a string with quotes, a backslash and a newline stays one override line
+    text = 'a "quoted" \\ word\nand a second line'
+    assert ppc.check(set={"description": text})["description"] == text
     # numpy values are accepted as their Python values
     d = ppc.check(set={"controller.k_position": np.array([3.0, 0.25]), "sim.record_every": np.int64(5)})
     assert d["controller"]["k_position"] == [3.0, 0.25] and d["sim"]["record_every"] == 5
