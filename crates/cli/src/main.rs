@@ -12,9 +12,11 @@ use ppc_sim::ScenarioError;
 
 mod dynamics;
 mod link;
+mod margin;
 mod reproduce;
 mod run;
 mod sweep;
+mod tune;
 
 #[derive(Parser)]
 #[command(
@@ -42,6 +44,11 @@ enum Command {
         /// Skip the plots.
         #[arg(long)]
         no_plots: bool,
+        /// Also rerun at dt/2 ... dt/2^K (t_end, the control period and the recording
+        /// interval kept in time) and write refine.json: whether the outcome (inside the
+        /// funnel, or left it and when) is stable under refinement.
+        #[arg(long, value_name = "K")]
+        refine: Option<u32>,
         /// Replace an output directory that holds files other than an earlier ppc output
         /// (they are moved aside to DIR.replaced-N, never deleted).
         #[arg(long)]
@@ -69,6 +76,12 @@ enum Command {
     /// Relay UDP between a controller and a robot, impairing each direction (delay, jitter,
     /// loss, bursts, duplicates, reordering, corruption, rate, traces).
     Link(link::Args),
+    /// The largest value of a key (a delay, its bound, the control period, a gain...) for which
+    /// the run keeps its funnel, by a deterministic parallel bisection; writes margin.json.
+    Margin(margin::Args),
+    /// Tune the PPC gains (Nelder-Mead in log-space) for a tracking-and-effort cost with the
+    /// funnel held over delay cases; writes the tuned scenario, tune.json and a plot.
+    Tune(tune::Args),
 }
 
 /// An error with its exit code.
@@ -106,14 +119,17 @@ fn main() -> ExitCode {
             out,
             set,
             no_plots,
+            refine,
             force,
-        } => run::run(scenario.as_deref(), out, &set, !no_plots, force),
+        } => run::run(scenario.as_deref(), out, &set, !no_plots, force, refine),
         Command::Check { scenario, set } => run::check(&scenario, &set),
         Command::Plot { run_dir } => run::plot(&run_dir),
         Command::Sweep(args) => sweep::sweep(&args),
         Command::Dynamics(args) => dynamics::dynamics(&args),
         Command::Reproduce(args) => reproduce::reproduce(&args),
         Command::Link(args) => link::link(&args),
+        Command::Margin(args) => margin::margin(&args),
+        Command::Tune(args) => tune::tune(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

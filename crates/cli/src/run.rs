@@ -62,9 +62,14 @@ pub(crate) fn run(
     set: &[String],
     plots: bool,
     force: bool,
+    refine: Option<u32>,
 ) -> Result<(), Failure> {
     let src = source(path, set)?;
     let cfg = Config::load(&src)?;
+    // --refine K: every refined scenario validates before anything runs.
+    if let Some(k) = refine {
+        ppc_tune::refine_sources(&src, &cfg, k).map_err(crate::margin::tune_failure)?;
+    }
     let out = out.unwrap_or_else(|| default_out(&cfg.scenario().name));
     // Before anything runs: the output directory may be used, and the run fits on its disk.
     let policy = ppc_outdir::Policy { force };
@@ -110,6 +115,34 @@ pub(crate) fn run(
     if plots {
         files += render_plots(&plot_rec, n, staging.path())?.len();
     }
+    // --refine K: refine.json in the run's directory, published with the run (one whole run).
+    let refined = match refine {
+        Some(k) => {
+            let exec = ppc_sweep::ExecOptions {
+                jobs: 0,
+                progress: Some(format!("refine: dt/2 ... dt/{}", 1u64 << k)),
+                cancel: Some(cancel.clone()),
+            };
+            let report = ppc_tune::refine::refine(&src, &cfg, k, Some(&run.metrics), &exec)
+                .map_err(|e| match e {
+                    ppc_tune::TuneError::Interrupted => Failure {
+                        code: INTERRUPTED,
+                        message: format!(
+                            "interrupted: nothing was written ({} is as it was)",
+                            out.display()
+                        ),
+                    },
+                    other => crate::margin::tune_failure(other),
+                })?;
+            let json = serde_json::to_string_pretty(&report).map_err(Failure::internal)?;
+            let path = staging.path().join(ppc_tune::refine::REFINE_FILE);
+            ppc_outdir::write_atomic(&path, format!("{json}\n").as_bytes())
+                .map_err(|e| Failure::internal(format!("writing {}: {e}", path.display())))?;
+            files += 1;
+            Some(report)
+        }
+        None => None,
+    };
     let committed = staging
         .commit(&format!("scenario {}", cfg.scenario().name), true)
         .map_err(outdir_failure)?;
@@ -131,7 +164,20 @@ pub(crate) fn run(
         &out,
         files,
     );
+    if let Some(r) = refined {
+        print_refinement(&r);
+    }
     Ok(())
+}
+
+/// The refinement's levels and verdict.
+fn print_refinement(r: &ppc_tune::RefineReport) {
+    println!("refine  dt          outcome");
+    for l in &r.levels {
+        println!("        {:<11e} {}", l.grid.dt, l.outcome_text());
+    }
+    println!("verdict {}", r.verdict);
+    println!("        (in {})", ppc_tune::refine::REFINE_FILE);
 }
 
 /// Test hooks: with `PPC_FAILPOINT=run.mid_trajectory` the process aborts halfway through
