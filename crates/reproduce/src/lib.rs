@@ -23,6 +23,7 @@ pub mod differences;
 pub mod embedded;
 pub mod figures;
 pub mod manifest;
+pub mod margins;
 pub mod paper;
 pub mod report;
 pub mod runner;
@@ -312,6 +313,18 @@ pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
 
     let diffs = differences::section(&results, &mut doc)?;
     differences::switches(&results, &mut doc)?;
+
+    // Margins and convergence (margins.rs): its own runs; margins.csv, refinement.csv.
+    let margins = margins::compute(
+        &plan,
+        &results,
+        opts.jobs,
+        opts.progress,
+        opts.cancel.clone(),
+    )?;
+    files.extend(margins::write(&margins, &dir)?);
+    margins::section(&margins, &mut doc)?;
+    lap("margins and refinement", &mut timings);
 
     doc.h(2, "What was run");
     doc.p(format!("{} simulations from `{}`: the single runs below (every scenario file and override) and {} sweeps ({}), each point of a sweep a run of its own. Per-run metrics: runs.csv.", plan.size(), manifest_name, plan.sweeps.len(), plan.sweeps.values().map(|s| format!("`{}` = {} ({} runs)", s.id, s.file.display(), s.points.len())).collect::<Vec<_>>().join(", ")));
