@@ -19,10 +19,10 @@ pub(crate) struct Args {
     /// Scenario file (TOML).
     scenario: PathBuf,
     /// The key(s) to search, comma-separated, all set to the same value: a scalar key
-    /// (delay.state.offset, sim.control_period, disturbance.* entries, observer.alpha1), an
-    /// entry of a per-joint list KEY[i] (joints from 1: controller.k_position[2]), each
-    /// optionally scaled KEY*FACTOR. E.g. delay.input.offset,delay.input.bound (the input
-    /// delay with its bound tied).
+    /// (delay.state.offset, sim.control_period, observer.alpha1), an entry of a per-joint
+    /// list `KEY[i]` (joints from 1: `controller.k_position[2]`), each optionally scaled
+    /// `KEY*FACTOR`. E.g. delay.input.offset,delay.input.bound (the input delay with its
+    /// bound tied).
     #[arg(long, value_name = "KEY[,KEY...]")]
     over: String,
     /// Lower end [default: the first key's value in the scenario, or 0 when unset].

@@ -23,8 +23,8 @@ use crate::margin::tune_failure;
 pub(crate) struct Args {
     /// Scenario file (TOML) with a PPC controller: its gains are the start.
     scenario: PathBuf,
-    /// Case file: [[case]] tables (name, set = ["KEY=VALUE", ...]) the funnel must hold on,
-    /// [[holdout]] tables for the comparison only, optional horizon, weight, rates
+    /// Case file: `[[case]]` tables (name, set = ["KEY=VALUE", ...]) the funnel must hold
+    /// on, `[[holdout]]` tables for the comparison only, optional horizon, weight, rates
     /// [default: one case, the scenario itself].
     #[arg(long)]
     cases: Option<PathBuf>,
@@ -34,8 +34,8 @@ pub(crate) struct Args {
     /// Seed of Nelder-Mead's first simplex.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// The tuning runs' t_end [s] (the comparison always uses the scenario's) [default: the
-    /// case file's horizon, else the scenario's t_end].
+    /// The tuning runs' t_end in seconds (the comparison always uses the scenario's)
+    /// [default: the case file's horizon, else the scenario's t_end].
     #[arg(long)]
     horizon: Option<f64>,
     /// The effort weight w of the cost [default: the case file's, else 0.1].

@@ -2,7 +2,7 @@
 //!
 //! - [`margin`]: `ppc margin`: the largest value of a key (or of several keys set to the same
 //!   value) for which the run holds its funnel ([`outcome`]), by a deterministic parallel
-//!   search ([`search`]: coarse scan + bisection, batches fixed in advance, a check of the
+//!   search ([`search`](mod@search): coarse scan + bisection, batches fixed in advance, a check of the
 //!   monotonicity it assumes), written as `margin.json` and a plot.
 //! - [`tune`]: `ppc tune`: the gains that minimise a tracking-and-effort cost subject to the
 //!   funnel held over a set of delay cases (worst case), by Nelder-Mead (argmin) in the

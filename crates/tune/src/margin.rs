@@ -1,6 +1,6 @@
 //! `ppc margin`: the largest value of a scenario key (or of several keys set to the same
 //! value) for which the run holds its funnel over its horizon ([`crate::outcome`]), by the
-//! search of [`crate::search`], every batch of points run in parallel on the sweep executor
+//! search of [`crate::search`](mod@crate::search), every batch of points run in parallel on the sweep executor
 //! ([`ppc_sweep::execute_map`]): the same points and the same answer whatever the number of
 //! threads.
 //!
