@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use ppc_sweep::ExecOptions;
-use ppc_tune::margin::{MARGIN_FILE, MARGIN_PLOT, exit_text, sig};
+use ppc_tune::margin::{MARGIN_FILE, MARGIN_PLOT, sig};
 use ppc_tune::{MarginRequest, MarginSearch, TuneError};
 
 use crate::Failure;
@@ -131,17 +131,6 @@ pub(crate) fn margin(args: &Args) -> Result<(), Failure> {
     }
     println!("scenario {} ({})", report.scenario, report.source);
     println!("margin  {}", report.summary);
-    if let Some(b) = report.first_failing {
-        let what = match (&report.violation, &report.first_failing_reason) {
-            (Some(e), _) => exit_text(e),
-            (None, Some(r)) => format!(
-                "{}: {r}",
-                report.first_failing_status.clone().unwrap_or_default()
-            ),
-            _ => report.first_failing_status.clone().unwrap_or_default(),
-        };
-        println!("first   {} at {}: {what}", report.over, sig(b));
-    }
     println!(
         "search  lo = {} ({}), hi = {} ({}); tol {} ({}); {} runs in {} rounds; {}",
         sig(report.lo),

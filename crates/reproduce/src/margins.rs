@@ -474,7 +474,12 @@ pub fn section(r: &MarginResults, doc: &mut Doc) -> Result<(), ReproduceError> {
         };
         let v = m.margin.unwrap_or(0.0);
         s.push(format!(
-            "For {controller}, Delay 1's input delay of {} is {} its margin{}.",
+            "For {}{controller}, Delay 1's input delay of {} is {} its margin{}.",
+            if controller.starts_with("proposed") {
+                "the "
+            } else {
+                ""
+            },
             ms(n),
             if v >= n { "within" } else { "beyond" },
             if v >= n {
