@@ -189,7 +189,7 @@ pub fn compute(
         let first_fail = sr
             .points
             .iter()
-            .position(|p| p.metrics.status != "completed");
+            .position(|p| !crate::tables::completed(&p.metrics));
         let Some(f) = first_fail else { continue };
         let mut picks = vec![f];
         if f > 0 {

@@ -61,7 +61,7 @@ pub struct PointDetail {
     /// `error` (the run could not be built).
     pub status: String,
     /// The run's own status (`metrics.json`), if it ran.
-    pub run_status: Option<&'static str>,
+    pub run_status: Option<ppc_sim::RunStatus>,
     /// The first exit from the funnel, if any.
     pub exit: Option<Exit>,
     /// Why the point is invalid, or the error.

@@ -70,7 +70,7 @@ impl Outcome {
 
 /// Classifies a run's metrics (the criterion of the module docs).
 pub fn classify(m: &RunMetrics) -> Outcome {
-    if m.status == "diverged" {
+    if m.status == ppc_sim::RunStatus::Diverged {
         return Outcome {
             kind: OutcomeKind::Diverged,
             exit: Some(Exit {
@@ -110,7 +110,7 @@ pub fn classify(m: &RunMetrics) -> Outcome {
         }),
         (None, None) => None,
     };
-    let inside = m.status == "completed" && !m.clamped && exit.is_none();
+    let inside = m.status == ppc_sim::RunStatus::Completed && !m.clamped && exit.is_none();
     Outcome {
         kind: if inside {
             OutcomeKind::Inside

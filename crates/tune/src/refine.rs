@@ -113,7 +113,7 @@ pub struct Level {
     #[serde(flatten)]
     pub grid: LevelGrid,
     /// The run's status (`metrics.json`).
-    pub run_status: &'static str,
+    pub run_status: ppc_sim::RunStatus,
     /// The outcome by the criterion of [`crate::outcome`].
     pub outcome: OutcomeKind,
     /// The first exit from the funnel.
