@@ -558,3 +558,54 @@ pub unsafe extern "C" fn ppc_controller_dof(controller: *const PpcController) ->
     // SAFETY: a live handle (the caller's contract).
     unsafe { &*controller }.component.dof()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A panic inside a call (a bug: no public function can panic on any input) is `PANIC`,
+    /// and poisons the handle for every later call.
+    #[test]
+    fn a_panic_poisons_the_handle() {
+        let cfg = load_config(
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../../scenarios/paper/delay1.toml"
+            ),
+            &[],
+        )
+        .unwrap();
+        let h = Box::into_raw(Box::new(
+            configure(cfg.controller().clone(), "test").unwrap(),
+        ));
+        // SAFETY: `h` is a live handle used by this thread only.
+        unsafe {
+            let s = with_mut(h, |_| panic!("a bug"));
+            assert_eq!(s.code, PpcStatus::Panic as u32);
+            assert_eq!(ppc_controller_activate(h).code, PpcStatus::Panic as u32);
+            let q = [0.0; 2];
+            let s = ppc_controller_update(h, 0.0, 0.0, q.as_ptr(), 2, q.as_ptr(), 2);
+            assert_eq!(s.code, PpcStatus::Panic as u32);
+            let mut u = [0.0; 2];
+            let s = ppc_controller_command(h, u.as_mut_ptr(), 2);
+            assert_eq!(s.code, PpcStatus::Panic as u32);
+            ppc_controller_destroy(h);
+        }
+    }
+
+    /// A panic while building a handle is `PANIC` with its message, and no handle.
+    #[test]
+    fn a_panic_in_a_constructor_is_a_status_with_a_message() {
+        let mut out: *mut PpcController = std::ptr::dangling_mut();
+        let mut err = [0 as c_char; 128];
+        let result: Result<Result<PpcController, Failure>, String> = guard(|| panic!("boom"));
+        // SAFETY: writable out and a 128-byte buffer.
+        let s = unsafe { finish_new(result, &mut out, err.as_mut_ptr(), err.len()) };
+        assert_eq!(s.code, PpcStatus::Panic as u32);
+        assert!(out.is_null());
+        // SAFETY: NUL-terminated by `finish_new`.
+        let m = unsafe { std::ffi::CStr::from_ptr(err.as_ptr()) };
+        assert!(m.to_str().unwrap().contains("boom"));
+        assert_eq!(s.value, m.to_bytes().len() as f64);
+    }
+}
