@@ -1,4 +1,5 @@
-//! `ppc sweep`: validate a sweep file, run every combination in parallel, write results.csv.
+//! `ppc sweep`: validate a sweep file, run every combination in parallel, write results.csv;
+//! `--shard I/N` runs one shard of it; `ppc sweep merge` combines the shards.
 //!
 //! Exit codes: 0 the sweep ran (whatever the runs' statuses), 2 invalid input (nothing is
 //! written), 1 internal error, 130 interrupted by Ctrl-C (a valid partial results.csv with the
@@ -8,18 +9,27 @@ use std::io::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use ppc_sweep::{ExecOptions, RunOptions, Sweep, SweepError, check_out_dir};
+use ppc_sweep::{ExecOptions, RunOptions, Shard, Sweep, SweepError, check_out_dir};
 
 use crate::Failure;
 
 /// Arguments of `ppc sweep`.
 #[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub(crate) struct Args {
+    #[command(subcommand)]
+    action: Option<Action>,
     /// Sweep file (TOML): a base scenario and the axes to vary.
-    sweep: PathBuf,
-    /// Output directory [default: runs/sweep-NAME, NAME the sweep's name or file stem].
+    #[arg(required = true)]
+    sweep: Option<PathBuf>,
+    /// Output directory [default: runs/sweep-NAME, NAME the sweep's name or file stem; with
+    /// --shard I/N: runs/sweep-NAME.shard-I-of-N].
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Run only shard I of N (0-based): the runs I, I+N, I+2N, ... into a shard directory, for
+    /// `ppc sweep merge` (e.g. --shard $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT).
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
     /// Worker threads (0 = one per core).
     #[arg(long, default_value_t = 0)]
     jobs: usize,
@@ -31,6 +41,29 @@ pub(crate) struct Args {
     save_runs: bool,
 }
 
+/// `ppc sweep merge`.
+#[derive(clap::Subcommand)]
+enum Action {
+    /// Merge the shard directories of one sweep (`ppc sweep SWEEP --shard I/N`, every I) into
+    /// its results.csv and sweep.toml, byte-identical to the unsharded sweep's (and runs/NNNN
+    /// when the shards saved them).
+    Merge(MergeArgs),
+}
+
+#[derive(clap::Args)]
+struct MergeArgs {
+    /// The shard directories, in any order: every shard 0/N to N-1/N of one sweep, once each.
+    #[arg(required = true, value_name = "SHARD_DIR")]
+    shards: Vec<PathBuf>,
+    /// Output directory [default: runs/sweep-NAME, NAME the sweep's name].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Replace an output directory that holds files other than an earlier ppc output (they
+    /// are moved aside to DIR.replaced-N, never deleted).
+    #[arg(long)]
+    force: bool,
+}
+
 fn failure(e: SweepError) -> Failure {
     if e.is_input() {
         Failure::input(e)
@@ -40,21 +73,46 @@ fn failure(e: SweepError) -> Failure {
 }
 
 pub(crate) fn sweep(args: &Args) -> Result<(), Failure> {
+    if let Some(Action::Merge(m)) = &args.action {
+        return merge(m);
+    }
     let started = Instant::now();
-    let sweep = Sweep::load(&args.sweep, args.force).map_err(failure)?;
+    let Some(path) = &args.sweep else {
+        return Err(Failure::input(
+            "give a sweep file: ppc sweep SWEEP.toml (or ppc sweep merge SHARD_DIR...)",
+        ));
+    };
+    // The shard is checked before the sweep file is read (a typo fails fast on a cluster).
+    let shard = args
+        .shard
+        .as_deref()
+        .map(Shard::parse)
+        .transpose()
+        .map_err(failure)?;
+    let sweep = Sweep::load(path, args.force).map_err(failure)?;
     for w in &sweep.warnings {
         eprintln!("warning: {w}");
     }
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| crate::run::default_out(&format!("sweep-{}", sweep.name)));
-    check_out_dir(&out, args.force).map_err(failure)?;
+    let out = args.out.clone().unwrap_or_else(|| {
+        crate::run::default_out(&match shard {
+            Some(s) => format!("sweep-{}.shard-{}-of-{}", sweep.name, s.index, s.count),
+            None => format!("sweep-{}", sweep.name),
+        })
+    });
+    match shard {
+        Some(_) => ppc_sweep::check_shard_dir(&out, args.force),
+        None => check_out_dir(&out, args.force),
+    }
+    .map_err(failure)?;
     // The disk the outputs need: results.csv (about 1 KiB a run) and, with --save-runs,
     // every run's trajectory at its estimated size.
-    let needed: f64 = sweep
-        .configs
+    let selected: Vec<usize> = match shard {
+        Some(s) => s.runs(sweep.len()).collect(),
+        None => (0..sweep.len()).collect(),
+    };
+    let needed: f64 = selected
         .iter()
+        .map(|&i| &sweep.configs[i])
         .map(|c| {
             1024.0
                 + if args.save_runs {
@@ -83,7 +141,11 @@ pub(crate) fn sweep(args: &Args) -> Result<(), Failure> {
         save_runs: args.save_runs,
         force: args.force,
     };
-    let report = sweep.run(&out, &options).map_err(failure)?;
+    let report = match shard {
+        Some(s) => sweep.run_shard(&out, s, &options),
+        None => sweep.run(&out, &options),
+    }
+    .map_err(failure)?;
     for note in &report.notes {
         eprintln!("note: {note}");
     }
@@ -94,7 +156,7 @@ pub(crate) fn sweep(args: &Args) -> Result<(), Failure> {
         "sweep   {} ({}): {} runs over {}, {}{}",
         sweep.name,
         sweep.path.display(),
-        c.total,
+        sweep.len(),
         sweep.base_path.display(),
         sweep.file.mode.as_str(),
         if sweep.file.seeds > 1 {
@@ -103,16 +165,30 @@ pub(crate) fn sweep(args: &Args) -> Result<(), Failure> {
             String::new()
         }
     );
+    if let Some(s) = shard {
+        println!(
+            "shard   {s}: runs {}{} ({} of {})",
+            (s.index..sweep.len())
+                .step_by(s.count)
+                .take(3)
+                .map(|i| i.to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            if c.total > 3 { ", ..." } else { "" },
+            c.total,
+            sweep.len()
+        );
+    }
     println!(
         "status  {} of {} finished: {} completed, {} funnel_violated, {} diverged, {} error",
         c.finished, c.total, c.completed, c.funnel_violated, c.diverged, c.failed
     );
-    let failed: Vec<String> = sweep
+    let failed: Vec<String> = report
         .runs
         .iter()
         .zip(&report.records)
         .filter_map(|(r, rec)| match rec {
-            Some(Err(e)) => Some(format!("        run {}: {e}", r.index)),
+            Some(Err(e)) => Some(format!("        run {r}: {e}")),
             _ => None,
         })
         .collect();
@@ -131,9 +207,14 @@ pub(crate) fn sweep(args: &Args) -> Result<(), Failure> {
         jobs.min(c.total.max(1))
     );
     println!(
-        "wrote   {}, {}{}",
+        "wrote   {}, {}{}{}",
         results.display(),
         ppc_sweep::SWEEP_FILE,
+        if shard.is_some() {
+            format!(", {}", ppc_sweep::SHARD_FILE)
+        } else {
+            String::new()
+        },
         if args.save_runs {
             format!(", {}/NNNN/", ppc_sweep::RUNS_DIR)
         } else {
@@ -157,5 +238,53 @@ pub(crate) fn sweep(args: &Args) -> Result<(), Failure> {
         );
         std::process::exit(i32::from(crate::run::INTERRUPTED));
     }
+    Ok(())
+}
+
+/// `ppc sweep merge SHARD_DIR... [--out DIR]`.
+fn merge(args: &MergeArgs) -> Result<(), Failure> {
+    // The default output is named after the sweep: read from the first shard's shard.toml
+    // (the merge checks every shard before writing anything).
+    let out = match &args.out {
+        Some(o) => o.clone(),
+        None => {
+            let name = args
+                .shards
+                .first()
+                .and_then(|d| std::fs::read_to_string(d.join(ppc_sweep::SHARD_FILE)).ok())
+                .and_then(|t| toml::from_str::<ppc_sweep::ShardInfo>(&t).ok())
+                .map(|i| i.sweep)
+                .filter(|n| ppc_outdir::portable_name(n, ppc_sim::config::MAX_NAME_LEN).is_ok())
+                .ok_or_else(|| {
+                    Failure::input(format!(
+                        "{}: cannot read the sweep's name from its {} to name the output: give --out DIR",
+                        args.shards
+                            .first()
+                            .map(|d| d.display().to_string())
+                            .unwrap_or_default(),
+                        ppc_sweep::SHARD_FILE
+                    ))
+                })?;
+            crate::run::default_out(&format!("sweep-{name}"))
+        }
+    };
+    let report = ppc_sweep::merge(&args.shards, &out, args.force).map_err(failure)?;
+    for note in &report.notes {
+        eprintln!("note: {note}");
+    }
+    println!(
+        "merged  {} shards of sweep {}: {} runs",
+        report.shards, report.sweep, report.runs
+    );
+    println!(
+        "wrote   {}, {}{}",
+        report.path.join(ppc_sweep::RESULTS_FILE).display(),
+        ppc_sweep::SWEEP_FILE,
+        if report.save_runs {
+            format!(", {}/NNNN/", ppc_sweep::RUNS_DIR)
+        } else {
+            String::new()
+        }
+    );
     Ok(())
 }

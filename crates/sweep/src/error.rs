@@ -127,6 +127,29 @@ pub enum SweepError {
         /// Why, and what to do.
         message: String,
     },
+    /// A `--shard I/N` that cannot be used.
+    #[error("--shard {value}: {message}")]
+    ShardSpec {
+        /// The value given.
+        value: String,
+        /// What is wrong and how to fix it.
+        message: String,
+    },
+    /// A directory given to `ppc sweep merge` cannot be merged: not a shard, incomplete,
+    /// another sweep's, another split's, a duplicate, rows that are not its runs.
+    #[error("{dir}: {message}")]
+    Shard {
+        /// The directory.
+        dir: String,
+        /// What is wrong and how to fix it.
+        message: String,
+    },
+    /// The shards given do not make a whole sweep (a missing shard), or no shard was given.
+    #[error("{message}")]
+    Merge {
+        /// What is wrong and how to fix it.
+        message: String,
+    },
     /// Writing an output failed (an internal error: exit code 1).
     #[error("writing {path}: {message}")]
     Io {

@@ -6,6 +6,7 @@
 //! set. Runs share nothing (no RNG, no clock, no buffers), so every result is bit-identical
 //! whatever the number of threads.
 
+use std::borrow::Borrow;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -52,21 +53,25 @@ pub fn execute(
 }
 
 /// [`execute`] with a choice of recording and a function applied to each finished run on its
-/// worker thread (`finish(index, config, result)`), e.g. to turn it into a results row or to
-/// write its files as soon as it ends; its error becomes the run's `Some(Err(..))`.
-pub fn execute_map<T, F>(
-    configs: &[Config],
+/// worker thread (`finish(index, config, result)`, `index` the position in `configs`), e.g. to
+/// turn it into a results row or to write its files as soon as it ends; its error becomes the
+/// run's `Some(Err(..))`. `configs` may hold the configs or references to them (a shard's
+/// runs, picked from a sweep's).
+pub fn execute_map<C, T, F>(
+    configs: &[C],
     options: &ExecOptions,
     trajectory: Trajectory,
     finish: F,
 ) -> Vec<Option<Result<T, String>>>
 where
+    C: Borrow<Config> + Sync,
     T: Send,
     F: Fn(usize, &Config, RunResult) -> Result<T, String> + Sync,
 {
     let cancel = options.cancel.as_deref();
     let bar = progress_bar(options.progress.as_deref(), configs.len());
-    let one = |(i, cfg): (usize, &Config)| -> Option<Result<T, String>> {
+    let one = |(i, cfg): (usize, &C)| -> Option<Result<T, String>> {
+        let cfg: &Config = cfg.borrow();
         if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
             return None;
         }

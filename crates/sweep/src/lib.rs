@@ -47,13 +47,22 @@
 //!
 //! # Outputs
 //!
-//! `results.csv` ([`Sweep::results_csv`]; columns [`Sweep::columns`]): `run`, one column per
+//! `results.csv` ([`Sweep::results_csv`], which is [`Sweep::header_line`] followed by
+//! [`Sweep::row_line`] of every finished run in index order; columns [`Sweep::columns`]):
+//! `run`, one column per
 //! axis key, `seed`, `status`, `violation_t`, `violation_joint`, `violation_stage`, then per
 //! joint `i`: `rmse_i`, `max_abs_error_i`, `max_error_over_bound_i`, `bound_exceeded_at_i`,
 //! `final_abs_error_i`, `observer_rmse_i`, `max_abs_torque_i`. A run that left the funnel,
 //! diverged or failed to build is a row with that status; a cancelled sweep's file holds the
 //! finished runs, in index order. `sweep.toml` ([`Sweep::resolved_toml`]) is the sweep as
 //! resolved, rerunnable. [`Sweep::run`] writes both (and each run's files with `save_runs`).
+//!
+//! # Shards
+//!
+//! A sweep too big for one machine is split ([`shard`]): [`Sweep::run_shard`] runs shard
+//! `I/N` (the runs `I, I + N, ...`) into a directory of its own, and [`merge`] combines the
+//! `N` shard directories into the `results.csv` and `sweep.toml` of the unsharded sweep, byte
+//! for byte, after checking that they are every shard of one sweep, once each, complete.
 //!
 //! # Determinism
 //!
@@ -96,6 +105,7 @@ pub mod error;
 pub mod exec;
 pub mod output;
 pub mod plan;
+pub mod shard;
 pub mod spec;
 
 pub use error::{InvalidRun, RunCount, SweepError};
@@ -107,5 +117,9 @@ pub use output::{
 pub use plan::{
     Axis, MAX_RUNS, MAX_RUNS_FORCED, MAX_SWEEP_BYTES, Run, Sweep, count_runs, derive_seed, expand,
     splitmix64,
+};
+pub use shard::{
+    MAX_SHARDS, MergeReport, SHARD_FILE, SHARD_FORMAT, SHARD_KIND, Shard, ShardInfo,
+    check_shard_dir, merge,
 };
 pub use spec::{AxisSpec, MAX_RANGE_VALUES, Mode, Range, RangeSpec, SweepFile, round15, toml_text};

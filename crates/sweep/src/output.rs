@@ -97,11 +97,14 @@ impl Counts {
 /// The result of [`Sweep::run`].
 #[derive(Debug, Clone)]
 pub struct Report {
-    /// One record per run, in expansion order.
+    /// One record per run that was run, in expansion order: every run of the sweep, or a
+    /// shard's.
     pub records: Vec<RunRecord>,
+    /// The run index (expansion order) of each record.
+    pub runs: Vec<usize>,
     /// The counts.
     pub counts: Counts,
-    /// The files written (`sweep.toml`, `results.csv`).
+    /// The files written (`sweep.toml`, `results.csv`, and a shard's `shard.toml`).
     pub files: Vec<PathBuf>,
     /// Per-run directories that could not be written (`--save-runs`), as messages.
     pub save_errors: Vec<String>,
@@ -109,11 +112,25 @@ pub struct Report {
     pub notes: Vec<String>,
 }
 
-fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SweepError + '_ {
+pub(crate) fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SweepError + '_ {
     move |e| SweepError::Io {
         path: path.display().to_string(),
         message: e.to_string(),
     }
+}
+
+/// One CSV record (quoted by CSV rules, as the `csv` crate writes) with its `\n`.
+fn csv_line(fields: &[String]) -> Result<String, SweepError> {
+    let fail = |message: String| SweepError::Io {
+        path: RESULTS_FILE.to_string(),
+        message,
+    };
+    let mut w = csv::WriterBuilder::new()
+        .terminator(csv::Terminator::Any(b'\n'))
+        .from_writer(Vec::new());
+    w.write_record(fields).map_err(|e| fail(e.to_string()))?;
+    let bytes = w.into_inner().map_err(|e| fail(e.to_string()))?;
+    String::from_utf8(bytes).map_err(|e| fail(e.to_string()))
 }
 
 /// Checks, before anything runs, that `dir` may take a sweep's outputs: the policy of every
@@ -126,7 +143,7 @@ pub fn check_out_dir(dir: &Path, force: bool) -> Result<(), SweepError> {
 }
 
 /// An output-directory error as a sweep error.
-fn outdir_error(e: ppc_outdir::OutDirError) -> SweepError {
+pub(crate) fn outdir_error(e: ppc_outdir::OutDirError) -> SweepError {
     match e {
         ppc_outdir::OutDirError::Io { ref path, .. } => SweepError::Io {
             path: path.display().to_string(),
@@ -200,78 +217,91 @@ impl Sweep {
         c
     }
 
-    /// `results.csv` for `records` (one per run, in expansion order): a header, then one row
-    /// per finished run (`None` records are left out), in index order. Axis values as TOML
-    /// text (`[2.2, 0.25]`, `0.002`, quoted by CSV rules), `seed` the run's `noise.seed`,
-    /// `status` `completed` / `funnel_violated` / `diverged` / `error`, numbers in shortest
-    /// round-trip form, empty cells for null.
-    pub fn results_csv(&self, records: &[RunRecord]) -> Result<String, SweepError> {
-        let mut w = csv::WriterBuilder::new()
-            .terminator(csv::Terminator::Any(b'\n'))
-            .from_writer(Vec::new());
+    /// The first line of `results.csv`: [`Sweep::columns`] as a CSV record, with its `\n`.
+    /// `results.csv` is this line followed by [`Sweep::row_line`] of every finished run in
+    /// index order: any tool that computes rows elsewhere (the shards of `ppc sweep --shard`,
+    /// another scheduler) and concatenates them so gets the same bytes.
+    pub fn header_line(&self) -> Result<String, SweepError> {
+        csv_line(&self.columns())
+    }
+
+    /// The line of `results.csv` of run `index` (expansion order) for its `record`, with its
+    /// `\n`; empty for `None` (a run not finished is left out). Axis values as TOML text
+    /// (`[2.2, 0.25]`, `0.002`, quoted by CSV rules), `seed` the run's `noise.seed`, `status`
+    /// `completed` / `funnel_violated` / `diverged` / `error`, numbers in shortest round-trip
+    /// form, empty cells for null. An index past the sweep's runs is an error.
+    pub fn row_line(&self, index: usize, record: &RunRecord) -> Result<String, SweepError> {
+        let Some(record) = record else {
+            return Ok(String::new());
+        };
+        let (Some(run), Some(config)) = (self.runs.get(index), self.configs.get(index)) else {
+            return Err(SweepError::Io {
+                path: RESULTS_FILE.to_string(),
+                message: format!(
+                    "row of run {index}: the sweep has {} runs (0 to {})",
+                    self.runs.len(),
+                    self.runs.len().saturating_sub(1)
+                ),
+            });
+        };
         let n = self.dof();
         let num = |x: f64| format!("{x:?}");
         let opt = |x: Option<f64>| x.map(num).unwrap_or_default();
-        let fail = |e: csv::Error| SweepError::Io {
-            path: RESULTS_FILE.to_string(),
-            message: e.to_string(),
-        };
-        w.write_record(self.columns()).map_err(fail)?;
-        for (run, record) in self.runs.iter().zip(records) {
-            let Some(record) = record else { continue };
-            let mut row: Vec<String> = vec![run.index.to_string()];
-            row.extend(
-                self.axes
-                    .iter()
-                    .zip(&run.point)
-                    .map(|(a, &i)| toml_text(&a.values[i])),
-            );
-            row.push(self.configs[run.index].noise().seed.to_string());
-            match record {
-                Ok(m) => {
-                    row.push(m.status.to_string());
-                    match &m.violation {
-                        Some(v) => {
-                            row.push(num(v.t));
-                            row.push(v.joint.to_string());
-                            row.push(v.stage.to_string());
-                        }
-                        None => row.extend([String::new(), String::new(), String::new()]),
+        let mut row: Vec<String> = vec![run.index.to_string()];
+        row.extend(
+            self.axes
+                .iter()
+                .zip(&run.point)
+                .map(|(a, &i)| toml_text(&a.values[i])),
+        );
+        row.push(config.noise().seed.to_string());
+        match record {
+            Ok(m) => {
+                row.push(m.status.to_string());
+                match &m.violation {
+                    Some(v) => {
+                        row.push(num(v.t));
+                        row.push(v.joint.to_string());
+                        row.push(v.stage.to_string());
                     }
-                    row.push(m.message.clone().unwrap_or_default());
-                    for i in 0..n {
-                        match m.joints.get(i) {
-                            Some(j) => row.extend([
-                                num(j.rmse),
-                                num(j.max_abs_error),
-                                num(j.max_error_over_bound),
-                                opt(j.bound_exceeded_at),
-                                num(j.final_abs_error),
-                                opt(j.observer_rmse),
-                                num(j.max_abs_torque),
-                                num(j.max_abs_command),
-                            ]),
-                            None => row.extend((0..JOINT_COLUMNS.len()).map(|_| String::new())),
-                        }
-                    }
+                    None => row.extend([String::new(), String::new(), String::new()]),
                 }
-                Err(message) => {
-                    row.push(ERROR_STATUS.to_string());
-                    row.extend((0..3).map(|_| String::new()));
-                    row.push(message.clone());
-                    row.extend((0..n * JOINT_COLUMNS.len()).map(|_| String::new()));
+                row.push(m.message.clone().unwrap_or_default());
+                for i in 0..n {
+                    match m.joints.get(i) {
+                        Some(j) => row.extend([
+                            num(j.rmse),
+                            num(j.max_abs_error),
+                            num(j.max_error_over_bound),
+                            opt(j.bound_exceeded_at),
+                            num(j.final_abs_error),
+                            opt(j.observer_rmse),
+                            num(j.max_abs_torque),
+                            num(j.max_abs_command),
+                        ]),
+                        None => row.extend((0..JOINT_COLUMNS.len()).map(|_| String::new())),
+                    }
                 }
             }
-            w.write_record(&row).map_err(fail)?;
+            Err(message) => {
+                row.push(ERROR_STATUS.to_string());
+                row.extend((0..3).map(|_| String::new()));
+                row.push(message.clone());
+                row.extend((0..n * JOINT_COLUMNS.len()).map(|_| String::new()));
+            }
         }
-        let bytes = w.into_inner().map_err(|e| SweepError::Io {
-            path: RESULTS_FILE.to_string(),
-            message: e.to_string(),
-        })?;
-        String::from_utf8(bytes).map_err(|e| SweepError::Io {
-            path: RESULTS_FILE.to_string(),
-            message: e.to_string(),
-        })
+        csv_line(&row)
+    }
+
+    /// `results.csv` for `records` (one per run, in expansion order): [`Sweep::header_line`],
+    /// then [`Sweep::row_line`] of every finished run (`None` records are left out), in index
+    /// order.
+    pub fn results_csv(&self, records: &[RunRecord]) -> Result<String, SweepError> {
+        let mut out = self.header_line()?;
+        for (index, record) in records.iter().enumerate().take(self.runs.len()) {
+            out.push_str(&self.row_line(index, record)?);
+        }
+        Ok(out)
     }
 
     /// `sweep.toml`: the sweep file with `base` made absolute (when it can be resolved) and
@@ -359,9 +389,24 @@ impl Sweep {
     /// touched until the whole sweep is published; an earlier sweep there is replaced whole
     /// (no stale `runs/NNNN` survive). Check `dir` with [`check_out_dir`] first.
     pub fn run(&self, dir: &Path, options: &RunOptions) -> Result<Report, SweepError> {
+        self.run_part(dir, options, None)
+    }
+
+    /// [`Sweep::run`] of the runs of `shard` only (or of all), published as a shard
+    /// ([`crate::shard`]) or as the sweep.
+    pub(crate) fn run_part(
+        &self,
+        dir: &Path,
+        options: &RunOptions,
+        shard: Option<crate::shard::Shard>,
+    ) -> Result<Report, SweepError> {
+        let kind = match shard {
+            Some(_) => crate::shard::SHARD_KIND,
+            None => ppc_outdir::Kind::Sweep,
+        };
         let staging = ppc_outdir::Staging::begin(
             dir,
-            ppc_outdir::Kind::Sweep,
+            kind,
             ppc_outdir::Policy {
                 force: options.force,
             },
@@ -375,9 +420,14 @@ impl Sweep {
         } else {
             Trajectory::EndsOnly
         };
-        let records = execute_map(&self.configs, &options.exec, trajectory, |i, cfg, run| {
+        let runs: Vec<usize> = match shard {
+            Some(s) => s.runs(self.runs.len()).collect(),
+            None => (0..self.runs.len()).collect(),
+        };
+        let configs: Vec<&ppc_sim::Config> = runs.iter().map(|&i| &self.configs[i]).collect();
+        let records = execute_map(&configs, &options.exec, trajectory, |p, cfg, run| {
             if options.save_runs {
-                let d = self.run_dir(&stage, i);
+                let d = self.run_dir(&stage, runs[p]);
                 if let Err(e) = ppc_sim::write_run(&d, cfg, &run)
                     && let Ok(mut v) = save_errors.lock()
                 {
@@ -386,16 +436,25 @@ impl Sweep {
             }
             Ok(run.metrics)
         });
-        self.write(&stage, &records)?;
         let counts = Counts::of(&records);
-        let committed = staging
-            .commit(
-                &format!(
+        let summary = match shard {
+            Some(s) => {
+                self.write_shard(&stage, s, &runs, &records, options.save_runs)?;
+                format!(
+                    "sweep {} shard {s}: {} of {} runs",
+                    self.name, counts.finished, counts.total
+                )
+            }
+            None => {
+                self.write(&stage, &records)?;
+                format!(
                     "sweep {}: {} of {} runs",
                     self.name, counts.finished, counts.total
-                ),
-                !counts.interrupted(),
-            )
+                )
+            }
+        };
+        let committed = staging
+            .commit(&summary, !counts.interrupted())
             .map_err(outdir_error)?;
         let mut notes = notes;
         notes.extend(committed.notes);
@@ -407,13 +466,18 @@ impl Sweep {
         }
         let mut save_errors = save_errors.into_inner().unwrap_or_default();
         save_errors.sort();
+        let mut files: Vec<PathBuf> = [SWEEP_FILE, RESULTS_FILE]
+            .iter()
+            .map(|f| committed.path.join(f))
+            .collect();
+        if shard.is_some() {
+            files.push(committed.path.join(crate::shard::SHARD_FILE));
+        }
         Ok(Report {
             counts,
             records,
-            files: [SWEEP_FILE, RESULTS_FILE]
-                .iter()
-                .map(|f| committed.path.join(f))
-                .collect(),
+            runs,
+            files,
             save_errors,
             notes,
         })
