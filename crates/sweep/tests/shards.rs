@@ -307,7 +307,7 @@ fn every_merge_error_names_the_directory() {
     // Not a shard: a whole sweep, a directory of something else, a missing directory.
     let whole = tmp.path().join("whole");
     s.run(&whole, &opts(2, false)).unwrap();
-    let e = merge_err(&[whole.clone()], &out).to_string();
+    let e = merge_err(std::slice::from_ref(&whole), &out).to_string();
     assert!(
         e.starts_with(&shown(&whole)) && e.contains("not a complete shard"),
         "{e}"
