@@ -4,7 +4,8 @@
 //! `catch_unwind`, the status record). Run: `cargo bench -p ppc-capi --bench ffi`.
 //!
 //! Each iteration is one control cycle of the paper's 2-joint controller (Delay 1) at the next
-//! 0.1 ms tick, with a measurement 8 ms old.
+//! 0.1 ms tick, with a measurement 8 ms old (its four `sin`/`cos` are in every variant). The
+//! sample size is fixed (2000 iterations, 300 samples) so that the variants are timed alike.
 
 // Calling the C ABI from Rust takes `unsafe` (raw pointers): allowed in this bench only.
 #![allow(unsafe_code)]
@@ -30,22 +31,36 @@ fn config() -> ppc_sim::Config {
     ppc_sim::Config::load(&source).unwrap()
 }
 
-/// A measurement near the reference at tick `k`.
+/// Ticks of one episode (10 s at 0.1 ms): the components are re-activated (allocation-free)
+/// every episode, so that the time stays in the scenario's range however many iterations the
+/// bench takes.
+const EPISODE: u64 = 100_000;
+
+/// The tick `k` of the episode, whether it starts one, and the measurement of 8 ms before:
+/// the paper's reference `x_d = (pi/12) sin(0.2 pi t + phi_i)` at the stamp, plus 1 mrad of
+/// ripple (inside the funnels; `qd` the derivative of `q`, so that the observer stays bounded).
 #[inline(always)]
-fn measurement(k: u64) -> (f64, [f64; 2], [f64; 2]) {
+fn measurement(k: u64) -> (f64, bool, [f64; 2], [f64; 2]) {
+    let k = k % EPISODE;
     let t = k as f64 * 1e-4;
-    let s = (t * 3.0).sin() * 0.01;
-    (t, [s, 0.2 + s], [0.03 * s, -0.02 * s])
+    let stamp = t - 0.008;
+    let (a, w) = (std::f64::consts::PI / 12.0, 0.2 * std::f64::consts::PI);
+    let phase = [0.0, std::f64::consts::FRAC_PI_2];
+    let q = phase.map(|p| a * (w * stamp + p).sin() + 1e-3 * (3.0 * t).sin());
+    let qd = phase.map(|p| a * w * (w * stamp + p).cos() + 3e-3 * (3.0 * t).cos());
+    (t, k == 0, q, qd)
 }
 
-#[divan::bench]
+#[divan::bench(sample_count = 300, sample_size = 2000)]
 fn controller_rust(b: Bencher) {
     let mut c = ControllerComponent::configure(config().controller().clone()).unwrap();
-    c.activate();
     let (mut k, mut fails) = (0u64, 0u64);
     b.bench_local(|| {
-        let (t, q, qd) = measurement(k);
+        let (t, start, q, qd) = measurement(k);
         k += 1;
+        if start {
+            c.activate();
+        }
         let s = c.update(
             t,
             &Measurement {
@@ -71,7 +86,7 @@ type Update = unsafe extern "C" fn(
 ) -> PpcStatusRecord;
 type Command = unsafe extern "C" fn(*const PpcController, *mut f64, usize) -> PpcStatusRecord;
 
-#[divan::bench]
+#[divan::bench(sample_count = 300, sample_size = 2000)]
 fn controller_c_abi(b: Bencher) {
     let path = std::ffi::CString::new(DELAY1).unwrap();
     let mut c = null_mut();
@@ -87,8 +102,12 @@ fn controller_c_abi(b: Bencher) {
     let mut u = [0.0; 2];
     let (mut k, mut fails) = (0u64, 0u64);
     b.bench_local(|| {
-        let (t, q, qd) = measurement(k);
+        let (t, start, q, qd) = measurement(k);
         k += 1;
+        if start {
+            // SAFETY: a live handle.
+            unsafe { ppc_controller_activate(c) };
+        }
         // SAFETY: a live handle; 2-value arrays.
         let s = unsafe { update(c, t, t - 0.008, q.as_ptr(), 2, qd.as_ptr(), 2) };
         // SAFETY: as above.
@@ -101,15 +120,18 @@ fn controller_c_abi(b: Bencher) {
     unsafe { ppc_controller_destroy(c) };
 }
 
-#[divan::bench]
+#[divan::bench(sample_count = 300, sample_size = 2000)]
 fn observer_rust(b: Bencher) {
     let mut o = ObserverComponent::configure(config().observer().clone()).unwrap();
     o.activate();
     let (mut k, mut fails) = (0u64, 0u64);
     let f = [0.1, 0.2];
     b.bench_local(|| {
-        let (t, q, qd) = measurement(k);
+        let (t, start, q, qd) = measurement(k);
         k += 1;
+        if start {
+            o.activate();
+        }
         let s = o.update(t, &q, &qd, &f);
         fails += u64::from(!s.is_ok());
         black_box(o.estimate()[0])
@@ -129,7 +151,7 @@ type ObsUpdate = unsafe extern "C" fn(
 ) -> PpcStatusRecord;
 type Estimate = unsafe extern "C" fn(*const PpcObserver, *mut f64, usize) -> PpcStatusRecord;
 
-#[divan::bench]
+#[divan::bench(sample_count = 300, sample_size = 2000)]
 fn observer_c_abi(b: Bencher) {
     let path = std::ffi::CString::new(DELAY1).unwrap();
     let mut o = null_mut();
@@ -143,8 +165,12 @@ fn observer_c_abi(b: Bencher) {
     let (f, mut d) = ([0.1, 0.2], [0.0; 2]);
     let (mut k, mut fails) = (0u64, 0u64);
     b.bench_local(|| {
-        let (t, q, qd) = measurement(k);
+        let (t, start, q, qd) = measurement(k);
         k += 1;
+        if start {
+            // SAFETY: a live handle.
+            unsafe { ppc_observer_activate(o) };
+        }
         // SAFETY: a live handle; 2-value arrays.
         let s = unsafe { update(o, t, q.as_ptr(), 2, qd.as_ptr(), 2, f.as_ptr(), 2) };
         // SAFETY: as above.

@@ -347,3 +347,41 @@ fn the_cpp_ros2_control_controller_replays_ppc_run_bit_for_bit() {
     let u1 = r.col("u_1");
     assert!(u1.iter().fold(0.0f64, |m, x| m.max(x.abs())) > 0.5);
 }
+
+/// The C example of the README's `## C` section compiles (C11, warnings as errors) and runs
+/// from the repository's root without an error.
+#[test]
+fn the_readme_c_example_compiles_and_runs() {
+    let Some(cc) = compiler("CC", "cc") else {
+        return skip("no C compiler (cc; set CC) to build the README's example");
+    };
+    let Some(link) = static_link() else { return };
+    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+    let section = readme
+        .split("\n## C\n")
+        .nth(1)
+        .expect("the README has a `## C` section");
+    let code = section
+        .split("```c\n")
+        .nth(1)
+        .and_then(|s| s.split("\n```").next())
+        .expect("a ```c block in the `## C` section");
+    let dir = tempfile::tempdir().unwrap();
+    let source = dir.path().join("readme.c");
+    std::fs::write(&source, code).unwrap();
+    let exe = dir.path().join("readme");
+    compile(
+        &cc,
+        &source,
+        &exe,
+        &["-std=c11", "-O2", "-Wall", "-Wextra", "-Werror"],
+        &link,
+    );
+    let out = Command::new(&exe).current_dir(repo()).output().unwrap();
+    assert!(
+        out.status.success() && out.stderr.is_empty(),
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
