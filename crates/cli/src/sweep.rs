@@ -243,32 +243,25 @@ pub(crate) fn sweep(args: &Args) -> Result<(), Failure> {
 
 /// `ppc sweep merge SHARD_DIR... [--out DIR]`.
 fn merge(args: &MergeArgs) -> Result<(), Failure> {
-    // The default output is named after the sweep: read from the first shard's shard.toml
-    // (the merge checks every shard before writing anything).
+    // Every shard is checked before anything is written; the default output is named after
+    // the sweep they belong to.
+    let plan = ppc_sweep::check_shards(&args.shards).map_err(failure)?;
     let out = match &args.out {
         Some(o) => o.clone(),
         None => {
-            let name = args
-                .shards
-                .first()
-                .and_then(|d| std::fs::read_to_string(d.join(ppc_sweep::SHARD_FILE)).ok())
-                .and_then(|t| toml::from_str::<ppc_sweep::ShardInfo>(&t).ok())
-                .map(|i| i.sweep)
-                .filter(|n| ppc_outdir::portable_name(n, ppc_sim::config::MAX_NAME_LEN).is_ok())
-                .ok_or_else(|| {
+            // The name was checked when the sweep was loaded; shard.toml may have been edited.
+            ppc_outdir::portable_name(plan.sweep(), ppc_sim::config::MAX_NAME_LEN).map_err(
+                |e| {
                     Failure::input(format!(
-                        "{}: cannot read the sweep's name from its {} to name the output: give --out DIR",
-                        args.shards
-                            .first()
-                            .map(|d| d.display().to_string())
-                            .unwrap_or_default(),
-                        ppc_sweep::SHARD_FILE
+                        "the shards' sweep name cannot name the default output runs/sweep-NAME ({}): give --out DIR",
+                        e.rule
                     ))
-                })?;
-            crate::run::default_out(&format!("sweep-{name}"))
+                },
+            )?;
+            crate::run::default_out(&format!("sweep-{}", plan.sweep()))
         }
     };
-    let report = ppc_sweep::merge(&args.shards, &out, args.force).map_err(failure)?;
+    let report = plan.write(&out, args.force).map_err(failure)?;
     for note in &report.notes {
         eprintln!("note: {note}");
     }

@@ -119,7 +119,7 @@ pub use plan::{
     splitmix64,
 };
 pub use shard::{
-    MAX_SHARDS, MergeReport, SHARD_FILE, SHARD_FORMAT, SHARD_KIND, Shard, ShardInfo,
-    check_shard_dir, merge,
+    MAX_SHARDS, MergePlan, MergeReport, SHARD_FILE, SHARD_FORMAT, SHARD_KIND, Shard, ShardInfo,
+    check_shard_dir, check_shards, merge,
 };
 pub use spec::{AxisSpec, MAX_RANGE_VALUES, Mode, Range, RangeSpec, SweepFile, round15, toml_text};

@@ -487,25 +487,120 @@ fn split_rows(bytes: &[u8]) -> Result<(Vec<u8>, Vec<Vec<u8>>), String> {
 /// the module docs): `results.csv` byte-identical to the unsharded sweep's, `sweep.toml`, and
 /// `runs/NNNN/` when the shards saved their runs. Every check is done before `out` is
 /// touched; `out` follows the policy of every command ([`ppc_outdir::check_target`]; `force`
-/// to replace a foreign directory, moved aside).
+/// to replace a foreign directory, moved aside). [`check_shards`] then [`MergePlan::write`].
 pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<MergeReport, SweepError> {
+    check_shards(dirs)?.write(out, force)
+}
+
+/// Shards checked to make one whole sweep, with the merged `results.csv`, ready to be
+/// written ([`check_shards`]).
+pub struct MergePlan {
+    shards: Vec<Read>,
+    /// The index in `shards` of shard 0.
+    shard0: usize,
+    results: Vec<u8>,
+    notes: Vec<String>,
+}
+
+impl MergePlan {
+    /// The sweep's name.
+    pub fn sweep(&self) -> &str {
+        &self.shards[0].info.sweep
+    }
+
+    /// The merged `results.csv`.
+    pub fn results_csv(&self) -> &[u8] {
+        &self.results
+    }
+
+    /// Writes the merge into `out` (refused if `out` is one of the shards), as one published
+    /// directory of kind `sweep`.
+    pub fn write(self, out: &Path, force: bool) -> Result<MergeReport, SweepError> {
+        let out_abs = std::path::absolute(out).unwrap_or_else(|_| out.to_path_buf());
+        for s in &self.shards {
+            let d = &s.dir;
+            let same = match (std::fs::canonicalize(d), std::fs::canonicalize(out)) {
+                (Ok(a), Ok(b)) => a == b,
+                _ => std::path::absolute(d).is_ok_and(|a| a == out_abs),
+            };
+            if same {
+                return Err(shard_err(
+                    d,
+                    "is also the output directory (--out): give another --out, the shards are read, not replaced",
+                ));
+            }
+        }
+        let MergePlan {
+            shards,
+            shard0,
+            results,
+            mut notes,
+        } = self;
+        let first = &shards[0];
+        let (total, n) = (first.info.runs, first.info.count);
+        let shard0 = &shards[shard0];
+        ppc_outdir::check_target(out, Kind::Sweep, ppc_outdir::Policy { force })
+            .map_err(outdir_error)?;
+        let staging = ppc_outdir::Staging::begin(out, Kind::Sweep, ppc_outdir::Policy { force })
+            .map_err(outdir_error)?;
+        notes.extend(staging.notes().iter().cloned());
+        let stage = staging.path().to_path_buf();
+        for (name, bytes) in [(SWEEP_FILE, &shard0.sweep_toml), (RESULTS_FILE, &results)] {
+            let p = stage.join(name);
+            ppc_outdir::write_atomic(&p, bytes).map_err(io_err(&p))?;
+        }
+        let save_runs = first.info.save_runs;
+        if save_runs {
+            let runs_out = stage.join(RUNS_DIR);
+            std::fs::create_dir_all(&runs_out).map_err(io_err(&runs_out))?;
+            let mut copied = false;
+            for s in &shards {
+                let from = s.dir.join(RUNS_DIR);
+                if s.info.shard_runs == 0 {
+                    continue;
+                }
+                for e in std::fs::read_dir(&from).map_err(io_err(&from))? {
+                    let e = e.map_err(io_err(&from))?;
+                    copied |= link_tree(&e.path(), &runs_out.join(e.file_name()))?;
+                }
+            }
+            if copied {
+                notes.push(format!(
+                    "the shards' {RUNS_DIR}/ are on another file system than the output: copied, not linked"
+                ));
+            }
+        }
+        let committed = staging
+            .commit(
+                &format!("sweep {}: {total} of {total} runs", first.info.sweep),
+                true,
+            )
+            .map_err(outdir_error)?;
+        notes.extend(committed.notes);
+        if let Some(r) = &committed.replaced {
+            notes.push(format!(
+                "the directory's previous content (not a ppc output) was moved to {}",
+                r.display()
+            ));
+        }
+        Ok(MergeReport {
+            sweep: first.info.sweep.clone(),
+            runs: total,
+            shards: n,
+            save_runs,
+            path: committed.path,
+            notes,
+        })
+    }
+}
+
+/// Reads the shard directories `dirs` and checks that they are every shard of one sweep,
+/// once each, complete (see the module docs); returns the merge, not yet written.
+pub fn check_shards(dirs: &[PathBuf]) -> Result<MergePlan, SweepError> {
     if dirs.is_empty() {
         return Err(SweepError::Merge {
             message: "no shard directory given: ppc sweep merge SHARD_DIR... --out DIR".into(),
         });
-    }
-    let out_abs = std::path::absolute(out).unwrap_or_else(|_| out.to_path_buf());
-    for d in dirs {
-        let same = match (std::fs::canonicalize(d), std::fs::canonicalize(out)) {
-            (Ok(a), Ok(b)) => a == b,
-            _ => std::path::absolute(d).is_ok_and(|a| a == out_abs),
-        };
-        if same {
-            return Err(shard_err(
-                d,
-                "is also the output directory (--out): give another --out, the shards are read, not replaced",
-            ));
-        }
     }
     let shards = dirs
         .iter()
@@ -630,58 +725,14 @@ pub fn merge(dirs: &[PathBuf], out: &Path, force: bool) -> Result<MergeReport, S
             shard0.dir.display()
         ));
     }
-
-    // Publish.
-    ppc_outdir::check_target(out, Kind::Sweep, ppc_outdir::Policy { force })
-        .map_err(outdir_error)?;
-    let staging = ppc_outdir::Staging::begin(out, Kind::Sweep, ppc_outdir::Policy { force })
-        .map_err(outdir_error)?;
-    notes.extend(staging.notes().iter().cloned());
-    let stage = staging.path().to_path_buf();
-    for (name, bytes) in [(SWEEP_FILE, &shard0.sweep_toml), (RESULTS_FILE, &results)] {
-        let p = stage.join(name);
-        ppc_outdir::write_atomic(&p, bytes).map_err(io_err(&p))?;
-    }
-    let save_runs = first.info.save_runs;
-    if save_runs {
-        let runs_out = stage.join(RUNS_DIR);
-        std::fs::create_dir_all(&runs_out).map_err(io_err(&runs_out))?;
-        let mut copied = false;
-        for s in &shards {
-            let from = s.dir.join(RUNS_DIR);
-            if s.info.shard_runs == 0 {
-                continue;
-            }
-            for e in std::fs::read_dir(&from).map_err(io_err(&from))? {
-                let e = e.map_err(io_err(&from))?;
-                copied |= link_tree(&e.path(), &runs_out.join(e.file_name()))?;
-            }
-        }
-        if copied {
-            notes.push(format!(
-                "the shards' {RUNS_DIR}/ are on another file system than the output: copied, not linked"
-            ));
-        }
-    }
-    let committed = staging
-        .commit(
-            &format!("sweep {}: {total} of {total} runs", first.info.sweep),
-            true,
-        )
-        .map_err(outdir_error)?;
-    notes.extend(committed.notes);
-    if let Some(r) = &committed.replaced {
-        notes.push(format!(
-            "the directory's previous content (not a ppc output) was moved to {}",
-            r.display()
-        ));
-    }
-    Ok(MergeReport {
-        sweep: first.info.sweep.clone(),
-        runs: total,
-        shards: n,
-        save_runs,
-        path: committed.path,
+    let shard0 = shards
+        .iter()
+        .position(|s| s.info.index == 0)
+        .unwrap_or_default();
+    Ok(MergePlan {
+        shards,
+        shard0,
+        results,
         notes,
     })
 }
