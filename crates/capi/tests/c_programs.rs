@@ -1,5 +1,6 @@
-//! The C and C++ examples, compiled with the system's compilers against the library that
-//! cargo built for this test (`target/<profile>/libppc_capi.{a,so}`) and the committed header,
+//! The C and C++ examples, compiled with the system's compilers against the library (built
+//! by the test with `cargo build -p ppc-capi --lib`: `target/<profile>/libppc_capi.{a,so}`)
+//! and the committed header,
 //! run, and compared with the trajectory that `ppc run` writes for the same scenario
 //! (`ppc_sim::run_into`, the function behind `ppc run`).
 //!
@@ -88,9 +89,55 @@ fn compile(cc: &str, source: &Path, exe: &Path, flags: &[&str], link: &[String])
     );
 }
 
+/// `target/<profile>/` after `cargo build -p ppc-capi --lib` in this test's profile: `cargo
+/// test` builds the library as an rlib only, so the static and shared libraries are built
+/// here, once per test binary (cargo's lock is free while tests run), and are never stale.
+fn built_library() -> PathBuf {
+    static BUILT: OnceLock<Result<PathBuf, String>> = OnceLock::new();
+    BUILT
+        .get_or_init(|| {
+            let dir = profile_dir();
+            let target = dir.parent().expect("target/<profile>").to_path_buf();
+            let profile = dir.file_name().unwrap().to_string_lossy().into_owned();
+            let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+            let mut cmd = Command::new(cargo);
+            cmd.args([
+                "build",
+                "--quiet",
+                "-p",
+                "ppc-capi",
+                "--lib",
+                "--target-dir",
+            ])
+            .arg(&target)
+            .current_dir(repo());
+            match profile.as_str() {
+                "debug" => {}
+                "release" => {
+                    cmd.arg("--release");
+                }
+                other => {
+                    cmd.args(["--profile", other]);
+                }
+            }
+            let out = cmd
+                .output()
+                .map_err(|e| format!("running cargo build: {e}"))?;
+            if !out.status.success() {
+                return Err(format!(
+                    "cargo build -p ppc-capi --lib failed:\n{}",
+                    String::from_utf8_lossy(&out.stderr)
+                ));
+            }
+            Ok(dir)
+        })
+        .clone()
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
 /// The static library, with the native libraries it needs.
 fn static_link() -> Option<Vec<String>> {
-    let lib = profile_dir().join("libppc_capi.a");
+    let lib = built_library().join("libppc_capi.a");
     if !lib.is_file() {
         skip(&format!("{} was not built", lib.display()));
         return None;
@@ -258,7 +305,7 @@ fn the_c_paper_loop_runs_on_the_shared_library() {
     let Some(cc) = compiler("CC", "cc") else {
         return skip("no C compiler (cc; set CC) to build examples/paper_loop.c");
     };
-    let lib_dir = profile_dir();
+    let lib_dir = built_library();
     if !lib_dir.join("libppc_capi.so").is_file() {
         return skip("libppc_capi.so was not built");
     }
