@@ -556,7 +556,8 @@ pub unsafe extern "C" fn ppc_controller_dof(controller: *const PpcController) ->
         return 0;
     }
     // SAFETY: a live handle (the caller's contract).
-    unsafe { &*controller }.component.dof()
+    let h = unsafe { &*controller };
+    guard(|| h.component.dof()).unwrap_or(0)
 }
 
 #[cfg(test)]

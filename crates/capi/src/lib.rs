@@ -217,7 +217,7 @@ impl From<ppc_control::StatusRecord> for PpcStatusRecord {
 /// a static NUL-terminated string, never to be freed.
 #[unsafe(no_mangle)]
 pub extern "C" fn ppc_status_name(code: u32) -> *const c_char {
-    status_name(code).as_ptr()
+    guard(|| status_name(code)).unwrap_or(c"UNKNOWN").as_ptr()
 }
 
 /// `ppc_status_name` as a `CStr`.

@@ -406,5 +406,6 @@ pub unsafe extern "C" fn ppc_observer_dof(observer: *const PpcObserver) -> usize
         return 0;
     }
     // SAFETY: a live handle (the caller's contract).
-    unsafe { &*observer }.component.dof()
+    let h = unsafe { &*observer };
+    guard(|| h.component.dof()).unwrap_or(0)
 }

@@ -139,7 +139,7 @@ fn a_bad_set_of_shards_exits_2_naming_the_directory() {
     );
     assert_eq!(o.status.code(), Some(2));
     assert!(
-        text(&o.stderr).contains("error: s0: is shard 0/3, as s0 is"),
+        text(&o.stderr).contains("error: s0: is given twice (shard 0/3)"),
         "{}",
         text(&o.stderr)
     );

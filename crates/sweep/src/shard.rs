@@ -668,13 +668,24 @@ pub fn check_shards(dirs: &[PathBuf]) -> Result<MergePlan, SweepError> {
     let mut by_index: BTreeMap<usize, &Read> = BTreeMap::new();
     for s in &shards {
         if let Some(prev) = by_index.insert(s.info.index, s) {
+            let same = matches!(
+                (std::fs::canonicalize(&s.dir), std::fs::canonicalize(&prev.dir)),
+                (Ok(a), Ok(b)) if a == b
+            );
             return Err(shard_err(
                 &s.dir,
-                format!(
-                    "is shard {}/{n}, as {} is: give each shard once",
-                    s.info.index,
-                    prev.dir.display()
-                ),
+                if same {
+                    format!(
+                        "is given twice (shard {}/{n}): give each shard once",
+                        s.info.index
+                    )
+                } else {
+                    format!(
+                        "is shard {}/{n}, as {} is: give each shard once",
+                        s.info.index,
+                        prev.dir.display()
+                    )
+                },
             ));
         }
     }
