@@ -101,6 +101,9 @@ pub fn sweep_error(py: Python<'_>, e: &ppc_sweep::SweepError) -> PyErr {
             S::Axis { file, key, .. } => ("axis", Some(file), Some(key)),
             S::TooManyRuns { file, .. } => ("too_many_runs", Some(file), None),
             S::Runs { file, .. } => ("runs", Some(file), None),
+            S::ShardSpec { .. } => ("shard_spec", None, None),
+            S::Shard { dir, .. } => ("shard", Some(dir), None),
+            S::Merge { .. } => ("merge", None, None),
             S::OutDir { .. } => ("out_dir", None, None),
             S::Io { .. } => ("io", None, None),
         };
