@@ -8,11 +8,23 @@
 //! bound_exceeded_at_i    = first t where that ratio >= 1 (or null)
 //! observer_rmse_i        = sqrt(mean (d_hat_i - d_i)^2)                      (null without observer)
 //! max_abs_torque_i       = max |F_i|  (applied);  max_abs_command_i = max |u_i|
+//! saturated_time_i       = dt x (ticks integrated with F_i saturated by robot.torque_limit)
+//!                          (null without a limit)
+//! ```
+//!
+//! From the simulator's [`crate::DelayReport`] (every tick, `k = 0` to the last):
+//!
+//! ```text
+//! input_delay.fraction_above_bound = (ticks with tau_u > taubar_u + 1 ns) / ticks
+//! input_delay.longest_above_bound  = dt x the longest run of consecutive such ticks
+//! link.state / link.input          = the packets' counters, and the nearest-rank
+//!                                    percentiles (50, 90, 99 %) and the largest of the
+//!                                    effective tau (the newest packet's age) over the ticks
 //! ```
 
 use serde::Serialize;
 
-use crate::simulator::{Outcome, Probe, TickView};
+use crate::simulator::{DelayReport, LinkReport, Outcome, Probe, TickView};
 
 /// Metrics of one joint.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -33,6 +45,9 @@ pub struct JointMetrics {
     pub max_abs_torque: f64,
     /// Largest controller output `|u_i|` \[N m\].
     pub max_abs_command: f64,
+    /// Time the drive saturated `F_i` \[s\] (`robot.torque_limit`; null without a limit): `dt`
+    /// times the ticks integrated with a saturated torque.
+    pub saturated_time: Option<f64>,
 }
 
 /// The online fold behind [`JointMetrics`].
@@ -47,6 +62,9 @@ pub struct MetricsProbe {
     last_abs: Vec<f64>,
     max_f: Vec<f64>,
     max_u: Vec<f64>,
+    saturated: Vec<u64>,
+    limited: bool,
+    dt: f64,
     observer: bool,
 }
 
@@ -64,6 +82,9 @@ impl MetricsProbe {
             last_abs: z.clone(),
             max_f: z.clone(),
             max_u: z,
+            saturated: vec![0; n],
+            limited: false,
+            dt: 0.0,
             observer: false,
         }
     }
@@ -81,6 +102,7 @@ impl MetricsProbe {
                 observer_rmse: self.observer.then(|| (self.sum_sq_obs[i] / m).sqrt()),
                 max_abs_torque: self.max_f[i],
                 max_abs_command: self.max_u[i],
+                saturated_time: self.limited.then(|| self.saturated[i] as f64 * self.dt),
             })
             .collect()
     }
@@ -95,6 +117,16 @@ impl Probe for MetricsProbe {
     fn observe(&mut self, v: &TickView<'_>) {
         self.count += 1;
         self.observer = v.observer_active;
+        self.dt = v.dt;
+        // A tick that integrates (not the last) applies its torque for dt.
+        if let Some(sat) = v.saturated {
+            self.limited = true;
+            if !v.last {
+                for (c, &s) in self.saturated.iter_mut().zip(sat) {
+                    *c += u64::from(s);
+                }
+            }
+        }
         for i in 0..self.sum_sq.len() {
             let e = (v.q[i] - v.q_ref[i]).abs();
             self.sum_sq[i] += e * e;
@@ -131,7 +163,7 @@ pub struct ViolationJson {
 pub struct RunMetrics {
     /// The scenario's name.
     pub scenario: String,
-    /// `"completed"`, `"funnel_violated"` or `"diverged"`.
+    /// `"completed"`, `"funnel_violated"`, `"diverged"` or `"link_lost"`.
     pub status: &'static str,
     /// The scenario's final time \[s\].
     pub t_end: f64,
@@ -147,6 +179,103 @@ pub struct RunMetrics {
     pub message: Option<String>,
     /// One object per joint, in order.
     pub joints: Vec<JointMetrics>,
+    /// The input delay as applied, against the bound the controller knows.
+    pub input_delay: InputDelayJson,
+    /// The packetised directions' packets and ages (null when both are continuous).
+    pub link: Option<LinkJson>,
+}
+
+/// `input_delay` in `metrics.json`: the paper's Assumption 1 (`tau_u <= taubar_u`), measured.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct InputDelayJson {
+    /// `taubar_u` \[s\].
+    pub bound: f64,
+    /// The largest `tau_u` \[s\].
+    pub max: f64,
+    /// Fraction of the ticks with `tau_u > taubar_u` (by more than 1 ns).
+    pub fraction_above_bound: f64,
+    /// The longest stretch with `tau_u > taubar_u` \[s\] (`dt` per tick).
+    pub longest_above_bound: f64,
+    /// When that stretch began \[s\] (null if `tau_u` never exceeded the bound).
+    pub longest_above_bound_from: Option<f64>,
+}
+
+/// `link` in `metrics.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LinkJson {
+    /// The measurements (robot to controller), if packetised.
+    pub state: Option<DirectionJson>,
+    /// The commands (controller to robot), if packetised.
+    pub input: Option<DirectionJson>,
+}
+
+/// One packetised direction in `metrics.json`. `sent + duplicated = lost + corrupted +
+/// accepted + duplicate + stale + in_flight`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DirectionJson {
+    /// `"trace"` or `"random"`.
+    pub kind: &'static str,
+    /// Packets sent (one per control period).
+    pub sent: u64,
+    /// Dropped by the loss model.
+    pub lost: u64,
+    /// Rejected by the receiver's CRC (a flipped bit): lost too.
+    pub corrupted: u64,
+    /// Copies made by the link.
+    pub duplicated: u64,
+    /// Arrivals newer than the newest held: used.
+    pub accepted: u64,
+    /// Arrivals with the newest's stamp: discarded.
+    pub duplicate: u64,
+    /// Arrivals older than the newest (out of order): discarded.
+    pub stale: u64,
+    /// Still on the link when the run ended.
+    pub in_flight: u64,
+    /// Median of the effective delay (the newest packet's age) over the ticks \[s\].
+    pub tau_p50: f64,
+    /// Its 90th percentile \[s\].
+    pub tau_p90: f64,
+    /// Its 99th percentile \[s\].
+    pub tau_p99: f64,
+    /// Its largest value \[s\].
+    pub tau_max: f64,
+}
+
+impl DirectionJson {
+    fn from_report(r: &LinkReport) -> DirectionJson {
+        let c = r.counters;
+        DirectionJson {
+            kind: r.kind,
+            sent: c.sent,
+            lost: c.lost,
+            corrupted: c.corrupted,
+            duplicated: c.duplicated,
+            accepted: c.accepted,
+            duplicate: c.duplicate,
+            stale: c.stale,
+            in_flight: c.in_flight,
+            tau_p50: r.p50,
+            tau_p90: r.p90,
+            tau_p99: r.p99,
+            tau_max: r.max,
+        }
+    }
+}
+
+impl InputDelayJson {
+    fn from_report(r: &DelayReport) -> InputDelayJson {
+        InputDelayJson {
+            bound: r.bound,
+            max: r.max_tau_u,
+            fraction_above_bound: if r.ticks > 0 {
+                r.ticks_above as f64 / r.ticks as f64
+            } else {
+                0.0
+            },
+            longest_above_bound: r.longest_above as f64 * r.dt,
+            longest_above_bound_from: r.longest_above_from,
+        }
+    }
 }
 
 impl RunMetrics {
@@ -167,6 +296,21 @@ impl RunMetrics {
             clamped: outcome.clamped,
             message: outcome.message.clone(),
             joints: probe.joints(),
+            input_delay: InputDelayJson::from_report(&outcome.delays),
+            link: (outcome.delays.state.is_some() || outcome.delays.input.is_some()).then(|| {
+                LinkJson {
+                    state: outcome
+                        .delays
+                        .state
+                        .as_ref()
+                        .map(DirectionJson::from_report),
+                    input: outcome
+                        .delays
+                        .input
+                        .as_ref()
+                        .map(DirectionJson::from_report),
+                }
+            }),
         }
     }
 }

@@ -111,6 +111,12 @@ pub struct RobotSpec {
     /// are the model's movable links (URDF link names; `"link1"`, `"link2"` for `two_link`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mass_scale: Option<BTreeMap<String, f64>>,
+    /// The drives' torque limits \[N m\], one number for every joint or one per joint (each
+    /// finite and > 0): the applied torque `F` is saturated to `[-limit, limit]` (the drive
+    /// saturates what it applies; the disturbance `d` acts outside the drive). Omitted: no
+    /// limit (the paper's arm).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torque_limit: Option<PerJoint>,
 }
 
 fn default_g() -> f64 {
@@ -131,6 +137,7 @@ impl Default for RobotSpec {
             length: None,
             link_inertia: None,
             mass_scale: None,
+            torque_limit: None,
         }
     }
 }
@@ -298,29 +305,94 @@ pub struct DelaysSpec {
     pub input: DelaySpec,
 }
 
-/// One delay: `kind = "none"`, `"constant"` (value `offset`), or `"sine"`:
-/// `tau(t) = offset + amplitude sin(2 pi frequency_hz t + phase)`.
+/// One delay table, `[delay.state]` or `[delay.input]`. The continuous models give the delay
+/// of the signal at every instant: `kind = "none"`, `"constant"` (value `offset`), or
+/// `"sine"`: `tau(t) = offset + amplitude sin(2 pi frequency_hz t + phase)`. The packetised
+/// models send one packet per control period, each with its own delay or lost: `"trace"`
+/// (delays and losses replayed from a recorded `trace` file) and `"random"` (seeded,
+/// netem-like, with the [`ppc_link::LinkParams`] field names). Every key is optional here; the
+/// validator says which keys each kind uses and refuses the others (one flat table, so that
+/// an unknown or misplaced key is reported at its own key path and line).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DelaySpec {
     /// The delay model.
     #[serde(default)]
     pub kind: DelayKind,
-    /// Constant part \[s\].
+    /// (`constant`, `sine`) Constant part \[s\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub offset: Option<f64>,
-    /// Sine amplitude \[s\].
+    /// (`sine`) Amplitude \[s\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub amplitude: Option<f64>,
-    /// Sine frequency \[Hz\].
+    /// (`sine`) Frequency \[Hz\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frequency_hz: Option<f64>,
-    /// Sine phase \[rad\].
+    /// (`sine`) Phase \[rad\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub phase: Option<f64>,
     /// `delay.input.bound`: `taubar_u`, known to the controller \[s\] (input delay only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bound: Option<f64>,
+    /// (`trace`) The trace file, relative to the scenario file's directory: a `ppc net`
+    /// recording (`direction,seq,sent,arrived`; the table's direction is read) or a `t,delay`
+    /// table. The resolved scenario holds it as an absolute path.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trace: Option<String>,
+    /// (`trace`, `random`) Seed of the link's draws; omitted: `noise.seed`. The direction's own
+    /// ChaCha8 stream (16 state, 17 input) keeps them apart from the noise streams.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// (`delay.state`, `trace` and `random`) The controller's watchdog \[s\]: when the newest
+    /// measurement it holds is older than this at a control instant, the run ends with status
+    /// `link_lost`. Omitted: the largest age the link gives over the run (computed before the
+    /// run), so the run never ends for that reason.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_age: Option<f64>,
+    /// (`random`) `ppc_link::LinkParams::delay`: base propagation delay \[s\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delay: Option<f64>,
+    /// (`random`) Scale of the random part of the delay \[s\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub jitter: Option<f64>,
+    /// (`random`) The jitter's law: `"uniform"`, `"normal"` or `"pareto"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distribution: Option<ppc_link::JitterDistribution>,
+    /// (`random`, with `distribution = "pareto"`) The Pareto shape `alpha > 1`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pareto_shape: Option<f64>,
+    /// (`random`) Bernoulli loss probability.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loss: Option<f64>,
+    /// (`random`) `"bernoulli"` or `"gilbert_elliott"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loss_model: Option<ppc_link::LossModel>,
+    /// (`random`, Gilbert-Elliott) Good to bad transition probability per packet.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ge_p: Option<f64>,
+    /// (`random`, Gilbert-Elliott) Bad to good transition probability per packet.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ge_r: Option<f64>,
+    /// (`random`, Gilbert-Elliott) Loss probability in the good state.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loss_good: Option<f64>,
+    /// (`random`, Gilbert-Elliott) Loss probability in the bad state.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loss_bad: Option<f64>,
+    /// (`trace`, `random`) Probability that a delivered packet is delivered twice.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duplicate: Option<f64>,
+    /// (`trace`, `random`) Probability that a packet skips the propagation delay (overtakes).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reorder: Option<f64>,
+    /// (`trace`, `random`) Probability that one bit is flipped: in simulation the receiver's
+    /// CRC check rejects the packet, so a corrupted packet is a lost one (counted apart).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corrupt: Option<f64>,
+    /// (`trace`, `random`) Link rate \[bit/s\]: serialisation and queueing of the datagrams
+    /// (sized as the `ppc net` wire format's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rate_bps: Option<f64>,
 }
 
 /// Delay models.
@@ -334,6 +406,18 @@ pub enum DelayKind {
     Constant,
     /// `tau(t) = offset + amplitude sin(2 pi frequency_hz t + phase)`.
     Sine,
+    /// Packets with the delays and losses of a recorded trace file.
+    Trace,
+    /// Packets with seeded, netem-like random delays and losses.
+    Random,
+}
+
+impl DelayKind {
+    /// Whether the kind sends packets (`trace`, `random`) rather than delaying a continuous
+    /// signal.
+    pub fn is_packetised(self) -> bool {
+        matches!(self, DelayKind::Trace | DelayKind::Random)
+    }
 }
 
 /// `[controller]`.

@@ -6,6 +6,50 @@ use std::f64::consts::TAU;
 
 pub use ppc_control::Sinusoids;
 
+use crate::packets::PacketDelay;
+
+/// One direction's delay as the simulator applies it: a continuous model of the signal's
+/// delay, or packets (`kind = "trace"` or `"random"`; see [`crate::packets`]).
+#[derive(Debug, Clone)]
+pub enum DelayModel {
+    /// `tau(t)` of a continuous signal (`none`, `constant`, `sine`).
+    Continuous(Delay),
+    /// One packet per control period, each with its own delay or lost.
+    Packets(PacketDelay),
+}
+
+impl DelayModel {
+    /// The continuous model, if it is one.
+    pub fn continuous(&self) -> Option<Delay> {
+        match self {
+            DelayModel::Continuous(d) => Some(*d),
+            DelayModel::Packets(_) => None,
+        }
+    }
+
+    /// The packet model, if it is one.
+    pub fn packets(&self) -> Option<&PacketDelay> {
+        match self {
+            DelayModel::Continuous(_) => None,
+            DelayModel::Packets(p) => Some(p),
+        }
+    }
+
+    /// Whether the delay is packetised.
+    pub fn is_packetised(&self) -> bool {
+        matches!(self, DelayModel::Packets(_))
+    }
+
+    /// The largest delay over `[0, t_end]` \[s\]: exact for the continuous models; for
+    /// packets the largest age of the newest packet the dry run found.
+    pub fn max_over_run(&self, t_end: f64) -> f64 {
+        match self {
+            DelayModel::Continuous(d) => d.max_over(0.0, t_end),
+            DelayModel::Packets(p) => p.dry_run().max_age,
+        }
+    }
+}
+
 /// A delay model `tau(t) >= 0` \[s\].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Delay {

@@ -12,8 +12,9 @@ use ppc_control::{
 
 use crate::config::Config;
 use crate::noise::{Noise, Stream};
+use crate::packets::{Clock, LinkCounters, PacketLink};
 use crate::plant::Plant;
-use crate::signals::{Delay, Sinusoids};
+use crate::signals::{Delay, DelayModel, Sinusoids};
 
 /// Ticks between two checks of the cancel flag in [`Simulator::run`].
 pub const CANCEL_CHECK_TICKS: u64 = 4096;
@@ -32,15 +33,21 @@ pub enum RunStatus {
     FunnelViolated,
     /// The state, a measurement or the observer became non-finite.
     Diverged,
+    /// The newest measurement the controller held at a control instant was older than
+    /// `delay.state.max_age` (packetised state delays only): the controller's watchdog
+    /// stopped the run.
+    LinkLost,
 }
 
 impl RunStatus {
-    /// `"completed"`, `"funnel_violated"` or `"diverged"`, as in `metrics.json`.
+    /// `"completed"`, `"funnel_violated"`, `"diverged"` or `"link_lost"`, as in
+    /// `metrics.json`.
     pub fn as_str(self) -> &'static str {
         match self {
             RunStatus::Completed => "completed",
             RunStatus::FunnelViolated => "funnel_violated",
             RunStatus::Diverged => "diverged",
+            RunStatus::LinkLost => "link_lost",
         }
     }
 }
@@ -73,6 +80,97 @@ pub struct Outcome {
     pub t_stop: f64,
     /// For a diverged or failed run, what happened.
     pub message: Option<String>,
+    /// The delays as applied: the input delay against its bound, and each packetised
+    /// direction's packets and ages.
+    pub delays: DelayReport,
+}
+
+/// The delays of a run as applied, measured at every tick (`k = 0` to the last tick).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DelayReport {
+    /// `taubar_u`, the bound known to the controller \[s\].
+    pub bound: f64,
+    /// Ticks measured.
+    pub ticks: u64,
+    /// Ticks at which `tau_u` exceeded `taubar_u` (by more than 1 ns).
+    pub ticks_above: u64,
+    /// The longest run of consecutive such ticks.
+    pub longest_above: u64,
+    /// The time of the first tick of that run \[s\].
+    pub longest_above_from: Option<f64>,
+    /// The largest `tau_u` \[s\].
+    pub max_tau_u: f64,
+    /// The plant step \[s\] (a tick's duration).
+    pub dt: f64,
+    /// The state direction's packets, if packetised.
+    pub state: Option<LinkReport>,
+    /// The input direction's packets, if packetised.
+    pub input: Option<LinkReport>,
+}
+
+/// One packetised direction over a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinkReport {
+    /// `"trace"` or `"random"`.
+    pub kind: &'static str,
+    /// What happened to the packets.
+    pub counters: LinkCounters,
+    /// Nearest-rank percentiles of the age of the newest packet over the ticks (the effective
+    /// `tau`) \[s\]: 50 %, 90 %, 99 %, and the largest.
+    pub p50: f64,
+    /// 90 %.
+    pub p90: f64,
+    /// 99 %.
+    pub p99: f64,
+    /// The largest.
+    pub max: f64,
+}
+
+/// The input-delay statistics of [`DelayReport`], folded tick by tick.
+#[derive(Debug, Clone, Copy)]
+struct InputDelayFold {
+    bound: f64,
+    ticks: u64,
+    above: u64,
+    run: u64,
+    run_from: u64,
+    longest: u64,
+    longest_from: Option<u64>,
+    max: f64,
+}
+
+impl InputDelayFold {
+    fn new(bound: f64) -> InputDelayFold {
+        InputDelayFold {
+            bound,
+            ticks: 0,
+            above: 0,
+            run: 0,
+            run_from: 0,
+            longest: 0,
+            longest_from: None,
+            max: 0.0,
+        }
+    }
+
+    #[inline]
+    fn add(&mut self, k: u64, tau_u: f64) {
+        self.ticks += 1;
+        self.max = self.max.max(tau_u);
+        if tau_u > self.bound + crate::packets::ARRIVAL_TOLERANCE {
+            if self.run == 0 {
+                self.run_from = k;
+            }
+            self.above += 1;
+            self.run += 1;
+            if self.run > self.longest {
+                self.longest = self.run;
+                self.longest_from = Some(self.run_from);
+            }
+        } else {
+            self.run = 0;
+        }
+    }
 }
 
 /// An immutable view of one tick at `t = k dt`, for probes. Slices have one entry per joint.
@@ -110,6 +208,10 @@ pub struct TickView<'a> {
     pub diagnostics: &'a Diagnostics,
     /// Whether a real observer runs (else `d_hat = 0`).
     pub observer_active: bool,
+    /// The plant step \[s\].
+    pub dt: f64,
+    /// With `robot.torque_limit`: per joint, whether the drive saturated `F` at this tick.
+    pub saturated: Option<&'a [bool]>,
 }
 
 /// Something that watches a run: the recorder, online metrics. Probes only read.
@@ -140,8 +242,19 @@ pub struct Simulator {
     /// The true reference `x_d(t)` for the probes (the controller has its own copy).
     reference: Sinusoids,
     disturbance: Sinusoids,
+    /// The continuous `tau_s(t)` (unused when the state is packetised).
     tau_s: Delay,
+    /// The continuous `tau_u(t)` (unused when the input is packetised).
     tau_u: Delay,
+    /// The packetised state direction: measurements sent by the robot.
+    state_link: Option<PacketLink>,
+    /// The packetised input direction: commands sent by the controller.
+    input_link: Option<PacketLink>,
+    /// The packetised kinds' names (`""` for a continuous direction).
+    state_kind: &'static str,
+    input_kind: &'static str,
+    torque_limit: Option<Vec<f64>>,
+    input_delay: InputDelayFold,
     position_funnel: Vec<Funnel>,
     /// Whether `position_funnel[i]` is `position_funnel[i - 1]`, bit for bit.
     same_funnel: Vec<bool>,
@@ -183,6 +296,10 @@ struct Buffers {
     f_observer: Vec<f64>,
     d: Vec<f64>,
     tau: Vec<f64>,
+    /// Per joint, whether the drive saturated `F` this tick.
+    saturated: Vec<bool>,
+    /// The measurement a packetised robot sends, `x(t) + w_y`.
+    send: Vec<f64>,
 }
 
 /// A failure to build a simulator from a validated config (a bug, not bad input).
@@ -215,6 +332,18 @@ impl Simulator {
                 .map_err(|e| err(&e))?;
         let commands = DelayLine::new(n, cfg.command_history(), &z, cfg.command_interpolation())
             .map_err(|e| err(&e))?;
+        let clock = Clock::new(cfg.dt());
+        let link = |m: &DelayModel, initial: &[f64]| -> Result<Option<PacketLink>, BuildError> {
+            m.packets()
+                .map(|p| {
+                    p.link(initial, cfg.control_every(), clock, cfg.steps())
+                        .map_err(|e| err(&e))
+                })
+                .transpose()
+        };
+        let state_link = link(cfg.tau_s(), &x0)?;
+        let input_link = link(cfg.tau_u(), &z)?;
+        let continuous = |m: &DelayModel| m.continuous().unwrap_or(Delay::None);
         Ok(Simulator {
             dt: cfg.dt(),
             rate,
@@ -225,8 +354,14 @@ impl Simulator {
             observer,
             reference: cfg.reference().clone(),
             disturbance: cfg.disturbance().clone(),
-            tau_s: cfg.tau_s(),
-            tau_u: cfg.tau_u(),
+            tau_s: continuous(cfg.tau_s()),
+            tau_u: continuous(cfg.tau_u()),
+            state_link,
+            input_link,
+            state_kind: cfg.tau_s().packets().map_or("", |p| p.kind()),
+            input_kind: cfg.tau_u().packets().map_or("", |p| p.kind()),
+            torque_limit: cfg.torque_limit().map(<[f64]>::to_vec),
+            input_delay: InputDelayFold::new(cfg.input_delay_bound()),
             position_funnel: cfg.position_funnel().to_vec(),
             same_funnel: (0..n)
                 .map(|i| {
@@ -258,7 +393,9 @@ impl Simulator {
                 tau_s: 0.0,
                 tau_u: 0.0,
                 y: x0.clone(),
+                send: x0.clone(),
                 x: x0,
+                saturated: vec![false; n],
                 q_ref: z.clone(),
                 qd_ref: z.clone(),
                 qdd_ref: z.clone(),
@@ -367,6 +504,49 @@ impl Simulator {
             d_hat: self.observer.estimate(),
             diagnostics: self.controller.diagnostics(),
             observer_active: self.observer.is_observer(),
+            dt: self.dt,
+            saturated: self.torque_limit.as_ref().map(|_| &self.b.saturated[..]),
+        }
+    }
+
+    /// The state direction's packet link, when packetised.
+    pub fn state_link(&self) -> Option<&PacketLink> {
+        self.state_link.as_ref()
+    }
+
+    /// The input direction's packet link, when packetised.
+    pub fn input_link(&self) -> Option<&PacketLink> {
+        self.input_link.as_ref()
+    }
+
+    /// The delays measured so far (as [`Outcome::delays`] at the end).
+    pub fn delay_report(&self) -> DelayReport {
+        let f = &self.input_delay;
+        let clock = Clock::new(self.dt);
+        let link = |l: &Option<PacketLink>, kind: &'static str| {
+            l.as_ref().map(|l| {
+                let h = l.histogram();
+                let s = |ticks: u64| clock.time(ticks as i64);
+                LinkReport {
+                    kind,
+                    counters: l.counters(),
+                    p50: s(h.quantile(0.5)),
+                    p90: s(h.quantile(0.9)),
+                    p99: s(h.quantile(0.99)),
+                    max: s(h.max()),
+                }
+            })
+        };
+        DelayReport {
+            bound: f.bound,
+            ticks: f.ticks,
+            ticks_above: f.above,
+            longest_above: f.longest,
+            longest_above_from: f.longest_from.map(|k| self.time_of(k)),
+            max_tau_u: f.max,
+            dt: self.dt,
+            state: link(&self.state_link, self.state_kind),
+            input: link(&self.input_link, self.input_kind),
         }
     }
 
@@ -379,6 +559,7 @@ impl Simulator {
             steps: self.k,
             t_stop: self.b.t,
             message,
+            delays: self.delay_report(),
         };
         self.outcome = Some(outcome.clone());
         outcome
@@ -456,34 +637,68 @@ impl Simulator {
         let n = self.dof();
         let k = self.k;
         let t = self.time_of(k);
+        let control_instant = k.is_multiple_of(self.control_every);
         let b = &mut self.b;
         b.k = k;
         b.t = t;
-        // 1. The robot's state, stamped, into the measurement history.
+        // 1. The robot's state: stamped into the measurement history, or (packets) sent at a
+        //    control instant with its noise, then the packets arrived by now received.
         ppc_control::copy_slice(&mut b.x[..n], self.plant.q());
         ppc_control::copy_slice(&mut b.x[n..], self.plant.qd());
-        if let Err(e) = self.measurements.push(t, &b.x) {
+        if let Some(link) = &mut self.state_link {
+            if control_instant {
+                ppc_control::copy_slice(&mut b.send, &b.x);
+                if self.position_noise.is_active() {
+                    self.position_noise.add_to(&mut b.send[..n]);
+                }
+                if self.velocity_noise.is_active() {
+                    self.velocity_noise.add_to(&mut b.send[n..]);
+                }
+                if let Err(e) = link.send(k, &b.send) {
+                    return Some(self.finish(
+                        RunStatus::Diverged,
+                        Some(format!("state link at t = {t}: {e} (a bug)")),
+                    ));
+                }
+            }
+            link.receive(k);
+        } else if let Err(e) = self.measurements.push(t, &b.x) {
             return Some(self.finish(
                 RunStatus::Diverged,
                 Some(format!("measurement at t = {t}: {e}")),
             ));
         }
         // 2. Controller side: the delayed measurement, a control instant, the command.
-        b.tau_s = self.tau_s.at(t);
-        let stamp = t - b.tau_s;
+        let stamp = match &self.state_link {
+            Some(link) => {
+                let stamp = link.stamp();
+                b.tau_s = t - stamp;
+                stamp
+            }
+            None => {
+                b.tau_s = self.tau_s.at(t);
+                t - b.tau_s
+            }
+        };
         let mut stop: Option<(RunStatus, Option<String>)> = None;
-        if k.is_multiple_of(self.control_every) {
-            if let Err(e) = self.measurements.read_monotone(stamp, &mut b.y) {
-                return Some(self.finish(
-                    RunStatus::Diverged,
-                    Some(format!("state history at t = {t}: {e}")),
-                ));
-            }
-            if self.position_noise.is_active() {
-                self.position_noise.add_to(&mut b.y[..n]);
-            }
-            if self.velocity_noise.is_active() {
-                self.velocity_noise.add_to(&mut b.y[n..]);
+        if control_instant {
+            match &self.state_link {
+                // The newest measurement held, noise included (drawn when it was sent).
+                Some(link) => ppc_control::copy_slice(&mut b.y, link.held()),
+                None => {
+                    if let Err(e) = self.measurements.read_monotone(stamp, &mut b.y) {
+                        return Some(self.finish(
+                            RunStatus::Diverged,
+                            Some(format!("state history at t = {t}: {e}")),
+                        ));
+                    }
+                    if self.position_noise.is_active() {
+                        self.position_noise.add_to(&mut b.y[..n]);
+                    }
+                    if self.velocity_noise.is_active() {
+                        self.velocity_noise.add_to(&mut b.y[n..]);
+                    }
+                }
             }
             let (q, qd) = b.y.split_at(n);
             match self.controller.update(t, &Measurement { stamp, q, qd }) {
@@ -512,6 +727,14 @@ impl Simulator {
                         Some(format!("non-finite controller input at t = {t}")),
                     ));
                 }
+                UpdateStatus::StampTooOld { tau_s, max } => {
+                    stop = Some((
+                        RunStatus::LinkLost,
+                        Some(format!(
+                            "link lost at t = {t}: the newest measurement is {tau_s} s old, more than delay.state.max_age = {max} s"
+                        )),
+                    ));
+                }
                 other => {
                     stop = Some((
                         RunStatus::Diverged,
@@ -520,20 +743,43 @@ impl Simulator {
                 }
             }
         }
-        if let Err(e) = self.commands.push(t, self.controller.command()) {
-            stop.get_or_insert((
-                RunStatus::Diverged,
-                Some(format!("command at t = {t}: {e}")),
-            ));
+        match &mut self.input_link {
+            Some(link) => {
+                if control_instant && let Err(e) = link.send(k, self.controller.command()) {
+                    stop.get_or_insert((
+                        RunStatus::Diverged,
+                        Some(format!("input link at t = {t}: {e} (a bug)")),
+                    ));
+                }
+            }
+            None => {
+                if let Err(e) = self.commands.push(t, self.controller.command()) {
+                    stop.get_or_insert((
+                        RunStatus::Diverged,
+                        Some(format!("command at t = {t}: {e}")),
+                    ));
+                }
+            }
         }
-        // 3. Robot side: the delayed command, the observer, the applied torque.
-        b.tau_u = self.tau_u.at(t);
-        if let Err(e) = self.commands.read_monotone(t - b.tau_u, &mut b.u_applied) {
-            return Some(self.finish(
-                RunStatus::Diverged,
-                Some(format!("command history at t = {t}: {e}")),
-            ));
+        // 3. Robot side: the delayed command (packets: the newest arrived, held), the
+        //    observer, the applied torque.
+        match &mut self.input_link {
+            Some(link) => {
+                link.receive(k);
+                b.tau_u = t - link.stamp();
+                ppc_control::copy_slice(&mut b.u_applied, link.held());
+            }
+            None => {
+                b.tau_u = self.tau_u.at(t);
+                if let Err(e) = self.commands.read_monotone(t - b.tau_u, &mut b.u_applied) {
+                    return Some(self.finish(
+                        RunStatus::Diverged,
+                        Some(format!("command history at t = {t}: {e}")),
+                    ));
+                }
+            }
         }
+        self.input_delay.add(k, b.tau_u);
         let (q, qd) = b.x.split_at(n);
         let observer_instant = !self.sampled_observer || k.is_multiple_of(self.control_every);
         if observer_instant {
@@ -566,6 +812,15 @@ impl Simulator {
                 .zip(self.observer.estimate())
         {
             *f = u - d_hat;
+        }
+        // The drives saturate what they apply (the observer then integrates the applied F).
+        if let Some(limit) = &self.torque_limit {
+            for ((f, s), &l) in b.f.iter_mut().zip(b.saturated.iter_mut()).zip(limit) {
+                *s = f.abs() > l;
+                if *s {
+                    *f = f.clamp(-l, l);
+                }
+            }
         }
         if observer_instant && self.sampled_observer {
             ppc_control::copy_slice(&mut b.f_observer, &b.f);

@@ -1,25 +1,44 @@
 //! `[delay.state]` and `[delay.input]`: the delay models `tau_s(t)`, `tau_u(t)` and the known
-//! bound `taubar_u` (Assumption 1: bounded, derivative below 1, never negative).
+//! bound `taubar_u`. The continuous models (`none`, `constant`, `sine`) follow Assumption 1
+//! (bounded, derivative below 1, never negative, `tau_u <= taubar_u`); the packetised ones
+//! (`trace`, `random`) are checked by `ppc_link` (the parameters, the trace file) and by a dry
+//! run of the link over the horizon, which sizes the controller's `max_state_delay` and the
+//! link's buffers exactly. Their `tau_u` may exceed `taubar_u`: that is measured, not refused.
+
+use std::path::Path;
+
+use ppc_link::{Direction, Impairment, LinkParams, Trace, TraceError};
 
 use super::check::{Validator, fmt};
 use super::grid::Grid;
+use super::limits::MAX_HISTORY_BYTES;
 use crate::error::Problem;
+use crate::packets::{self, Clock, PacketDelay, command_datagram_len, state_datagram_len};
 use crate::scenario::{DelayKind, DelaySpec, DelaysSpec};
-use crate::signals::Delay;
+use crate::signals::{Delay, DelayModel};
 
 /// The validated delays.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub(crate) struct Delays {
-    /// `tau_s(t)`.
-    pub tau_s: Delay,
-    /// `tau_u(t)`.
-    pub tau_u: Delay,
+    /// `tau_s`.
+    pub tau_s: DelayModel,
+    /// `tau_u`.
+    pub tau_u: DelayModel,
     /// `taubar_u`.
     pub bound: f64,
-    /// `max tau_s` over `[0, t_end]`.
+    /// The controller's `max_state_delay`: `max tau_s` over `[0, t_end]` (continuous), the
+    /// watchdog `max_age` or the dry run's largest age (packets).
     pub max_state: f64,
-    /// `max tau_u` over `[0, t_end]`.
-    pub max_input: f64,
+    /// The delay the measurement history must cover (0 when the state is packetised).
+    pub state_line: f64,
+    /// The delay the command history must cover (0 when the input is packetised).
+    pub input_line: f64,
+    /// Memory of the packet buffers and age histograms \[bytes\].
+    pub link_bytes: f64,
+    /// The stamp of the measurement the controller holds at `t = 0` \[s\].
+    pub initial_stamp: f64,
+    /// The trace files as absolute paths (state, input), for the resolved scenario.
+    pub traces: [Option<String>; 2],
 }
 
 /// The delay kind's name as written in a scenario.
@@ -28,18 +47,110 @@ pub(crate) fn kind_name(k: DelayKind) -> &'static str {
         DelayKind::None => "none",
         DelayKind::Constant => "constant",
         DelayKind::Sine => "sine",
+        DelayKind::Trace => "trace",
+        DelayKind::Random => "random",
     }
+}
+
+/// Which kinds use a key of a delay table (for the "only used with" messages): the kinds'
+/// names as the message lists them, and the kind a fix suggests.
+fn users(name: &str) -> (&'static str, &'static str) {
+    match name {
+        "offset" => ("\"constant\" or \"sine\"", "constant"),
+        "amplitude" | "frequency_hz" | "phase" => ("\"sine\"", "sine"),
+        "trace" => ("\"trace\"", "trace"),
+        "seed" | "max_age" | "duplicate" | "reorder" | "corrupt" | "rate_bps" => {
+            ("\"trace\" or \"random\"", "random")
+        }
+        _ => ("\"random\"", "random"),
+    }
+}
+
+/// Whether `kind` uses the key `name` of a delay table.
+fn used_by(kind: DelayKind, name: &str) -> bool {
+    match kind {
+        DelayKind::None => false,
+        DelayKind::Constant => name == "offset",
+        DelayKind::Sine => matches!(name, "offset" | "amplitude" | "frequency_hz" | "phase"),
+        DelayKind::Trace => matches!(
+            name,
+            "trace" | "seed" | "max_age" | "duplicate" | "reorder" | "corrupt" | "rate_bps"
+        ),
+        DelayKind::Random => !matches!(
+            name,
+            "offset" | "amplitude" | "frequency_hz" | "phase" | "trace"
+        ),
+    }
+}
+
+/// The keys of a delay table that are set (but `kind` and `bound`), with their values as
+/// shown in messages.
+fn given_keys(d: &DelaySpec) -> Vec<(&'static str, String)> {
+    let f = |name: &'static str, x: Option<f64>| x.map(|x| (name, fmt(x)));
+    [
+        f("offset", d.offset),
+        f("amplitude", d.amplitude),
+        f("frequency_hz", d.frequency_hz),
+        f("phase", d.phase),
+        d.trace.as_ref().map(|t| ("trace", format!("\"{t}\""))),
+        d.seed.map(|s| ("seed", s.to_string())),
+        f("max_age", d.max_age),
+        f("delay", d.delay),
+        f("jitter", d.jitter),
+        d.distribution
+            .map(|x| ("distribution", format!("\"{}\"", x.as_str()))),
+        f("pareto_shape", d.pareto_shape),
+        f("loss", d.loss),
+        d.loss_model
+            .map(|x| ("loss_model", format!("\"{}\"", x.as_str()))),
+        f("ge_p", d.ge_p),
+        f("ge_r", d.ge_r),
+        f("loss_good", d.loss_good),
+        f("loss_bad", d.loss_bad),
+        f("duplicate", d.duplicate),
+        f("reorder", d.reorder),
+        f("corrupt", d.corrupt),
+        f("rate_bps", d.rate_bps),
+    ]
+    .into_iter()
+    .flatten()
+    .collect()
+}
+
+/// What the packetised delay of one table needs from the rest of the scenario.
+pub(crate) struct PacketContext<'a> {
+    /// Joints (the datagram lengths).
+    pub n: usize,
+    /// `noise.seed`, the link's seed unless the table gives one.
+    pub noise_seed: u64,
+    /// The scenario file's directory (relative trace paths).
+    pub base: &'a Path,
 }
 
 impl Validator<'_> {
     /// Both delays and the bound; `None` if any is unusable.
-    pub(crate) fn delays(&mut self, d: &DelaysSpec, grid: &Grid) -> Option<Delays> {
+    pub(crate) fn delays(
+        &mut self,
+        d: &DelaysSpec,
+        grid: &Grid,
+        cx: &PacketContext<'_>,
+    ) -> Option<Delays> {
         let before = self.count();
-        let tau_s = self.delay("delay.state", &d.state, grid);
-        let tau_u = self.delay("delay.input", &d.input, grid);
+        let tau_s = self.delay_table("delay.state", &d.state, grid, cx, Direction::State);
+        let tau_u = self.delay_table("delay.input", &d.input, grid, cx, Direction::Input);
         if let Some(b) = d.state.bound {
             self.push(Problem::new("delay.state.bound", fmt(b), "is not a key: tau_s is known to the controller, only the input delay has a bound")
                 .fix("remove it; put the input-delay bound in delay.input.bound"));
+        }
+        if let Some(x) = d.input.max_age {
+            self.push(
+                Problem::new(
+                    "delay.input.max_age",
+                    fmt(x),
+                    "is a key of delay.state only: the controller's watchdog on the age of its measurement; the robot holds the newest command whatever its age",
+                )
+                .fix("remove it; tau_u is measured against delay.input.bound (metrics.json: input_delay)"),
+            );
         }
         let bound = match (d.input.bound, d.input.kind) {
             // Its range (finite, >= 0) is the controller's rule, checked by its component.
@@ -51,12 +162,21 @@ impl Validator<'_> {
                 0.0
             }
         };
-        let (Some(tau_s), Some(tau_u)) = (tau_s, tau_u) else {
+        let (Some((tau_s, trace_s)), Some((tau_u, trace_u))) = (tau_s, tau_u) else {
             return None;
         };
-        let max_state = tau_s.max_over(0.0, grid.t_end);
-        let max_input = tau_u.max_over(0.0, grid.t_end);
-        if bound.is_finite() && bound >= 0.0 && max_input > bound * (1.0 + 1e-12) {
+        let max_state = match &tau_s {
+            DelayModel::Continuous(t) => t.max_over(0.0, grid.t_end),
+            DelayModel::Packets(p) => p.age_limit(),
+        };
+        let max_input = tau_u.max_over_run(grid.t_end);
+        // Assumption 1's bound is a rule of the continuous models only: packets may exceed
+        // it (measured in metrics.json's input_delay).
+        if let DelayModel::Continuous(_) = tau_u
+            && bound.is_finite()
+            && bound >= 0.0
+            && max_input > bound * (1.0 + 1e-12)
+        {
             self.push(
                 Problem::new(
                     "delay.input.bound",
@@ -72,17 +192,264 @@ impl Validator<'_> {
                 )),
             );
         }
+        let link_bytes = [&tau_s, &tau_u]
+            .iter()
+            .filter_map(|m| m.packets())
+            .map(|p| link_bytes(p, cx.n))
+            .sum();
+        let initial_stamp = match &tau_s {
+            DelayModel::Continuous(t) => -t.at(0.0),
+            DelayModel::Packets(p) => p.dry_run().initial_stamp,
+        };
         (self.count() == before).then_some(Delays {
+            state_line: if tau_s.is_packetised() {
+                0.0
+            } else {
+                max_state
+            },
+            input_line: if tau_u.is_packetised() {
+                0.0
+            } else {
+                max_input
+            },
             tau_s,
             tau_u,
             bound,
             max_state,
-            max_input,
+            link_bytes,
+            initial_stamp,
+            traces: [trace_s, trace_u],
         })
     }
 
-    /// One delay table. A sine's frequency must be below the plant step's Nyquist frequency
-    /// and its every derived value (`2 pi f`, the rate `2 pi f |a|`, the extremes) finite.
+    /// One table: the keys its kind does not use are refused, then the model is checked.
+    /// Returns the model and, for a trace, its absolute path.
+    fn delay_table(
+        &mut self,
+        key: &str,
+        d: &DelaySpec,
+        grid: &Grid,
+        cx: &PacketContext<'_>,
+        direction: Direction,
+    ) -> Option<(DelayModel, Option<String>)> {
+        let before = self.count();
+        // The continuous kinds report their own keys as before; every other misplaced key is
+        // reported here.
+        let own = |name: &str| {
+            matches!(
+                d.kind,
+                DelayKind::None | DelayKind::Constant | DelayKind::Sine
+            ) && matches!(name, "offset" | "amplitude" | "frequency_hz" | "phase")
+        };
+        for (name, value) in given_keys(d) {
+            if used_by(d.kind, name) || own(name) || (name == "max_age" && key == "delay.input") {
+                continue;
+            }
+            let (list, fix_kind) = users(name);
+            self.push(
+                Problem::new(
+                    format!("{key}.{name}"),
+                    value,
+                    format!(
+                        "is only used with kind = {list} (kind is \"{}\")",
+                        kind_name(d.kind)
+                    ),
+                )
+                .fix(format!("remove it, or set {key}.kind = \"{fix_kind}\"")),
+            );
+        }
+        let model = if d.kind.is_packetised() {
+            self.packets(key, d, grid, cx, direction)
+                .map(|(p, path)| (DelayModel::Packets(p), path))
+        } else {
+            self.delay(key, d, grid)
+                .map(|t| (DelayModel::Continuous(t), None))
+        };
+        if self.count() > before {
+            return None;
+        }
+        model
+    }
+
+    /// A `trace` or `random` table: the link's parameters (checked once, by `ppc_link`), the
+    /// trace file, the seed, the watchdog, and the dry run over the horizon.
+    fn packets(
+        &mut self,
+        key: &str,
+        d: &DelaySpec,
+        grid: &Grid,
+        cx: &PacketContext<'_>,
+        direction: Direction,
+    ) -> Option<(PacketDelay, Option<String>)> {
+        let before = self.count();
+        let trace_path = match (d.kind, &d.trace) {
+            (DelayKind::Trace, Some(file)) => {
+                let path = cx.base.join(file);
+                let path = path
+                    .canonicalize()
+                    .or_else(|_| std::path::absolute(&path))
+                    .unwrap_or(path);
+                Some(path)
+            }
+            (DelayKind::Trace, None) => {
+                self.push(
+                    Problem::new(
+                        format!("{key}.trace"),
+                        "",
+                        "is missing: kind = \"trace\" replays the delays of a trace file",
+                    )
+                    .fix(format!(
+                        "add trace = \"delays.csv\" under [{key}] (a `ppc net` recording, or a `t,delay` table; relative to the scenario file)"
+                    )),
+                );
+                return None;
+            }
+            _ => None,
+        };
+        let params = LinkParams {
+            delay: d.delay.unwrap_or(0.0),
+            jitter: d.jitter.unwrap_or(0.0),
+            distribution: d.distribution,
+            pareto_shape: d.pareto_shape,
+            loss: d.loss.unwrap_or(0.0),
+            loss_model: d.loss_model,
+            ge_p: d.ge_p,
+            ge_r: d.ge_r,
+            loss_good: d.loss_good,
+            loss_bad: d.loss_bad,
+            duplicate: d.duplicate.unwrap_or(0.0),
+            reorder: d.reorder.unwrap_or(0.0),
+            corrupt: d.corrupt.unwrap_or(0.0),
+            rate_bps: d.rate_bps,
+            trace: trace_path.clone(),
+        };
+        if let Err(e) = params.validate() {
+            let p = Problem::new(format!("{key}.{}", e.field), e.value, e.problem);
+            self.push(p);
+            return None;
+        }
+        if let Some(x) = d.max_age
+            && key == "delay.state"
+        {
+            self.positive(
+                &format!("{key}.max_age"),
+                x,
+                "the oldest measurement the controller accepts in seconds, e.g. 0.05",
+            );
+        }
+        let trace = match &trace_path {
+            Some(path) => match Trace::from_file(path, direction) {
+                Ok(t) => {
+                    self.trace_span(key, d, &t, grid);
+                    Some(t)
+                }
+                Err(e) => {
+                    let fix = trace_fix(&e, cx.base);
+                    self.push(
+                        Problem::new(
+                            format!("{key}.trace"),
+                            format!("\"{}\"", d.trace.as_deref().unwrap_or("")),
+                            e.to_string(),
+                        )
+                        .fix(fix),
+                    );
+                    None
+                }
+            },
+            None => None,
+        };
+        if self.count() > before {
+            return None;
+        }
+        let seed = d.seed.unwrap_or(cx.noise_seed);
+        let impairment = match Impairment::with_trace(&params, trace, seed, direction) {
+            Ok(i) => i,
+            Err(e) => {
+                self.push(Problem::new(
+                    key,
+                    "",
+                    format!("cannot build the link model: {e}"),
+                ));
+                return None;
+            }
+        };
+        let (len, width) = match direction {
+            Direction::State => (state_datagram_len(cx.n), 2 * cx.n),
+            Direction::Input => (command_datagram_len(cx.n), cx.n),
+        };
+        // The buffer may hold at most what the history limit allows.
+        let most = (MAX_HISTORY_BYTES / (8.0 * (width as f64 + 6.0))) as usize;
+        let clock = Clock::new(grid.dt);
+        let dry = match packets::dry_run(
+            &impairment,
+            direction,
+            len,
+            grid.control_every,
+            clock,
+            grid.steps,
+            most,
+        ) {
+            Ok(dry) => dry,
+            Err(peak) => {
+                self.push(
+                    Problem::new(
+                        key,
+                        "",
+                        format!(
+                            "puts more than {peak} packets in flight at once: their buffer would exceed {:.0} MiB",
+                            MAX_HISTORY_BYTES / 1048576.0
+                        ),
+                    )
+                    .fix("shorten the delays, raise sim.control_period, or raise rate_bps"),
+                );
+                return None;
+            }
+        };
+        let kind = kind_name(d.kind);
+        let max_age = if key == "delay.state" {
+            d.max_age
+        } else {
+            None
+        };
+        Some((
+            PacketDelay::new(kind, params, seed, direction, len, impairment, dry, max_age),
+            trace_path.map(|p| p.display().to_string()),
+        ))
+    }
+
+    /// A trace must cover the run: its last send stamp no earlier than `t_end` less one
+    /// (mean) row spacing. Before its first row the first row's delay holds.
+    fn trace_span(&mut self, key: &str, d: &DelaySpec, t: &Trace, grid: &Grid) {
+        let (first, last) = t.span();
+        let spacing = if t.len() > 1 {
+            (last - first) / (t.len() - 1) as f64
+        } else {
+            0.0
+        };
+        if last + spacing < grid.t_end - 1e-9 {
+            self.push(
+                Problem::new(
+                    format!("{key}.trace"),
+                    format!("\"{}\"", d.trace.as_deref().unwrap_or("")),
+                    format!(
+                        "is shorter than the run: its last {} packet is sent at t = {} s (rows every {} s on average), but sim.t_end = {} s",
+                        if key == "delay.state" { "state" } else { "input" },
+                        fmt(last),
+                        fmt(spacing),
+                        fmt(grid.t_end)
+                    ),
+                )
+                .fix(format!(
+                    "shorten sim.t_end to at most {} s, or record a longer trace",
+                    fmt(last + spacing)
+                )),
+            );
+        }
+    }
+
+    /// One continuous delay table. A sine's frequency must be below the plant step's Nyquist
+    /// frequency and its every derived value (`2 pi f`, the rate `2 pi f |a|`, the extremes)
+    /// finite.
     fn delay(&mut self, key: &str, d: &DelaySpec, grid: &Grid) -> Option<Delay> {
         let before = self.count();
         let only_sine = |this: &mut Self, name: &str, x: Option<f64>| {
@@ -101,6 +468,8 @@ impl Validator<'_> {
             }
         };
         let delay = match d.kind {
+            // Checked by `packets`.
+            DelayKind::Trace | DelayKind::Random => return None,
             DelayKind::None => {
                 if let Some(x) = d.offset {
                     self.push(
@@ -214,4 +583,32 @@ impl Validator<'_> {
         }
         (self.count() == before).then_some(delay)
     }
+}
+
+/// The fix of a trace file's error.
+fn trace_fix(e: &TraceError, base: &Path) -> String {
+    match e {
+        TraceError::Io { .. } | TraceError::NotRegular { .. } => {
+            let dir = std::path::absolute(base).unwrap_or_else(|_| base.to_path_buf());
+            format!(
+                "a relative path is relative to the scenario file's directory, {}",
+                dir.display()
+            )
+        }
+        _ => "fix the line named (see scenarios/traces/README.md for the two layouts: `direction,seq,sent,arrived` as `ppc net` records it, or `t,delay`)".to_string(),
+    }
+}
+
+/// Memory of one direction's packet buffer and age histogram \[bytes\].
+fn link_bytes(p: &PacketDelay, n: usize) -> f64 {
+    let width = match p.direction() {
+        Direction::State => 2 * n,
+        Direction::Input => n,
+    } as f64;
+    let bins = (p
+        .dry_run()
+        .max_age_ticks
+        .min(packets::MAX_HISTOGRAM_BINS as u64)
+        + 1) as f64;
+    8.0 * (p.dry_run().peak_in_flight.max(1) as f64 * (width + 6.0) + bins)
 }

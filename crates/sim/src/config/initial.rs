@@ -6,15 +6,15 @@ use ppc_control::{
 
 use super::check::fmt;
 use crate::error::Problem;
-use crate::signals::Delay;
 
 /// Condition (9): the controller component's first update, at `t = 0` with the measurement
-/// of the pre-history stamped `-tau_s(0)`, must find every normalised error inside `(-1, 1)`
+/// of the pre-history stamped `stamp` (`-tau_s(0)`, or for packets the stamp of the newest
+/// pre-history packet arrived by `t = 0`), must find every normalised error inside `(-1, 1)`
 /// (a PPC kind; the model-based laws have no funnel of their own). Reports the joint, the
 /// values and a fix otherwise.
 pub(crate) fn initial_condition(
     c: &ControllerComponentConfig,
-    tau_s: Delay,
+    stamp: f64,
     q0: &[f64],
     qd0: &[f64],
 ) -> Vec<Problem> {
@@ -27,7 +27,6 @@ pub(crate) fn initial_condition(
         Err(_) => return Vec::new(),
     };
     controller.activate();
-    let stamp = -tau_s.at(0.0);
     let status = controller.update(
         0.0,
         &Measurement {

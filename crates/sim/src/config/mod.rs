@@ -15,11 +15,12 @@ use ppc_dynamics::Model;
 use crate::error::{Problem, ScenarioError};
 use crate::load::Source;
 use crate::scenario::*;
-use crate::signals::{Delay, Sinusoids};
+use crate::signals::{DelayModel, Sinusoids};
 
 mod check;
 mod controller;
 mod delays;
+mod drives;
 mod grid;
 mod initial;
 pub mod limits;
@@ -69,8 +70,10 @@ pub struct Config {
     q0: Vec<f64>,
     qd0: Vec<f64>,
     disturbance: Sinusoids,
-    tau_s: Delay,
-    tau_u: Delay,
+    tau_s: DelayModel,
+    tau_u: DelayModel,
+    input_delay_bound: f64,
+    torque_limit: Option<Vec<f64>>,
     controller: ControllerComponentConfig,
     observer: ObserverComponentConfig,
     position_funnel: Vec<Funnel>,
@@ -138,14 +141,26 @@ impl Config {
         &self.disturbance
     }
 
-    /// `tau_s(t)`.
-    pub fn tau_s(&self) -> Delay {
-        self.tau_s
+    /// The state delay `tau_s`: a continuous model ([`DelayModel::continuous`] gives its
+    /// `tau_s(t)`), or packets.
+    pub fn tau_s(&self) -> &DelayModel {
+        &self.tau_s
     }
 
-    /// `tau_u(t)`.
-    pub fn tau_u(&self) -> Delay {
-        self.tau_u
+    /// The input delay `tau_u`: a continuous model, or packets.
+    pub fn tau_u(&self) -> &DelayModel {
+        &self.tau_u
+    }
+
+    /// `taubar_u`, the input-delay bound known to the controller \[s\] (0 without input
+    /// delay).
+    pub fn input_delay_bound(&self) -> f64 {
+        self.input_delay_bound
+    }
+
+    /// The drives' torque limits \[N m\], one per joint (`robot.torque_limit`), if any.
+    pub fn torque_limit(&self) -> Option<&[f64]> {
+        self.torque_limit.as_deref()
     }
 
     /// The controller component's configuration: the law, the reference, the largest state
@@ -264,7 +279,15 @@ impl Config {
         let shapes = v.count();
         let reference = v.sinusoids("reference", &s.reference, n, grid.as_ref(), false);
         let disturbance = v.sinusoids("disturbance", &s.disturbance, n, grid.as_ref(), true);
-        let delays = grid.as_ref().and_then(|g| v.delays(&s.delay, g));
+        let packet_context = delays::PacketContext {
+            n,
+            noise_seed: s.noise.seed,
+            base: source.base_dir(),
+        };
+        let delays = grid
+            .as_ref()
+            .and_then(|g| v.delays(&s.delay, g, &packet_context));
+        let torque_limit = v.torque_limit(s.robot.torque_limit.as_ref(), n);
         let bound = s.delay.input.bound.unwrap_or(0.0);
         let (law, position_funnel) = v.controller(&s.controller, n, bound, models.nominal.as_ref());
         let shapes_ok = v.count() == shapes;
@@ -375,7 +398,7 @@ impl Config {
         // Condition (9): the normalised errors must start inside the funnel.
         problems.extend(initial::initial_condition(
             &controller,
-            delays.tau_s,
+            delays.initial_stamp,
             &q0,
             &qd0,
         ));
@@ -389,6 +412,13 @@ impl Config {
         scenario.initial.qd.clone_from(&qd0);
         scenario.sim.control_period = Some(grid.control_every as f64 * grid.dt);
         scenario.delay.input.bound = Some(delays.bound);
+        let [trace_s, trace_u] = delays.traces.clone();
+        if trace_s.is_some() {
+            scenario.delay.state.trace = trace_s;
+        }
+        if trace_u.is_some() {
+            scenario.delay.input.trace = trace_u;
+        }
         resolve_controller(&mut scenario.controller, &controller.law);
         let interp = |i: InterpolationSpec| match i {
             InterpolationSpec::Linear => Interpolation::Linear,
@@ -408,6 +438,8 @@ impl Config {
             disturbance,
             tau_s: delays.tau_s,
             tau_u: delays.tau_u,
+            input_delay_bound: delays.bound,
+            torque_limit,
             controller,
             observer,
             position_funnel,

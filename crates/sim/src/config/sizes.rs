@@ -41,15 +41,17 @@ impl Validator<'_> {
         n: usize,
     ) -> Histories {
         let dt = grid.dt;
-        let state = ppc_control::DelayLine::capacity_for(delays.max_state, dt);
-        let command = ppc_control::DelayLine::capacity_for(delays.max_input, dt);
+        // A packetised direction has no history of the signal (its line covers no delay).
+        let state = ppc_control::DelayLine::capacity_for(delays.state_line, dt);
+        let command = ppc_control::DelayLine::capacity_for(delays.input_line, dt);
         let integral = ppc_control::DelayLine::capacity_for(
             delays.max_state + delays.bound,
             dt * grid.control_every as f64,
         );
         let bytes = 8.0
             * (state as f64 * (1.0 + 2.0 * n as f64)
-                + (command as f64 + integral as f64) * (1.0 + n as f64));
+                + (command as f64 + integral as f64) * (1.0 + n as f64))
+            + delays.link_bytes;
         if bytes > MAX_HISTORY_BYTES {
             self.push(
                 Problem::new(
@@ -57,7 +59,7 @@ impl Validator<'_> {
                     fmt(dt),
                     format!(
                         "with delays up to {} s the histories would need {:.0} MiB (limit {:.0} MiB)",
-                        fmt(delays.max_state.max(delays.bound)),
+                        fmt(delays.max_state.max(delays.bound).max(delays.input_line)),
                         bytes / 1048576.0,
                         MAX_HISTORY_BYTES / 1048576.0
                     ),

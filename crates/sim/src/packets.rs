@@ -1,0 +1,679 @@
+//! Packetised delays: one direction of the link as packets, each with its own delay or lost,
+//! and a receiver that keeps the newest by stamp (see the crate docs for the semantics).
+//!
+//! A [`PacketLink`] is the same code in the simulator's tick (with payloads: the robot's
+//! state, the controller's command) and in the validator's dry run (no payload), which runs
+//! the link alone over the whole horizon before anything is simulated: the packets' fates do
+//! not depend on the plant (the delays, losses and the send times are fixed by the model, the
+//! seed and the grid), so the dry run gives the exact largest age of the newest packet (the
+//! controller's `max_state_delay`), the exact peak number of packets in flight (the buffer's
+//! capacity) and the age histogram's size. Nothing allocates after [`PacketLink::new`].
+//!
+//! ```text
+//! send(k):    at a control instant t_k = k dt (k a multiple of control_every), packet k is
+//!             stamped t_k and carries the payload sampled then; the model decides it:
+//!             lost, corrupted (the receiver's CRC rejects it: lost too), or delivered after
+//!             `delay` (and a copy after `duplicate`), arriving at a = t_k + delay
+//! seen at:    the first tick j with t_j >= a - 1 ns      (arrival quantised to the plant step)
+//! receive(k): every packet seen by tick k, in arrival order (then send order), against the
+//!             newest stamp held, m:   stamp > m: accepted (it becomes the newest);
+//!                                     stamp = m: duplicate;   stamp < m: stale (out of order)
+//! age(k)   =  t_k - stamp of the newest packet held        (the effective tau at tick k)
+//! ```
+//!
+//! Before `t = 0` the sender has been sending the pre-history (the initial state, or the zero
+//! command) every control period, each of those packets delivered with the delay of packet 0
+//! and never lost: at `t = 0` the receiver holds the newest of them that has arrived and the
+//! younger ones are in flight. So a constant delay that is a whole number of control periods
+//! gives the same ages as the continuous constant model, from `t = 0` on. Pre-history packets
+//! are not counted in [`LinkCounters`].
+
+use ppc_link::{Decision, Direction, Impairment};
+
+/// Queries within this of a tick count as at the tick \[s\] (1 ns, the delay lines' tolerance).
+pub const ARRIVAL_TOLERANCE: f64 = 1e-9;
+
+/// Largest number of bins of an age histogram: ages of more ticks are binned by a width of
+/// several ticks (percentiles then exact to that width).
+pub const MAX_HISTOGRAM_BINS: usize = 1 << 20;
+
+/// Bytes of a state datagram of `n` joints in the `ppc net` wire format (header 56, payload
+/// `20 n`, CRC 4; `docs/wire-protocol.md`): what `rate_bps` serialises.
+pub const fn state_datagram_len(n: usize) -> usize {
+    56 + 20 * n + 4
+}
+
+/// Bytes of a command datagram of `n` joints in the `ppc net` wire format (header 56, payload
+/// `16 + 8 n`, CRC 4).
+pub const fn command_datagram_len(n: usize) -> usize {
+    56 + 16 + 8 * n + 4
+}
+
+/// What happened to one direction's packets (the pre-history not counted). At any time
+/// `sent + duplicated = lost + corrupted + accepted + duplicate + stale + in_flight`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LinkCounters {
+    /// Packets sent.
+    pub sent: u64,
+    /// Dropped by the loss model.
+    pub lost: u64,
+    /// Rejected by the receiver's CRC (a flipped bit).
+    pub corrupted: u64,
+    /// Second copies made by the link.
+    pub duplicated: u64,
+    /// Arrivals newer than the newest held: used.
+    pub accepted: u64,
+    /// Arrivals with the newest's stamp: discarded.
+    pub duplicate: u64,
+    /// Arrivals older than the newest (out of order): discarded.
+    pub stale: u64,
+    /// Still on the link (including those that arrive after the run's last tick).
+    pub in_flight: u64,
+}
+
+/// The clock of the grid: tick `k` is at `k / rate` when `1 / dt` is a whole number `rate`
+/// (as the simulator's `time_of`), else `k dt`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Clock {
+    /// Plant step \[s\].
+    pub dt: f64,
+    /// `1 / dt` when whole, else 0.
+    pub rate: f64,
+}
+
+impl Clock {
+    /// The clock of step `dt`.
+    pub fn new(dt: f64) -> Clock {
+        let rate = (1.0 / dt).round();
+        let rate = if (rate * dt - 1.0).abs() < 1e-12 {
+            rate
+        } else {
+            0.0
+        };
+        Clock { dt, rate }
+    }
+
+    /// The time of tick `k` (negative before the start) \[s\].
+    #[inline]
+    pub fn time(&self, k: i64) -> f64 {
+        if self.rate > 0.0 {
+            k as f64 / self.rate
+        } else {
+            k as f64 * self.dt
+        }
+    }
+
+    /// The first tick at or after `t - ARRIVAL_TOLERANCE`.
+    #[inline]
+    pub fn tick_at_or_after(&self, t: f64) -> i64 {
+        let x = t - ARRIVAL_TOLERANCE;
+        let ticks = if self.rate > 0.0 {
+            x * self.rate
+        } else {
+            x / self.dt
+        };
+        // Saturating: a delay beyond any horizon becomes i64::MAX.
+        ticks.ceil() as i64
+    }
+}
+
+/// One packet on the link.
+#[derive(Debug, Clone, Copy)]
+struct InFlight {
+    /// Arrival time, unquantised \[s\] (orders the arrivals of one tick).
+    arrival: f64,
+    /// The tick at which it is seen.
+    tick: i64,
+    /// The send tick (its stamp is the time of that tick).
+    sent: i64,
+    /// 0 for the original, 1 for the link's copy.
+    copy: u8,
+    /// A pre-history packet (not counted).
+    prehistory: bool,
+    /// Payload slot.
+    slot: u32,
+}
+
+impl InFlight {
+    /// Arrival order: by arrival time, then by send order, the original before its copy.
+    fn before(&self, other: &InFlight) -> bool {
+        (self.arrival, self.sent, self.copy) < (other.arrival, other.sent, other.copy)
+    }
+}
+
+/// A histogram of the ages of the newest packet, one count per tick.
+#[derive(Debug, Clone)]
+pub struct AgeHistogram {
+    counts: Vec<u64>,
+    width: u64,
+    total: u64,
+    max: u64,
+}
+
+impl AgeHistogram {
+    /// Room for ages up to `max_ticks` (bins of one tick while that is at most
+    /// [`MAX_HISTOGRAM_BINS`], else wider).
+    pub fn new(max_ticks: u64) -> AgeHistogram {
+        let width = (max_ticks / MAX_HISTOGRAM_BINS as u64 + 1).max(1);
+        let bins = (max_ticks / width + 1) as usize;
+        AgeHistogram {
+            counts: vec![0; bins],
+            width,
+            total: 0,
+            max: 0,
+        }
+    }
+
+    /// Counts one tick of age `ticks` (beyond the room: the last bin).
+    #[inline]
+    pub fn add(&mut self, ticks: u64) {
+        let i = ((ticks / self.width) as usize).min(self.counts.len() - 1);
+        self.counts[i] += 1;
+        self.total += 1;
+        self.max = self.max.max(ticks);
+    }
+
+    /// Ticks counted.
+    pub fn total(&self) -> u64 {
+        self.total
+    }
+
+    /// The largest age counted \[ticks\].
+    pub fn max(&self) -> u64 {
+        self.max
+    }
+
+    /// The nearest-rank `p`-quantile (`0 < p <= 1`) \[ticks\]: the smallest age `a` with at
+    /// least `ceil(p N)` of the `N` ticks at age `<= a` (the upper edge of its bin when bins
+    /// are wider than a tick). 0 when nothing was counted.
+    pub fn quantile(&self, p: f64) -> u64 {
+        if self.total == 0 {
+            return 0;
+        }
+        let rank = ((p * self.total as f64).ceil() as u64).clamp(1, self.total);
+        let mut seen = 0;
+        for (i, &c) in self.counts.iter().enumerate() {
+            seen += c;
+            if seen >= rank {
+                return ((i as u64 + 1) * self.width - 1).min(self.max);
+            }
+        }
+        self.max
+    }
+
+    /// Forgets the counts (allocation-free).
+    pub fn clear(&mut self) {
+        self.counts.fill(0);
+        self.total = 0;
+        self.max = 0;
+    }
+}
+
+/// Why a packet could not be put on the link: more packets in flight than the capacity the
+/// dry run found (a bug: the dry run and the run are the same code).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("more than {capacity} packets in flight: the link's buffer was sized too small")]
+pub struct LinkOverflow {
+    /// The capacity.
+    pub capacity: usize,
+}
+
+/// One direction of a packetised link (see the module docs).
+#[derive(Debug, Clone)]
+pub struct PacketLink {
+    impairment: Impairment,
+    direction: Direction,
+    len: usize,
+    width: usize,
+    every: u64,
+    clock: Clock,
+    last_tick: i64,
+    capacity: usize,
+    /// A binary min-heap in arrival order.
+    heap: Vec<InFlight>,
+    payload: Vec<f64>,
+    free: Vec<u32>,
+    held: Vec<f64>,
+    held_tick: i64,
+    first: Option<Decision>,
+    counters: LinkCounters,
+    beyond: u64,
+    peak: usize,
+    histogram: AgeHistogram,
+}
+
+impl PacketLink {
+    /// A link of `direction` sending every `every` ticks of `clock` up to tick `last_tick`,
+    /// datagrams of `len` bytes with `initial.len()` payload values (the pre-history's
+    /// payload), room for `capacity` packets in flight (`None`: a buffer that grows, for the
+    /// dry run) and an age histogram up to `max_age_ticks`. Packet 0 is decided here (its
+    /// delay is the pre-history's). Everything is allocated here.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        impairment: Impairment,
+        direction: Direction,
+        len: usize,
+        initial: &[f64],
+        every: u64,
+        clock: Clock,
+        last_tick: u64,
+        capacity: Option<usize>,
+        max_age_ticks: u64,
+    ) -> Result<PacketLink, LinkOverflow> {
+        let width = initial.len();
+        // Without payload (the dry run) the buffer grows as needed up to its capacity; with
+        // one it is allocated whole here.
+        let (capacity, reserve) = match capacity {
+            Some(c) if width > 0 => (c.max(1), c.max(1)),
+            Some(c) => (c.max(1), 0),
+            None => (usize::MAX, 0),
+        };
+        let slots = if width > 0 { reserve } else { 0 };
+        let mut link = PacketLink {
+            impairment,
+            direction,
+            len,
+            width,
+            every: every.max(1),
+            clock,
+            last_tick: last_tick.min(i64::MAX as u64) as i64,
+            capacity,
+            heap: Vec::with_capacity(reserve),
+            payload: vec![0.0; slots * width],
+            free: (0..slots as u32).rev().collect(),
+            held: initial.to_vec(),
+            held_tick: 0,
+            first: None,
+            counters: LinkCounters::default(),
+            beyond: 0,
+            peak: 0,
+            histogram: AgeHistogram::new(max_age_ticks),
+        };
+        let first = link.impairment.decide(0.0, len);
+        link.first = Some(first);
+        // The pre-history: packets sent at -m every (m >= 1) with packet 0's delay. The newest
+        // that has arrived by tick 0 (m0) is held; the younger ones are in flight, those seen
+        // after the last tick left out.
+        let period = link.every as i64;
+        let seen_by_start = |m: i64| link.arrival_tick(-m * period, first.delay) <= 0;
+        let estimate = (first.delay / (link.every as f64 * clock.dt)).floor();
+        let mut m0 = if estimate.is_finite() && estimate >= 1.0 {
+            estimate.min(i64::MAX as f64 / 4.0 / link.every as f64) as i64
+        } else {
+            1
+        };
+        while !seen_by_start(m0) {
+            m0 += 1;
+        }
+        while m0 > 1 && seen_by_start(m0 - 1) {
+            m0 -= 1;
+        }
+        link.held_tick = -m0 * period;
+        for m in (1..m0).rev() {
+            if link.arrival_tick(-m * period, first.delay) > link.last_tick {
+                break;
+            }
+            link.push(-m * period, first.delay, 0, true, initial)?;
+        }
+        Ok(link)
+    }
+
+    /// The tick at which a packet sent at tick `sent` with `delay` is seen (never before it
+    /// is sent).
+    fn arrival_tick(&self, sent: i64, delay: f64) -> i64 {
+        let arrival = self.clock.time(sent) + delay;
+        self.clock.tick_at_or_after(arrival).max(sent)
+    }
+
+    fn push(
+        &mut self,
+        sent: i64,
+        delay: f64,
+        copy: u8,
+        prehistory: bool,
+        payload: &[f64],
+    ) -> Result<(), LinkOverflow> {
+        let tick = self.arrival_tick(sent, delay);
+        if tick > self.last_tick {
+            if !prehistory {
+                self.beyond += 1;
+            }
+            return Ok(());
+        }
+        if self.heap.len() >= self.capacity {
+            return Err(LinkOverflow {
+                capacity: self.capacity,
+            });
+        }
+        // Without payload (the dry run) no slot is needed.
+        let slot = if self.width > 0 {
+            let Some(slot) = self.free.pop() else {
+                return Err(LinkOverflow {
+                    capacity: self.capacity,
+                });
+            };
+            let (w, s) = (self.width, slot as usize * self.width);
+            self.payload[s..s + w].copy_from_slice(&payload[..w]);
+            slot
+        } else {
+            0
+        };
+        let entry = InFlight {
+            arrival: self.clock.time(sent) + delay,
+            tick,
+            sent,
+            copy,
+            prehistory,
+            slot,
+        };
+        // Sift up.
+        self.heap.push(entry);
+        let mut i = self.heap.len() - 1;
+        while i > 0 {
+            let parent = (i - 1) / 2;
+            if self.heap[i].before(&self.heap[parent]) {
+                self.heap.swap(i, parent);
+                i = parent;
+            } else {
+                break;
+            }
+        }
+        self.peak = self.peak.max(self.heap.len());
+        Ok(())
+    }
+
+    fn pop(&mut self) -> Option<InFlight> {
+        let last = self.heap.pop()?;
+        if self.heap.is_empty() {
+            return Some(last);
+        }
+        let top = std::mem::replace(&mut self.heap[0], last);
+        // Sift down.
+        let n = self.heap.len();
+        let mut i = 0;
+        loop {
+            let (l, r) = (2 * i + 1, 2 * i + 2);
+            let mut best = i;
+            if l < n && self.heap[l].before(&self.heap[best]) {
+                best = l;
+            }
+            if r < n && self.heap[r].before(&self.heap[best]) {
+                best = r;
+            }
+            if best == i {
+                break;
+            }
+            self.heap.swap(i, best);
+            i = best;
+        }
+        Some(top)
+    }
+
+    /// Whether tick `k` is a send instant.
+    #[inline]
+    pub fn sends_at(&self, k: u64) -> bool {
+        k.is_multiple_of(self.every)
+    }
+
+    /// Sends the packet of tick `k` (a send instant) carrying `payload` (`width` values).
+    pub fn send(&mut self, k: u64, payload: &[f64]) -> Result<(), LinkOverflow> {
+        let sent = k as i64;
+        let decision = if k == 0
+            && let Some(d) = self.first.take()
+        {
+            d
+        } else {
+            self.impairment.decide(self.clock.time(sent), self.len)
+        };
+        self.counters.sent += 1;
+        if decision.lost {
+            self.counters.lost += 1;
+        } else if decision.corrupt_bit.is_some() {
+            self.counters.corrupted += 1;
+        } else {
+            self.push(sent, decision.delay, 0, false, payload)?;
+        }
+        if let Some(delay) = decision.duplicate {
+            self.counters.duplicated += 1;
+            self.push(sent, delay, 1, false, payload)?;
+        }
+        Ok(())
+    }
+
+    /// Takes every packet seen by tick `k` (see the module docs) and counts the age of the
+    /// newest held at `k` in the histogram.
+    pub fn receive(&mut self, k: u64) {
+        let k = k as i64;
+        while self.heap.first().is_some_and(|p| p.tick <= k) {
+            let Some(p) = self.pop() else { break };
+            let counted = !p.prehistory;
+            if p.sent > self.held_tick {
+                let (w, s) = (self.width, p.slot as usize * self.width);
+                self.held.copy_from_slice(&self.payload[s..s + w]);
+                self.held_tick = p.sent;
+                if counted {
+                    self.counters.accepted += 1;
+                }
+            } else if counted && p.sent == self.held_tick {
+                self.counters.duplicate += 1;
+            } else if counted {
+                self.counters.stale += 1;
+            }
+            if self.width > 0 {
+                self.free.push(p.slot);
+            }
+        }
+        self.histogram.add((k - self.held_tick).max(0) as u64);
+    }
+
+    /// The newest payload held.
+    #[inline]
+    pub fn held(&self) -> &[f64] {
+        &self.held
+    }
+
+    /// The stamp of the newest packet held (its send time) \[s\].
+    #[inline]
+    pub fn stamp(&self) -> f64 {
+        self.clock.time(self.held_tick)
+    }
+
+    /// The send tick of the newest packet held (negative in the pre-history).
+    pub fn stamp_tick(&self) -> i64 {
+        self.held_tick
+    }
+
+    /// The counters so far (`in_flight` filled in).
+    pub fn counters(&self) -> LinkCounters {
+        let on_link = self.heap.iter().filter(|p| !p.prehistory).count() as u64;
+        LinkCounters {
+            in_flight: on_link + self.beyond,
+            ..self.counters
+        }
+    }
+
+    /// The most packets in flight at once so far (pre-history included).
+    pub fn peak_in_flight(&self) -> usize {
+        self.peak
+    }
+
+    /// The ages of the newest packet, one count per [`PacketLink::receive`].
+    pub fn histogram(&self) -> &AgeHistogram {
+        &self.histogram
+    }
+
+    /// The direction.
+    pub fn direction(&self) -> Direction {
+        self.direction
+    }
+
+    /// The capacity (packets in flight).
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+}
+
+/// What the dry run of one direction found over `[0, t_end]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DryRun {
+    /// The largest age of the newest packet at any tick, `t - stamp` \[s\].
+    pub max_age: f64,
+    /// The same in ticks.
+    pub max_age_ticks: u64,
+    /// The most packets in flight at once (pre-history included).
+    pub peak_in_flight: usize,
+    /// The stamp held at `t = 0` \[s\] (the pre-history's newest).
+    pub initial_stamp: f64,
+    /// The counters over the whole horizon.
+    pub counters: LinkCounters,
+}
+
+/// Runs the link alone over ticks `0..=steps` (sending every `every` ticks, without payload)
+/// and returns what it found; the simulator's link built with the same impairment, direction,
+/// length, period and clock behaves identically, tick for tick. More than `most` packets in
+/// flight at once stops the dry run: `Err(most)`.
+pub fn dry_run(
+    impairment: &Impairment,
+    direction: Direction,
+    len: usize,
+    every: u64,
+    clock: Clock,
+    steps: u64,
+    most: usize,
+) -> Result<DryRun, usize> {
+    let Ok(mut link) = PacketLink::new(
+        impairment.clone(),
+        direction,
+        len,
+        &[],
+        every,
+        clock,
+        steps,
+        Some(most),
+        0,
+    ) else {
+        return Err(most);
+    };
+    let initial_stamp = link.stamp();
+    let mut max_age = 0.0f64;
+    let mut max_ticks = 0u64;
+    for k in 0..=steps {
+        if link.sends_at(k) && link.send(k, &[]).is_err() {
+            return Err(most);
+        }
+        link.receive(k);
+        let ticks = (k as i64 - link.held_tick).max(0) as u64;
+        max_ticks = max_ticks.max(ticks);
+        max_age = max_age.max(link.clock.time(k as i64) - link.stamp());
+    }
+    Ok(DryRun {
+        max_age,
+        max_age_ticks: max_ticks,
+        peak_in_flight: link.peak,
+        initial_stamp,
+        counters: link.counters(),
+    })
+}
+
+/// A validated packetised delay of one direction (`kind = "trace"` or `"random"`): the link
+/// model ready to run and what its dry run found.
+#[derive(Debug, Clone)]
+pub struct PacketDelay {
+    kind: &'static str,
+    params: ppc_link::LinkParams,
+    seed: u64,
+    direction: Direction,
+    len: usize,
+    impairment: Impairment,
+    dry: DryRun,
+    max_age: Option<f64>,
+}
+
+impl PacketDelay {
+    /// Assembles a validated packet delay (the validator's job).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn new(
+        kind: &'static str,
+        params: ppc_link::LinkParams,
+        seed: u64,
+        direction: Direction,
+        len: usize,
+        impairment: Impairment,
+        dry: DryRun,
+        max_age: Option<f64>,
+    ) -> PacketDelay {
+        PacketDelay {
+            kind,
+            params,
+            seed,
+            direction,
+            len,
+            impairment,
+            dry,
+            max_age,
+        }
+    }
+
+    /// `"trace"` or `"random"`.
+    pub fn kind(&self) -> &'static str {
+        self.kind
+    }
+
+    /// The link's parameters (`trace` an absolute path for the trace kind).
+    pub fn params(&self) -> &ppc_link::LinkParams {
+        &self.params
+    }
+
+    /// The seed of the link's draws (`delay.*.seed`, or `noise.seed`).
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// The direction.
+    pub fn direction(&self) -> Direction {
+        self.direction
+    }
+
+    /// The datagram length \[bytes\].
+    pub fn datagram_len(&self) -> usize {
+        self.len
+    }
+
+    /// What the dry run over the scenario's horizon found.
+    pub fn dry_run(&self) -> &DryRun {
+        &self.dry
+    }
+
+    /// The watchdog `delay.state.max_age`, if given \[s\].
+    pub fn max_age(&self) -> Option<f64> {
+        self.max_age
+    }
+
+    /// The largest age the controller accepts: the watchdog, or the dry run's largest age
+    /// \[s\].
+    pub fn age_limit(&self) -> f64 {
+        self.max_age.unwrap_or(self.dry.max_age)
+    }
+
+    /// A fresh link (the seeded model from its first packet) with the pre-history payload
+    /// `initial`, sized by the dry run.
+    pub fn link(
+        &self,
+        initial: &[f64],
+        every: u64,
+        clock: Clock,
+        steps: u64,
+    ) -> Result<PacketLink, LinkOverflow> {
+        PacketLink::new(
+            self.impairment.clone(),
+            self.direction,
+            self.len,
+            initial,
+            every,
+            clock,
+            steps,
+            Some(self.dry.peak_in_flight.max(1)),
+            self.dry.max_age_ticks,
+        )
+    }
+}
