@@ -346,17 +346,24 @@ impl PacketLink {
             });
         }
         // Without payload (the dry run) no slot is needed.
-        let slot = if self.width > 0 {
-            let Some(slot) = self.free.pop() else {
-                return Err(LinkOverflow {
-                    capacity: self.capacity,
-                });
-            };
-            let (w, s) = (self.width, slot as usize * self.width);
-            self.payload[s..s + w].copy_from_slice(&payload[..w]);
-            slot
-        } else {
-            0
+        let slot = match self.payload.len().checked_div(self.width) {
+            Some(slots) => {
+                if self.free.is_empty() {
+                    // Only a buffer built without a capacity grows (a preallocated one has a
+                    // free slot for every packet it may hold).
+                    self.free.push(slots as u32);
+                    self.payload.resize(self.payload.len() + self.width, 0.0);
+                }
+                let Some(slot) = self.free.pop() else {
+                    return Err(LinkOverflow {
+                        capacity: self.capacity,
+                    });
+                };
+                let (w, s) = (self.width, slot as usize * self.width);
+                self.payload[s..s + w].copy_from_slice(&payload[..w]);
+                slot
+            }
+            None => 0,
         };
         let entry = InFlight {
             arrival: self.clock.time(sent) + delay,
@@ -675,5 +682,176 @@ impl PacketDelay {
             Some(self.dry.peak_in_flight.max(1)),
             self.dry.max_age_ticks,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ppc_link::LinkParams;
+
+    #[test]
+    fn quantiles_match_a_sort_and_wide_bins_round_up() {
+        // Pseudo-random ages (an LCG), against the nearest rank of the sorted list.
+        let mut x = 12345u64;
+        let ages: Vec<u64> = (0..5000)
+            .map(|_| {
+                x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (x >> 33) % 300
+            })
+            .collect();
+        let mut h = AgeHistogram::new(299);
+        for &a in &ages {
+            h.add(a);
+        }
+        let mut sorted = ages.clone();
+        sorted.sort();
+        for p in [0.01, 0.5, 0.9, 0.99, 1.0] {
+            let rank = ((p * 5000.0f64).ceil() as usize).max(1);
+            assert_eq!(h.quantile(p), sorted[rank - 1], "p = {p}");
+        }
+        assert_eq!(h.max(), *sorted.last().unwrap());
+        assert_eq!(h.total(), 5000);
+        // Bins of several ticks: the quantile is the bin's upper edge, never below the truth.
+        let big = (MAX_HISTOGRAM_BINS as u64) * 3;
+        let mut w = AgeHistogram::new(big);
+        assert!(w.counts.len() <= MAX_HISTOGRAM_BINS);
+        for a in [1u64, 2, 3, big] {
+            w.add(a);
+        }
+        assert_eq!(w.quantile(0.5), 3);
+        assert_eq!(w.quantile(1.0), big);
+        w.clear();
+        assert_eq!((w.total(), w.quantile(0.5)), (0, 0));
+    }
+
+    fn link(params: &LinkParams, every: u64, steps: u64) -> PacketLink {
+        let imp = Impairment::new(params, 9, Direction::State).unwrap();
+        PacketLink::new(
+            imp,
+            Direction::State,
+            100,
+            &[0.0],
+            every,
+            Clock::new(1e-3),
+            steps,
+            None,
+            10_000,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn the_heap_delivers_in_arrival_order_and_the_newest_wins() {
+        // Heavy jitter: many packets overtake each other. Receiving tick by tick, the held
+        // stamp never decreases, and every arrival is accepted, a duplicate or stale as its
+        // stamp compares with the newest held.
+        let params = LinkParams {
+            delay: 0.01,
+            jitter: 0.02,
+            distribution: Some(ppc_link::JitterDistribution::Pareto),
+            duplicate: 0.2,
+            reorder: 0.1,
+            ..LinkParams::default()
+        };
+        let mut l = link(&params, 1, 5000);
+        let mut held = l.stamp_tick();
+        for k in 0..=5000u64 {
+            l.send(k, &[k as f64]).unwrap();
+            l.receive(k);
+            assert!(l.stamp_tick() >= held);
+            held = l.stamp_tick();
+            // The payload is the one sent with that stamp.
+            if held >= 0 {
+                assert_eq!(l.held()[0], held as f64);
+            }
+        }
+        let c = l.counters();
+        assert_eq!(
+            c.sent + c.duplicated,
+            c.lost + c.corrupted + c.accepted + c.duplicate + c.stale + c.in_flight
+        );
+        assert!(c.stale > 100 && c.duplicate > 10, "{c:?}");
+        // The same link, dry: the same counters and peak.
+        let imp = Impairment::new(&params, 9, Direction::State).unwrap();
+        let dry = dry_run(
+            &imp,
+            Direction::State,
+            100,
+            1,
+            Clock::new(1e-3),
+            5000,
+            1 << 20,
+        )
+        .unwrap();
+        assert_eq!(dry.counters, c);
+        assert_eq!(dry.peak_in_flight, l.peak_in_flight());
+    }
+
+    #[test]
+    fn the_prehistory_is_held_and_in_flight_at_the_start() {
+        // A constant 7.5 ms on a 2 ms period (1 ms grid): packet 0's delay for the
+        // pre-history; at t = 0 the newest arrived is the one sent at -8 ms (arrived at
+        // -0.5 ms); those sent at -6, -4, -2 ms arrive at 1.5, 3.5, 5.5 ms (ticks 2, 4, 6).
+        let params = LinkParams {
+            delay: 0.0075,
+            ..LinkParams::default()
+        };
+        let mut l = link(&params, 2, 100);
+        assert_eq!(l.stamp_tick(), -8);
+        let mut seen = Vec::new();
+        for k in 0..=8u64 {
+            if l.sends_at(k) {
+                l.send(k, &[1.0]).unwrap();
+            }
+            l.receive(k);
+            seen.push(l.stamp_tick());
+        }
+        assert_eq!(seen, [-8, -8, -6, -6, -4, -4, -2, -2, 0]);
+        // The pre-history is not counted; packet 0 (sent at 0) was accepted at tick 8.
+        let c = l.counters();
+        assert_eq!((c.sent, c.accepted), (5, 1));
+        // The pre-history's payload is the initial one.
+        assert_eq!(l.held(), [1.0]);
+    }
+
+    #[test]
+    fn an_exceeded_capacity_is_an_error_not_a_panic() {
+        let params = LinkParams {
+            delay: 0.05,
+            ..LinkParams::default()
+        };
+        let imp = Impairment::new(&params, 1, Direction::Input).unwrap();
+        // 50 packets in flight (the pre-history alone) do not fit in 10.
+        let e = PacketLink::new(
+            imp,
+            Direction::Input,
+            80,
+            &[0.0, 0.0],
+            1,
+            Clock::new(1e-3),
+            1000,
+            Some(10),
+            100,
+        )
+        .unwrap_err();
+        assert_eq!(e.capacity, 10);
+    }
+
+    #[test]
+    fn arrivals_are_seen_at_the_first_tick_at_or_after_them() {
+        let c = Clock::new(1e-4);
+        assert_eq!(c.tick_at_or_after(0.0008), 8);
+        assert_eq!(c.tick_at_or_after(0.00080001), 9);
+        // Rounding of t + delay does not push a whole number of steps to the next tick.
+        assert_eq!(c.tick_at_or_after(0.1 + 0.008), 1080);
+        assert_eq!(c.tick_at_or_after(-0.0005), -5);
+        let odd = Clock::new(3e-4);
+        assert_eq!(odd.rate, 0.0);
+        assert_eq!(odd.tick_at_or_after(0.0009), 3);
+        assert_eq!(state_datagram_len(2), 100);
+        assert_eq!(command_datagram_len(2), 92);
     }
 }

@@ -15,7 +15,7 @@ pub enum DelayModel {
     /// `tau(t)` of a continuous signal (`none`, `constant`, `sine`).
     Continuous(Delay),
     /// One packet per control period, each with its own delay or lost.
-    Packets(PacketDelay),
+    Packets(Box<PacketDelay>),
 }
 
 impl DelayModel {

@@ -1,7 +1,8 @@
 //! The simulator allocates nothing after construction: whole runs (`Simulator::run`, every
 //! tick with the recorder and the metrics probe passed to it, the last tick included) of 5 s
 //! (50k ticks) of the paper's arm for every controller and observer kind, sampled and noisy
-//! runs, under the counting allocator of `ppc-testkit`. (The components' own updates are
+//! runs, and runs with packetised delays (random and trace links, both directions) and torque
+//! limits, under the counting allocator of `ppc-testkit`. (The components' own updates are
 //! proven allocation-free, faults included, in `ppc-control`'s tests.)
 
 mod common;
@@ -62,5 +63,58 @@ fn simulator_run_with_probes_does_not_allocate() {
         );
         assert_eq!(n, 0, "{name} {sets:?}: the run allocated");
         assert_eq!(count, 50_001);
+    }
+}
+
+#[test]
+fn packetised_runs_with_torque_limits_do_not_allocate() {
+    // A whole table replaced by --set (the file's continuous keys go with it).
+    for (name, sets, ticks) in [
+        (
+            "delay1",
+            vec![
+                "delay.state={ kind = \"random\", delay = 0.004, jitter = 0.002, distribution = \"pareto\", loss_model = \"gilbert_elliott\", ge_p = 0.05, ge_r = 0.3, duplicate = 0.05, reorder = 0.05, corrupt = 0.01 }",
+                "delay.input={ kind = \"random\", delay = 0.003, jitter = 0.001, loss = 0.05, rate_bps = 1e6, bound = 0.015 }",
+                "robot.torque_limit=[20, 10]",
+                "noise.position_std=1e-4",
+                "sim.control_period=0.001",
+                "sim.t_end=2",
+            ],
+            20_001,
+        ),
+        (
+            "delay1",
+            vec![
+                "delay.state={ kind = \"trace\", trace = \"../traces/example-table.csv\" }",
+                "delay.input={ kind = \"trace\", trace = \"../traces/example-table.csv\", bound = 0.03 }",
+                "observer.kind=chen",
+                "sim.t_end=2",
+            ],
+            20_001,
+        ),
+        (
+            "delay1",
+            vec![
+                "delay.state={ kind = \"trace\", trace = \"../traces/example-delays.csv\" }",
+                "delay.input={ kind = \"trace\", trace = \"../traces/example-delays.csv\", bound = 0.015 }",
+                "controller.kind=pd_gravity",
+                "robot.torque_limit=5",
+                "sim.control_period=0.001",
+                "sim.t_end=0.2",
+            ],
+            2_001,
+        ),
+    ] {
+        let cfg = common::load(name, &sets);
+        assert!(cfg.tau_s().is_packetised() && cfg.tau_u().is_packetised());
+        let (n, outcome, count) = common::run_allocations(&cfg);
+        assert_eq!(
+            outcome.status,
+            ppc_sim::RunStatus::Completed,
+            "{sets:?}: {:?}",
+            outcome.message
+        );
+        assert_eq!(n, 0, "{sets:?}: the run allocated");
+        assert_eq!(count, ticks);
     }
 }

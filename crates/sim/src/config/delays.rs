@@ -11,7 +11,7 @@ use ppc_link::{Direction, Impairment, LinkParams, Trace, TraceError};
 
 use super::check::{Validator, fmt};
 use super::grid::Grid;
-use super::limits::MAX_HISTORY_BYTES;
+use super::limits::{MAX_HISTORY_BYTES, MAX_IN_FLIGHT};
 use crate::error::Problem;
 use crate::packets::{self, Clock, PacketDelay, command_datagram_len, state_datagram_len};
 use crate::scenario::{DelayKind, DelaySpec, DelaysSpec};
@@ -260,7 +260,7 @@ impl Validator<'_> {
         }
         let model = if d.kind.is_packetised() {
             self.packets(key, d, grid, cx, direction)
-                .map(|(p, path)| (DelayModel::Packets(p), path))
+                .map(|(p, path)| (DelayModel::Packets(Box::new(p)), path))
         } else {
             self.delay(key, d, grid)
                 .map(|t| (DelayModel::Continuous(t), None))
@@ -306,17 +306,20 @@ impl Validator<'_> {
             }
             _ => None,
         };
+        // The random-only keys of a trace table were reported above: leave them out here.
+        let random = d.kind == DelayKind::Random;
+        let only = |x: Option<f64>| x.filter(|_| random);
         let params = LinkParams {
-            delay: d.delay.unwrap_or(0.0),
-            jitter: d.jitter.unwrap_or(0.0),
-            distribution: d.distribution,
-            pareto_shape: d.pareto_shape,
-            loss: d.loss.unwrap_or(0.0),
-            loss_model: d.loss_model,
-            ge_p: d.ge_p,
-            ge_r: d.ge_r,
-            loss_good: d.loss_good,
-            loss_bad: d.loss_bad,
+            delay: only(d.delay).unwrap_or(0.0),
+            jitter: only(d.jitter).unwrap_or(0.0),
+            distribution: d.distribution.filter(|_| random),
+            pareto_shape: only(d.pareto_shape),
+            loss: only(d.loss).unwrap_or(0.0),
+            loss_model: d.loss_model.filter(|_| random),
+            ge_p: only(d.ge_p),
+            ge_r: only(d.ge_r),
+            loss_good: only(d.loss_good),
+            loss_bad: only(d.loss_bad),
             duplicate: d.duplicate.unwrap_or(0.0),
             reorder: d.reorder.unwrap_or(0.0),
             corrupt: d.corrupt.unwrap_or(0.0),
@@ -377,8 +380,8 @@ impl Validator<'_> {
             Direction::State => (state_datagram_len(cx.n), 2 * cx.n),
             Direction::Input => (command_datagram_len(cx.n), cx.n),
         };
-        // The buffer may hold at most what the history limit allows.
-        let most = (MAX_HISTORY_BYTES / (8.0 * (width as f64 + 6.0))) as usize;
+        // The buffer may hold at most MAX_IN_FLIGHT packets, and what the history limit allows.
+        let most = MAX_IN_FLIGHT.min((MAX_HISTORY_BYTES / (8.0 * (width as f64 + 4.0))) as usize);
         let clock = Clock::new(grid.dt);
         let dry = match packets::dry_run(
             &impairment,
@@ -396,8 +399,7 @@ impl Validator<'_> {
                         key,
                         "",
                         format!(
-                            "puts more than {peak} packets in flight at once: their buffer would exceed {:.0} MiB",
-                            MAX_HISTORY_BYTES / 1048576.0
+                            "puts more than {peak} packets in flight at once (the limit of one direction of the link)"
                         ),
                     )
                     .fix("shorten the delays, raise sim.control_period, or raise rate_bps"),
@@ -610,5 +612,6 @@ fn link_bytes(p: &PacketDelay, n: usize) -> f64 {
         .max_age_ticks
         .min(packets::MAX_HISTOGRAM_BINS as u64)
         + 1) as f64;
-    8.0 * (p.dry_run().peak_in_flight.max(1) as f64 * (width + 6.0) + bins)
+    // A packet in flight: 32 bytes of bookkeeping and its payload.
+    8.0 * (p.dry_run().peak_in_flight.max(1) as f64 * (width + 4.0) + bins)
 }

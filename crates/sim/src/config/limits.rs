@@ -22,3 +22,6 @@ pub const MAX_SCENARIO_BYTES: u64 = 1024 * 1024;
 pub const MAX_OVERRIDE_BYTES: usize = 64 * 1024;
 /// Longest scenario `name` (it becomes a directory name).
 pub const MAX_NAME_LEN: usize = 100;
+/// Most packets one direction of a packetised link may hold in flight at once (a million:
+/// a 1000 s delay at a 1 kHz control rate); the validator's dry run stops there.
+pub const MAX_IN_FLIGHT: usize = 1_000_000;
