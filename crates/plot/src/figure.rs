@@ -28,6 +28,14 @@
 //!   left).
 //!
 //! Output is deterministic: the same figure gives byte-identical files.
+//!
+//! # Heat maps
+//!
+//! A panel may instead hold a [`HeatMap`] ([`Panel::heatmap`]): a grid of labelled cells,
+//! each filled with the colour of its value on a fixed scale (a perceptually ordered
+//! blue-green-yellow ramp, readable with the common forms of colour blindness; NaN cells are
+//! light grey) and printed with its text, dark on light cells and white on dark ones. The
+//! grid's shape must match its labels ([`PlotError::Invalid`] otherwise).
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -149,6 +157,24 @@ pub struct Panel {
     /// Fixed y range `(lo, hi)` (a zoom); `None` = from the data, padded by 5 %. Lines
     /// leaving a fixed range are clipped at its edge.
     pub y_limits: Option<(f64, f64)>,
+    /// A heat map drawn instead of the series (see [`Panel::heatmap`]).
+    pub heatmap: Option<HeatMap>,
+}
+
+/// A grid of cells coloured by value: `values[row][column]`, rows bottom to top.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct HeatMap {
+    /// Column labels, left to right.
+    pub columns: Vec<String>,
+    /// Row labels, bottom to top.
+    pub rows: Vec<String>,
+    /// The values, one row per row label, one value per column; NaN: no value.
+    pub values: Vec<Vec<f64>>,
+    /// The text printed in each cell (same shape as `values`).
+    pub text: Vec<Vec<String>>,
+    /// The colour scale: `lo` is the first colour of the ramp, `hi` the last (values outside
+    /// are clamped).
+    pub range: (f64, f64),
 }
 
 impl Panel {
@@ -164,6 +190,20 @@ impl Panel {
             y_label: y_label.into(),
             series: Vec::new(),
             y_limits: None,
+            heatmap: None,
+        }
+    }
+
+    /// A panel holding a heat map (no series): columns along x, rows along y.
+    pub fn heatmap(
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+        map: HeatMap,
+    ) -> Self {
+        Self {
+            heatmap: Some(map),
+            ..Self::new(title, x_label, y_label)
         }
     }
 
@@ -321,6 +361,34 @@ fn prepare(figure: &Figure) -> Result<Vec<PreparedPanel>, PlotError> {
 }
 
 fn prepare_panel(index: usize, panel: &Panel) -> Result<PreparedPanel, PlotError> {
+    if let Some(map) = &panel.heatmap {
+        let (nr, nc) = (map.rows.len(), map.columns.len());
+        let shape_ok = map.values.len() == nr
+            && map.text.len() == nr
+            && map.values.iter().all(|r| r.len() == nc)
+            && map.text.iter().all(|r| r.len() == nc);
+        if !shape_ok {
+            return Err(PlotError::Invalid(format!(
+                "panel {} ('{}'): a heat map of {nr} rows and {nc} columns needs {nr} rows of {nc} values and texts",
+                index + 1,
+                panel.title
+            )));
+        }
+        if !(map.range.0.is_finite() && map.range.1.is_finite() && map.range.0 < map.range.1) {
+            return Err(PlotError::Invalid(format!(
+                "panel {} ('{}'): the heat map's colour range ({}, {}) must be finite with lo < hi",
+                index + 1,
+                panel.title,
+                map.range.0,
+                map.range.1
+            )));
+        }
+        return Ok(PreparedPanel {
+            series: Vec::new(),
+            ranges: None,
+            legend: SeriesLabelPosition::UpperRight,
+        });
+    }
     let mut x_range: Option<(f64, f64)> = None;
     let mut y_range: Option<(f64, f64)> = None;
     let mut series = Vec::with_capacity(panel.series.len());
@@ -667,7 +735,110 @@ fn draw_figure<DB: DrawingBackend>(
     }
     let areas = body.split_evenly((figure.panels.len(), 1));
     for ((area, panel), prep) in areas.iter().zip(&figure.panels).zip(prepared) {
-        draw_panel(area, panel, prep)?;
+        match &panel.heatmap {
+            Some(map) => draw_heatmap(area, panel, map)?,
+            None => draw_panel(area, panel, prep)?,
+        }
+    }
+    Ok(())
+}
+
+/// The ramp of heat maps: anchors of a perceptually ordered dark blue - green - yellow scale
+/// (viridis' end points and quartiles), interpolated linearly.
+const RAMP: [(u8, u8, u8); 5] = [
+    (0x44, 0x01, 0x54),
+    (0x3B, 0x52, 0x8B),
+    (0x21, 0x91, 0x8C),
+    (0x5E, 0xC9, 0x62),
+    (0xFD, 0xE7, 0x25),
+];
+
+/// The colour of `v` on the scale `(lo, hi)`; NaN is light grey.
+pub fn heat_color(v: f64, (lo, hi): (f64, f64)) -> RGBColor {
+    if v.is_nan() {
+        return RGBColor(0xDD, 0xDD, 0xDD);
+    }
+    let x = ((v - lo) / (hi - lo)).clamp(0.0, 1.0) * (RAMP.len() - 1) as f64;
+    let i = (x.floor() as usize).min(RAMP.len() - 2);
+    let f = x - i as f64;
+    let mix = |a: u8, b: u8| (f64::from(a) + f * (f64::from(b) - f64::from(a))).round() as u8;
+    let (a, b) = (RAMP[i], RAMP[i + 1]);
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+fn draw_heatmap<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+    map: &HeatMap,
+) -> DrawResult<DB> {
+    let (nc, nr) = (map.columns.len().max(1), map.rows.len().max(1));
+    let mut builder = ChartBuilder::on(area);
+    builder
+        .margin(MARGIN)
+        .margin_right(MARGIN_RIGHT)
+        .x_label_area_size(X_LABEL_AREA)
+        .y_label_area_size(Y_LABEL_AREA);
+    if !panel.title.is_empty() {
+        builder.caption(&panel.title, (FONT, 18));
+    }
+    let mut chart = builder.build_cartesian_2d(0.0..nc as f64, 0.0..nr as f64)?;
+    // Labels at the cells' centres: the formatter names the cell a key point falls in when it
+    // is a centre, nothing otherwise.
+    let label = |labels: &[String], v: f64| -> String {
+        let i = v - 0.5;
+        if (i - i.round()).abs() < 1e-9 && i >= 0.0 {
+            labels.get(i.round() as usize).cloned().unwrap_or_default()
+        } else {
+            String::new()
+        }
+    };
+    let x_fmt = |v: &f64| label(&map.columns, *v);
+    let y_fmt = |v: &f64| label(&map.rows, *v);
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_labels(2 * nc + 1)
+        .y_labels(2 * nr + 1)
+        .x_desc(panel.x_label.as_str())
+        .y_desc(panel.y_label.as_str())
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
+        .label_style((FONT, 15).into_font().color(&BLACK))
+        .axis_desc_style((FONT, 16).into_font().color(&BLACK))
+        .axis_style(RGBColor(0x30, 0x30, 0x30))
+        .draw()?;
+    for (r, row) in map.values.iter().enumerate() {
+        for (c, &v) in row.iter().enumerate() {
+            let color = heat_color(v, map.range);
+            let (x0, y0) = (c as f64, r as f64);
+            chart.draw_series(std::iter::once(Rectangle::new(
+                [(x0, y0), (x0 + 1.0, y0 + 1.0)],
+                color.filled(),
+            )))?;
+            chart.draw_series(std::iter::once(Rectangle::new(
+                [(x0, y0), (x0 + 1.0, y0 + 1.0)],
+                WHITE.stroke_width(1),
+            )))?;
+            // Dark text on light cells, white on dark ones (relative luminance).
+            let lum = 0.2126 * f64::from(color.0)
+                + 0.7152 * f64::from(color.1)
+                + 0.0722 * f64::from(color.2);
+            let ink = if lum > 140.0 { BLACK } else { WHITE };
+            let style = TextStyle::from((FONT, 15).into_font()).color(&ink).pos(
+                plotters::style::text_anchor::Pos::new(
+                    plotters::style::text_anchor::HPos::Center,
+                    plotters::style::text_anchor::VPos::Center,
+                ),
+            );
+            let text = map.text[r][c].as_str();
+            if !text.is_empty() {
+                chart.draw_series(std::iter::once(Text::new(
+                    text.to_string(),
+                    (x0 + 0.5, y0 + 0.5),
+                    style,
+                )))?;
+            }
+        }
     }
     Ok(())
 }

@@ -8,7 +8,8 @@
 //!   axis labels (units included by the caller, e.g. `"t [s]"`), a grid and
 //!   a legend; [`render`] writes `<stem>.png` and `<stem>.svg` atomically.
 //!   How non-finite values, degenerate ranges and very long series are
-//!   handled is described in the [`figure`] module.
+//!   handled is described in the [`figure`] module. A panel may hold a [`HeatMap`]
+//!   instead ([`Panel::heatmap`]): labelled cells coloured by value, each with its text.
 //! * [`Table`]: named numeric columns read from a CSV file with a header row,
 //!   e.g. a run's `trajectory.csv`.
 //! * [`run_figures`] / [`render_run`]: the standard figures of one run
@@ -49,6 +50,9 @@ mod table;
 mod text;
 
 pub use error::PlotError;
-pub use figure::{Figure, PALETTE, Panel, Series, Style, output_paths, render, render_svg_string};
+pub use figure::{
+    Figure, HeatMap, PALETTE, Panel, Series, Style, heat_color, output_paths, render,
+    render_svg_string,
+};
 pub use run::{RUN_STEMS, render_run, run_figures};
 pub use table::Table;

@@ -292,3 +292,72 @@ fn stem_without_file_name_is_an_error() {
     let err = render(&sine_figure(10), Path::new("/")).unwrap_err();
     assert!(matches!(err, PlotError::Invalid(_)), "{err:?}");
 }
+
+fn heat_figure() -> Figure {
+    let map = ppc_plot::HeatMap {
+        columns: vec!["0".into(), "10".into(), "50".into()],
+        rows: vec!["0 ms".into(), "5 ms".into()],
+        values: vec![vec![1.0, 0.5, f64::NAN], vec![0.0, 1.0, 0.25]],
+        text: vec![
+            vec!["3/3".into(), "2/4".into(), "".into()],
+            vec!["0/3".into(), "3/3".into(), "1/4".into()],
+        ],
+        range: (0.0, 1.0),
+    };
+    Figure::new("Heat").with(Panel::heatmap("kept", "loss [%]", "jitter", map))
+}
+
+#[test]
+fn heat_maps_print_every_cell_and_label_and_render_deterministically() {
+    let svg = ppc_plot::render_svg_string(&heat_figure()).unwrap();
+    let texts = svg_texts(&svg);
+    for t in [
+        "3/3", "2/4", "0/3", "1/4", "0", "10", "50", "0 ms", "5 ms", "loss [%]", "jitter", "kept",
+    ] {
+        assert!(texts.iter().any(|x| x == t), "{t} missing from {texts:?}");
+    }
+    // The empty text of the NaN cell prints nothing; the cells' colours come from the ramp.
+    assert_eq!(texts.iter().filter(|x| x.as_str() == "3/3").count(), 2);
+    let hex = |c: plotters::style::RGBColor| format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2);
+    for v in [0.0, 0.5, 1.0, 0.25] {
+        let c = hex(ppc_plot::heat_color(v, (0.0, 1.0)));
+        assert!(svg.to_uppercase().contains(&c), "{c} not drawn");
+    }
+    assert!(
+        svg.to_uppercase().contains("#DDDDDD"),
+        "the NaN cell is grey"
+    );
+    assert_eq!(svg, ppc_plot::render_svg_string(&heat_figure()).unwrap());
+    let dir = tempfile::tempdir().unwrap();
+    render(&heat_figure(), &dir.path().join("heat")).unwrap();
+    let (png, _) = output_paths(&dir.path().join("heat"));
+    assert_eq!(png_size(&fs::read(png).unwrap()), (1000, 44 + 320));
+}
+
+#[test]
+fn heat_map_colours_run_from_the_first_to_the_last_anchor_and_clamp() {
+    use plotters::style::RGBColor;
+    use ppc_plot::heat_color;
+    assert_eq!(heat_color(0.0, (0.0, 1.0)), RGBColor(0x44, 0x01, 0x54));
+    assert_eq!(heat_color(1.0, (0.0, 1.0)), RGBColor(0xFD, 0xE7, 0x25));
+    assert_eq!(heat_color(0.5, (0.0, 1.0)), RGBColor(0x21, 0x91, 0x8C));
+    assert_eq!(heat_color(-3.0, (0.0, 1.0)), heat_color(0.0, (0.0, 1.0)));
+    assert_eq!(heat_color(7.0, (0.0, 1.0)), heat_color(1.0, (0.0, 1.0)));
+    // Midway between two anchors: the mean of their channels.
+    let c = heat_color(0.125, (0.0, 1.0));
+    assert_eq!(c, RGBColor(0x40, 0x2A, 0x70));
+}
+
+#[test]
+fn heat_maps_of_the_wrong_shape_are_refused() {
+    let mut f = heat_figure();
+    f.panels[0].heatmap.as_mut().unwrap().values.pop();
+    let e = ppc_plot::render_svg_string(&f).unwrap_err();
+    assert!(
+        matches!(e, PlotError::Invalid(ref m) if m.contains("2 rows of 3")),
+        "{e}"
+    );
+    let mut f = heat_figure();
+    f.panels[0].heatmap.as_mut().unwrap().range = (1.0, 1.0);
+    assert!(ppc_plot::render_svg_string(&f).is_err());
+}

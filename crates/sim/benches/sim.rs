@@ -2,7 +2,10 @@
 //! and metrics against the hand-written C-style loop of the same arithmetic that records
 //! nothing (`baseline.rs`, bit-identical final state: `tests/baseline.rs`), the same run with
 //! metrics only and without probes, the controller and observer components' updates alone,
-//! one plant step against a tight hand-written step, and single ticks (2-link and Panda).
+//! one plant step against a tight hand-written step, and single ticks (2-link and Panda);
+//! packetised delays against continuous ones: one tick with random links both ways (a packet
+//! sent and received every step) against the continuous Delay-1 tick, and the whole 10 s run
+//! with Delay 1's 8 ms as constant traces against the continuous constant model.
 //!
 //! `cargo bench -p ppc-sim`
 
@@ -167,8 +170,12 @@ fn plant_step_hand_written_baseline(b: Bencher) {
 #[divan::bench]
 fn tick_with_probes(b: Bencher) {
     // A horizon the benchmark never reaches (an ended run's tick does nothing).
-    let cfg =
-        Config::load(&Source::builtin().with_overrides(&["sim.t_end=10000".to_string()])).unwrap();
+    let cfg = Config::load(&Source::builtin().with_overrides(&[
+        "sim.t_end=10000".to_string(),
+        // The trajectory's size limit: the bench records nothing anyway.
+        "sim.record_every=100000".to_string(),
+    ]))
+    .unwrap();
     let mut sim = Simulator::new(&cfg).unwrap();
     let mut m = MetricsProbe::new(2);
     let mut rec = Recorder::new(2, 1_000_000, cfg.steps());
@@ -186,11 +193,11 @@ fn tick_panda(b: Bencher) {
         env!("CARGO_MANIFEST_DIR"),
         "/../../scenarios/robots/panda.toml"
     ));
-    let cfg = Config::load(
-        &Source::from_file(path)
-            .unwrap()
-            .with_overrides(&["sim.t_end=2000".to_string()]),
-    )
+    let cfg = Config::load(&Source::from_file(path).unwrap().with_overrides(&[
+        "sim.t_end=2000".to_string(),
+        // The trajectory's size limit: the bench records nothing anyway.
+        "sim.record_every=1000".to_string(),
+    ]))
     .unwrap();
     let mut sim = Simulator::new(&cfg).unwrap();
     let mut m = MetricsProbe::new(cfg.dof());
@@ -212,4 +219,65 @@ fn run_delay1_no_probes(b: Bencher) {
         let mut sim = Simulator::new(&cfg).unwrap();
         black_box(sim.run(&mut [], None))
     });
+}
+
+/// Delay 1 with both delays replaced by random links (a packet every plant step each way:
+/// Pareto jitter, Gilbert-Elliott loss, duplicates, reordering), horizon `t_end`.
+fn random_links(t_end: &str) -> Config {
+    Config::load(&Source::builtin().with_overrides(&[
+        "delay.state={ kind = \"random\", delay = 0.006, jitter = 0.002, distribution = \"pareto\", loss_model = \"gilbert_elliott\", ge_p = 0.02, ge_r = 0.3, duplicate = 0.01, reorder = 0.01 }".to_string(),
+        "delay.input={ kind = \"random\", delay = 0.006, jitter = 0.002, distribution = \"pareto\", loss_model = \"gilbert_elliott\", ge_p = 0.02, ge_r = 0.3, duplicate = 0.01, reorder = 0.01, bound = 0.015 }".to_string(),
+        format!("sim.t_end={t_end}"),
+    ]))
+    .unwrap()
+}
+
+/// One tick, probes attached, with packetised delays both ways (a packet sent and received
+/// every step each way): against [`tick_continuous_same_count`].
+#[divan::bench(sample_count = 100, sample_size = 2000)]
+fn tick_packetised_random_links(b: Bencher) {
+    let cfg = random_links("100");
+    let mut sim = Simulator::new(&cfg).unwrap();
+    let mut m = MetricsProbe::new(2);
+    let mut rec = Recorder::new(2, 1_000_000, cfg.steps());
+    b.bench_local(|| black_box(sim.tick(&mut [&mut rec, &mut m])));
+    assert!(!sim.is_finished());
+}
+
+/// The continuous Delay-1 tick with the same sample counts as the packetised one.
+#[divan::bench(sample_count = 100, sample_size = 2000)]
+fn tick_continuous_same_count(b: Bencher) {
+    let cfg =
+        Config::load(&Source::builtin().with_overrides(&["sim.t_end=100".to_string()])).unwrap();
+    let mut sim = Simulator::new(&cfg).unwrap();
+    let mut m = MetricsProbe::new(2);
+    let mut rec = Recorder::new(2, 1_000_000, cfg.steps());
+    b.bench_local(|| black_box(sim.tick(&mut [&mut rec, &mut m])));
+    assert!(!sim.is_finished());
+}
+
+/// The whole 10 s Delay-1 run (default recording and metrics) with its 8 ms delays as
+/// constant traces: packets every step, against [`run_delay1_default_recording`].
+#[divan::bench(sample_count = 20)]
+fn run_delay1_constant_traces(b: Bencher) {
+    let dir = tempfile::tempdir().unwrap();
+    let table: String = std::iter::once("t,delay\n".to_string())
+        .chain((0..=10).map(|k| format!("{k},0.008\n")))
+        .collect();
+    let trace = dir.path().join("constant.csv");
+    std::fs::write(&trace, table).unwrap();
+    let t = trace.display();
+    let cfg = Config::load(&Source::builtin().with_overrides(&[
+        format!("delay.state={{ kind = \"trace\", trace = \"{t}\" }}"),
+        format!("delay.input={{ kind = \"trace\", trace = \"{t}\", bound = 0.015 }}"),
+    ]))
+    .unwrap();
+    b.bench(|| black_box(ppc_sim::simulate(black_box(&cfg)).unwrap()));
+}
+
+/// Validation of the random-link scenario over 10 s: parsing, every check, and the two dry
+/// runs of 100k ticks that size the links.
+#[divan::bench(sample_count = 20)]
+fn load_random_links_10s(b: Bencher) {
+    b.bench(|| black_box(random_links("10")));
 }
