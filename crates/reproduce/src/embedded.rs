@@ -39,6 +39,10 @@ pub const FILES: &[(&str, &str)] = &[
         include_str!("../../../scenarios/paper/reproduce.toml"),
     ),
     (
+        "robustness.toml",
+        include_str!("../../../scenarios/paper/robustness.toml"),
+    ),
+    (
         "sampling.toml",
         include_str!("../../../scenarios/paper/sampling.toml"),
     ),

@@ -8,8 +8,9 @@
 //! the output directory:
 //!
 //! ```text
-//! figures/fig02-joint-angles.{png,svg} ... fig12-observer-d2, table1-delays, sampling-study, chen-gain
-//! table1.csv  table2.csv  table3.csv  sampling.csv  runs.csv
+//! figures/fig02-joint-angles.{png,svg} ... fig12-observer-d2, table1-delays, sampling-study, chen-gain,
+//!         robustness-funnel, robustness-rmse
+//! table1.csv  table2.csv  table3.csv  sampling.csv  robustness.csv  robustness-limits.csv  runs.csv
 //! report.md   report.html (self-contained: figures embedded, no network access)
 //! ```
 //!
@@ -25,6 +26,7 @@ pub mod figures;
 pub mod manifest;
 pub mod paper;
 pub mod report;
+pub mod robustness;
 pub mod runner;
 pub mod tables;
 
@@ -104,6 +106,9 @@ pub struct Summary {
     pub table3: TextTable,
     /// The largest controller period with every shorter one completing.
     pub largest_stable_period: Option<f64>,
+    /// The robustness study's table: per controller and burstiness, the largest loss rate
+    /// and jitter at which every seed kept the funnel.
+    pub robustness: TextTable,
     /// The differences and their tested causes.
     pub differences: Vec<differences::Difference>,
     /// Wall time of each phase \[s\] (validation, simulation, figures, tables and report).
@@ -185,7 +190,9 @@ pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
     ));
 
     // Figures.
-    let figs = figures::all(&results)?;
+    let studies = robustness::studies(&results)?;
+    let mut figs = figures::all(&results)?;
+    figs.extend(robustness::figures(&studies));
     let mut fig_blocks = Vec::new();
     for f in &figs {
         let stem = figdir.join(&f.stem);
@@ -214,11 +221,15 @@ pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
     let t3 = tables::table3(&results, "")?;
     let (ts, largest) = tables::sampling(&results, "sampling")?;
     let runs_table = runs_table(&plan, &results);
+    let robust_cells = robustness::cells_table(&studies);
+    let robust_limits = robustness::limits_table(&studies);
     for (name, t) in [
         ("table1.csv", &t1),
         ("table2.csv", &t2),
         ("table3.csv", &t3),
         ("sampling.csv", &ts),
+        ("robustness.csv", &robust_cells),
+        ("robustness-limits.csv", &robust_limits),
         ("runs.csv", &runs_table),
     ] {
         let p = dir.join(name);
@@ -310,6 +321,12 @@ pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
     doc.blocks.extend(fig_block("sampling-study"));
     doc.table(ts);
 
+    let robust_figs: Vec<Block> = ["robustness-funnel", "robustness-rmse"]
+        .iter()
+        .filter_map(|s| fig_block(s))
+        .collect();
+    robustness::section(&studies, &mut doc, robust_figs);
+
     let diffs = differences::section(&results, &mut doc)?;
     differences::switches(&results, &mut doc)?;
 
@@ -349,6 +366,7 @@ pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
         table2: t2,
         table3: t3,
         largest_stable_period: largest,
+        robustness: robust_limits,
         differences: diffs,
         timings,
     })

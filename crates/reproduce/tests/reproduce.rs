@@ -44,10 +44,13 @@ const FIGURES: [&str; 11] = [
 #[test]
 fn writes_every_figure_table_and_report() {
     let o = out();
-    for f in FIGURES
-        .iter()
-        .chain(&["table1-delays", "sampling-study", "chen-gain"])
-    {
+    for f in FIGURES.iter().chain(&[
+        "table1-delays",
+        "sampling-study",
+        "chen-gain",
+        "robustness-funnel",
+        "robustness-rmse",
+    ]) {
         for ext in ["png", "svg"] {
             let p = o.join("figures").join(format!("{f}.{ext}"));
             assert!(
@@ -62,6 +65,8 @@ fn writes_every_figure_table_and_report() {
         "table2.csv",
         "table3.csv",
         "sampling.csv",
+        "robustness.csv",
+        "robustness-limits.csv",
         "runs.csv",
         "report.md",
         "report.html",
@@ -71,6 +76,8 @@ fn writes_every_figure_table_and_report() {
     let md = std::fs::read_to_string(o.join("report.md")).unwrap();
     for needle in [
         "Differences from the paper",
+        "Robustness to the link",
+        "largest loss rate at every jitter",
         "What was run",
         "SPEC section 8 switches",
         "--quick",
@@ -108,6 +115,16 @@ fn table2_has_the_documented_rows_and_columns() {
 fn the_summary_matches_the_files() {
     let (_, s) = quick();
     assert_eq!(s.table2.rows.len(), 4);
+    // The robustness table: 3 controllers x 3 burstiness levels, as written.
+    assert_eq!(s.robustness.rows.len(), 9);
+    let csv = std::fs::read_to_string(out().join("robustness-limits.csv")).unwrap();
+    assert_eq!(csv, s.robustness.to_csv());
+    let cells = std::fs::read_to_string(out().join("robustness.csv")).unwrap();
+    assert_eq!(
+        cells.lines().count(),
+        1 + 3 * 60,
+        "3 controllers x 60 cells"
+    );
     assert!(s.runs > 100);
     assert!(s.files.iter().all(|f| f.exists()));
 }
