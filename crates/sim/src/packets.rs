@@ -564,14 +564,35 @@ pub fn dry_run(
     let initial_stamp = link.stamp();
     let mut max_age = 0.0f64;
     let mut max_ticks = 0u64;
-    for k in 0..=steps {
+    let mut note = |link: &PacketLink, j: u64| {
+        let ticks = (j as i64 - link.held_tick).max(0) as u64;
+        max_ticks = max_ticks.max(ticks);
+        max_age = max_age.max(link.clock.time(j as i64) - link.stamp());
+    };
+    // Event by event: between a tick with a send or an arrival and the next one nothing
+    // changes but the age, which grows by one tick a tick, so its largest value over the gap
+    // is at the gap's last tick (the same result as ticking through every step).
+    let every = link.every;
+    let mut k = 0u64;
+    loop {
         if link.sends_at(k) && link.send(k, &[]).is_err() {
             return Err(most);
         }
         link.receive(k);
-        let ticks = (k as i64 - link.held_tick).max(0) as u64;
-        max_ticks = max_ticks.max(ticks);
-        max_age = max_age.max(link.clock.time(k as i64) - link.stamp());
+        note(&link, k);
+        let next_send = (k / every + 1).saturating_mul(every);
+        let next_arrival = link.heap.first().map_or(u64::MAX, |p| p.tick.max(0) as u64);
+        let next = next_send.min(next_arrival).max(k + 1);
+        if next > steps {
+            if k < steps {
+                note(&link, steps);
+            }
+            break;
+        }
+        if next > k + 1 {
+            note(&link, next - 1);
+        }
+        k = next;
     }
     Ok(DryRun {
         max_age,
@@ -756,13 +777,18 @@ mod tests {
             reorder: 0.1,
             ..LinkParams::default()
         };
-        let mut l = link(&params, 1, 5000);
+        // A send every 3 ticks: the dry run's event-driven walk skips the ticks between.
+        let mut l = link(&params, 3, 5000);
         let mut held = l.stamp_tick();
+        let mut max_age = 0i64;
         for k in 0..=5000u64 {
-            l.send(k, &[k as f64]).unwrap();
+            if l.sends_at(k) {
+                l.send(k, &[k as f64]).unwrap();
+            }
             l.receive(k);
             assert!(l.stamp_tick() >= held);
             held = l.stamp_tick();
+            max_age = max_age.max(k as i64 - held);
             // The payload is the one sent with that stamp.
             if held >= 0 {
                 assert_eq!(l.held()[0], held as f64);
@@ -774,13 +800,13 @@ mod tests {
             c.lost + c.corrupted + c.accepted + c.duplicate + c.stale + c.in_flight
         );
         assert!(c.stale > 100 && c.duplicate > 10, "{c:?}");
-        // The same link, dry: the same counters and peak.
+        // The same link, dry: the same counters, peak and largest age.
         let imp = Impairment::new(&params, 9, Direction::State).unwrap();
         let dry = dry_run(
             &imp,
             Direction::State,
             100,
-            1,
+            3,
             Clock::new(1e-3),
             5000,
             1 << 20,
@@ -788,6 +814,9 @@ mod tests {
         .unwrap();
         assert_eq!(dry.counters, c);
         assert_eq!(dry.peak_in_flight, l.peak_in_flight());
+        assert_eq!(dry.max_age_ticks, max_age as u64);
+        assert_eq!(l.histogram().max(), max_age as u64);
+        assert!(max_age > 10, "{max_age}");
     }
 
     #[test]
