@@ -296,6 +296,15 @@ fn packet_keys_are_checked_by_kind_and_by_the_link_model() {
             },
         ),
         (
+            "[delay.state]\nkind = \"random\"\ndelay = 0.008\nmax_age = 0.005\n",
+            Expect {
+                key: "delay.state.max_age",
+                message: "is shorter than the age of the measurement the controller holds at t = 0 (0.008 s",
+                fix: "raise it above 0.008 s",
+                line: Some(4),
+            },
+        ),
+        (
             "[delay.state]\nkind = \"random\"\nrate_bps = 0\n",
             Expect {
                 key: "delay.state.rate_bps",

@@ -413,6 +413,25 @@ impl Validator<'_> {
         } else {
             None
         };
+        // The watchdog must let the first measurement through: at t = 0 the controller holds
+        // the newest pre-history packet, as old as packet 0's delay rounded up to a period.
+        if let Some(x) = max_age
+            && x > 0.0
+            && -dry.initial_stamp > x + packets::ARRIVAL_TOLERANCE
+        {
+            self.push(
+                Problem::new(
+                    format!("{key}.max_age"),
+                    fmt(x),
+                    format!(
+                        "is shorter than the age of the measurement the controller holds at t = 0 ({} s: packet 0's delay, rounded up to the control period), so the run would stop at once",
+                        fmt(-dry.initial_stamp)
+                    ),
+                )
+                .fix(format!("raise it above {} s", fmt(-dry.initial_stamp))),
+            );
+            return None;
+        }
         Some((
             PacketDelay::new(kind, params, seed, direction, len, impairment, dry, max_age),
             trace_path.map(|p| p.display().to_string()),

@@ -1,9 +1,11 @@
 //! Validation: a [`Scenario`] becomes a [`Config`] of typed, checked values, or a list of
 //! [`Problem`]s, each naming the key, the value, why it is wrong and how to fix it.
 //!
-//! One validator per table (`models`: `[robot]`/`[nominal]`; `grid`: `[sim]`; `signals`:
-//! `[initial]`, `[reference]`, `[disturbance]`; `delays`; `controller`; `observer`; `noise`),
-//! then the cross-table checks: sizes (memory, disk), the mass matrix at `q(0)`, condition (9).
+//! One validator per table (`models`: `[robot]`/`[nominal]`; `drives`: `robot.torque_limit`;
+//! `grid`: `[sim]`; `signals`: `[initial]`, `[reference]`, `[disturbance]`; `delays`: the
+//! continuous models, and the packetised ones with their dry run; `controller`; `observer`;
+//! `noise`), then the cross-table checks: sizes (memory, disk, packet buffers), the mass matrix
+//! at `q(0)`, condition (9).
 
 use ppc_control::{
     ControllerComponent, ControllerComponentConfig, Funnel, Interpolation, LawConfig,
