@@ -182,9 +182,11 @@ pub struct TickView<'a> {
     pub t: f64,
     /// Whether this is the run's last tick.
     pub last: bool,
-    /// `tau_s(t)` \[s\].
+    /// `tau_s(t)` \[s\]: the model's value, or with packets the age of the newest
+    /// measurement the controller holds.
     pub tau_s: f64,
-    /// `tau_u(t)` \[s\].
+    /// `tau_u(t)` \[s\]: the model's value, or with packets the age of the command the
+    /// robot applies.
     pub tau_u: f64,
     /// True `q(t)`.
     pub q: &'a [f64],
@@ -198,7 +200,7 @@ pub struct TickView<'a> {
     pub bound: &'a [f64],
     /// Controller output `u(t)` (held between control instants).
     pub u: &'a [f64],
-    /// Applied torque `F(t) = u(t - tau_u) - d_hat(t)`.
+    /// Applied torque `F(t) = u(t - tau_u) - d_hat(t)`, saturated by `robot.torque_limit`.
     pub f: &'a [f64],
     /// True disturbance `d(t)`.
     pub d: &'a [f64],
