@@ -461,15 +461,22 @@ impl Sweep {
         if file.seeds > 1
             && configs.iter().all(|c| {
                 let n = &c.noise();
-                n.position_std
+                let quiet = n
+                    .position_std
                     .iter()
                     .chain(&n.velocity_std)
                     .chain(&n.torque_std)
-                    .all(|&s| s == 0.0)
+                    .all(|&s| s == 0.0);
+                // A random link draws from `noise.seed` unless its own `seed` is given.
+                let seeded_link = [c.tau_s(), c.tau_u()].into_iter().any(|d| {
+                    d.packets()
+                        .is_some_and(|p| p.kind() == "random" && p.seed() == n.seed)
+                });
+                quiet && !seeded_link
             })
         {
             warnings.push(format!(
-                "seeds = {} but no run has noise (noise.position_std, velocity_std, torque_std are 0): the runs of a combination are identical",
+                "seeds = {} but no run has noise (noise.position_std, velocity_std, torque_std are 0) or a random link drawing from noise.seed: the runs of a combination are identical",
                 file.seeds
             ));
         }
