@@ -13,11 +13,13 @@ use ppc_sim::ScenarioError;
 mod controller;
 mod dynamics;
 mod link;
+mod margin;
 mod net;
 mod reproduce;
 mod robot;
 mod run;
 mod sweep;
+mod tune;
 
 #[derive(Parser)]
 #[command(
@@ -45,6 +47,11 @@ enum Command {
         /// Skip the plots.
         #[arg(long)]
         no_plots: bool,
+        /// Also rerun at dt/2 ... dt/2^K (t_end, the control period and the recording
+        /// interval kept in time) and write refine.json: whether the outcome (inside the
+        /// funnel, or left it and when) is stable under refinement.
+        #[arg(long, value_name = "K")]
+        refine: Option<u32>,
         /// Replace an output directory that holds files other than an earlier ppc output
         /// (they are moved aside to DIR.replaced-N, never deleted).
         #[arg(long)]
@@ -81,6 +88,12 @@ enum Command {
     /// Run robot, link and controller on 127.0.0.1 in real time and write a run directory
     /// (metrics with a link section, trajectory, delays.csv, plots).
     Net(net::Args),
+    /// The largest value of a key (a delay, its bound, the control period, a gain...) for which
+    /// the run keeps its funnel, by a deterministic parallel bisection; writes margin.json.
+    Margin(margin::Args),
+    /// Tune the PPC gains (Nelder-Mead in log-space) for a tracking-and-effort cost with the
+    /// funnel held over delay cases; writes the tuned scenario, tune.json and a plot.
+    Tune(tune::Args),
 }
 
 /// An error with its exit code.
@@ -118,8 +131,9 @@ fn main() -> ExitCode {
             out,
             set,
             no_plots,
+            refine,
             force,
-        } => run::run(scenario.as_deref(), out, &set, !no_plots, force),
+        } => run::run(scenario.as_deref(), out, &set, !no_plots, force, refine),
         Command::Check { scenario, set } => run::check(&scenario, &set),
         Command::Plot { run_dir } => run::plot(&run_dir),
         Command::Sweep(args) => sweep::sweep(&args),
@@ -129,6 +143,8 @@ fn main() -> ExitCode {
         Command::Robot(args) => robot::robot(&args),
         Command::Controller(args) => controller::controller(&args),
         Command::Net(args) => net::net(&args),
+        Command::Margin(args) => margin::margin(&args),
+        Command::Tune(args) => tune::tune(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -154,8 +154,11 @@ pub(crate) struct Args {
     #[arg(long)]
     no_link: bool,
     /// Seed of the link's random streams (the same seed: the same decision for each packet).
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
+    /// Default: the seed of the scenario's random link (`delay.*.seed`, else `noise.seed`),
+    /// so that a scenario's `kind = "random"` link is the same packets in `ppc run` and
+    /// here; 0 when the scenario's delays are not random.
+    #[arg(long)]
+    seed: Option<u64>,
     /// The link scheduler's spin before each release, in microseconds (precision against CPU
     /// time).
     #[arg(long, default_value_t = 0.0, value_name = "MICROSECONDS")]
@@ -259,6 +262,13 @@ pub(crate) fn net(args: &Args) -> Result<(), Failure> {
     for note in staging.notes() {
         eprintln!("note: {note}");
     }
+    let seed = args.seed.unwrap_or_else(|| {
+        [cfg.tau_s(), cfg.tau_u()]
+            .into_iter()
+            .filter_map(|d| d.packets())
+            .find(|p| p.kind() == "random")
+            .map_or(0, |p| p.seed())
+    });
     let link = if args.no_link {
         None
     } else {
@@ -278,19 +288,19 @@ pub(crate) fn net(args: &Args) -> Result<(), Failure> {
             base(cfg.tau_s(), "link-state-trace.csv")?,
             args.state.models_delay(),
             |b| args.state.overlay(b),
-            args.seed,
+            seed,
         )?;
         let input = direction_params(
             Direction::Input,
             base(cfg.tau_u(), "link-input-trace.csv")?,
             args.input.models_delay(),
             |b| args.input.overlay(b),
-            args.seed,
+            seed,
         )?;
         Some(LinkSetup {
             state,
             input,
-            seed: args.seed,
+            seed,
             spin: Duration::from_secs_f64(args.link_spin_us * 1e-6),
             nice: args.common.nice(),
         })
@@ -547,7 +557,7 @@ pub(crate) fn print_summary(
             ms(e.p99_s),
             ms(e.max_s),
             r.taubar_u,
-            r.time_above_taubar_u
+            r.time_above_taubar_u()
         );
         let l = r.lateness.summary();
         let w = &r.watchdog;

@@ -27,7 +27,7 @@ use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::AtomicBool;
 
 use ppc_control::{ControllerComponent, Measurement, Stage, UpdateStatus};
-use ppc_sim::{Config, ViolationRecord};
+use ppc_sim::{Config, RunStatus, ViolationRecord};
 use serde::Serialize;
 
 use crate::clock::{ClockMode, OffsetEstimator, TimeBase, now_ns};
@@ -145,15 +145,15 @@ impl ControllerEnd {
     /// The `status` of `metrics.json`: `completed`, `funnel_violated`, `diverged`, `link_lost`
     /// (the link failed: state timeout, the robot's safe state or early stop) or
     /// `interrupted`.
-    pub fn status(self) -> &'static str {
+    pub fn status(self) -> RunStatus {
         match self {
-            ControllerEnd::Completed => "completed",
-            ControllerEnd::FunnelViolated => "funnel_violated",
-            ControllerEnd::Diverged => "diverged",
+            ControllerEnd::Completed => RunStatus::Completed,
+            ControllerEnd::FunnelViolated => RunStatus::FunnelViolated,
+            ControllerEnd::Diverged => RunStatus::Diverged,
             ControllerEnd::StateTimeout
             | ControllerEnd::RobotSafe
-            | ControllerEnd::RobotStopped => "link_lost",
-            ControllerEnd::Interrupted => "interrupted",
+            | ControllerEnd::RobotStopped => RunStatus::LinkLost,
+            ControllerEnd::Interrupted => RunStatus::Interrupted,
         }
     }
 }

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use ppc_link::LinkParams;
 use ppc_sim::Config;
-use ppc_sim::signals::Delay;
+use ppc_sim::signals::{Delay, DelayModel};
 
 use crate::clock::{now_ns, tighten_timer_slack};
 use crate::controller::{Controller, ControllerOptions, ControllerReport};
@@ -84,14 +84,19 @@ pub enum NetError {
 /// The link parameters a scenario's delay keys give one direction: `none` no delay, a
 /// constant a constant delay, a sine a `t,delay` trace (written to `trace_path`, sampled
 /// every `dt_trace` from `-lead` to `t_end + 1 s`), which the proxy replays on the task's
-/// clock.
+/// clock; a packetised delay (`kind = "trace"` or `"random"`) its own link parameters, the
+/// same numbers the simulator draws from.
 pub fn scenario_link(
-    delay: Delay,
+    delay: &DelayModel,
     t_end: f64,
     lead: f64,
     dt_trace: f64,
     trace_path: &std::path::Path,
 ) -> std::io::Result<LinkParams> {
+    let delay = match delay {
+        DelayModel::Packets(p) => return Ok(p.params().clone()),
+        DelayModel::Continuous(d) => *d,
+    };
     let mut p = LinkParams::default();
     match delay {
         Delay::None => {}

@@ -318,7 +318,7 @@ pub fn link_report(
         input,
         tau_u_effective: robot.tau_u_effective.summary(),
         taubar_u_s: robot.taubar_u,
-        time_above_taubar_u_s: robot.time_above_taubar_u,
+        time_above_taubar_u_s: robot.time_above_taubar_u(),
         robot: Some(robot_side(robot)),
         controller: ctrl,
         proxy: proxy.cloned(),
@@ -357,18 +357,18 @@ pub fn status(
     robot: &RobotReport,
     controller: Option<&ControllerReport>,
     interrupted: bool,
-) -> &'static str {
+) -> RunStatus {
     if interrupted {
-        return "interrupted";
+        return RunStatus::Interrupted;
     }
     if robot.end == RobotEnd::Diverged {
-        return "diverged";
+        return RunStatus::Diverged;
     }
     match controller {
         Some(c) => {
             let s = c.end.status();
-            if s == "completed" && robot.watchdog.safe_entries > 0 {
-                "link_lost"
+            if s == RunStatus::Completed && robot.watchdog.safe_entries > 0 {
+                RunStatus::LinkLost
             } else {
                 s
             }
@@ -378,21 +378,21 @@ pub fn status(
 }
 
 /// The status of a robot-only record.
-pub fn robot_status(robot: &RobotReport) -> &'static str {
+pub fn robot_status(robot: &RobotReport) -> RunStatus {
     match robot.end {
-        RobotEnd::Diverged => "diverged",
-        RobotEnd::Interrupted => "interrupted",
+        RobotEnd::Diverged => RunStatus::Diverged,
+        RobotEnd::Interrupted => RunStatus::Interrupted,
         RobotEnd::Completed => {
             let funnel = robot.events.events().iter().any(|e| {
                 e.kind == crate::events::EventKind::SafeState
                     && e.code == i64::from(crate::codec::StopReason::FunnelLeft.code())
             });
             if funnel {
-                "funnel_violated"
+                RunStatus::FunnelViolated
             } else if robot.watchdog.safe_entries > 0 {
-                "link_lost"
+                RunStatus::LinkLost
             } else {
-                "completed"
+                RunStatus::Completed
             }
         }
     }
@@ -408,7 +408,7 @@ pub fn run_metrics(
 ) -> RunMetrics {
     let status = match controller {
         Some(_) => status(robot, controller, interrupted),
-        None if interrupted => "interrupted",
+        None if interrupted => RunStatus::Interrupted,
         None => robot_status(robot),
     };
     let violation = controller.and_then(|c| c.violation);
@@ -419,23 +419,23 @@ pub fn run_metrics(
     };
     let message = match (controller.and_then(|c| c.message.clone()), &robot.message) {
         (_, Some(m)) => Some(m.clone()),
-        (Some(m), None) if status != "completed" && status != "funnel_violated" => Some(m),
+        (Some(m), None)
+            if status != RunStatus::Completed && status != RunStatus::FunnelViolated =>
+        {
+            Some(m)
+        }
         _ => None,
     };
     let outcome = Outcome {
-        status: match status {
-            "completed" => RunStatus::Completed,
-            "funnel_violated" => RunStatus::FunnelViolated,
-            _ => RunStatus::Diverged,
-        },
+        status,
         violation,
         clamped,
         steps: (robot.controlled_until / cfg.dt()).round() as u64,
         t_stop,
         message,
+        delays: robot.delay_report(),
     };
     let mut m = RunMetrics::new(cfg.name(), cfg.t_end(), &outcome, &robot.metrics);
-    m.status = status;
     let max_u = controller.map_or(&robot.max_abs_command, |c| &c.max_abs_command);
     for (j, u) in m.joints.iter_mut().zip(max_u) {
         j.max_abs_command = *u;
@@ -714,7 +714,7 @@ pub fn write_controller_run(
     #[derive(Serialize)]
     struct ControllerJson<'a> {
         scenario: &'a str,
-        status: &'static str,
+        status: RunStatus,
         t_end: f64,
         t_stop: f64,
         violation: Option<ppc_sim::metrics::ViolationJson>,

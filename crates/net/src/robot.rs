@@ -18,6 +18,7 @@
 //! 3. observer.update(t, q, qd, F_prev)    the ObserverComponent of the scenario (every
 //!                                          tick, or every control period when sampled)
 //!    F = u_applied - d_hat(t)              (the safe state: F = -damping qd)
+//!    F = clamp(F, -limit, limit)           with robot.torque_limit (the drives saturate)
 //! 4. publish the state every state period: measured at the deadline (its stamp), q, qd
 //!    (+ the scenario's measurement noise), F, the safe/holding flags
 //! 5. plant.step(dt, F + d(t) + w_F)        RK4, the scenario's disturbance and torque noise
@@ -262,14 +263,15 @@ pub struct RobotReport {
     /// The loop delay of each command that arrived (arrival - the stamp of the state it was
     /// computed from; the robot's clock only).
     pub loop_delay: Histogram,
-    /// The effective input delay per controlled tick: `t - (s + T_c)` with `s` the send stamp
-    /// of the command in force (see [`RobotReport::time_above_taubar_u`]).
+    /// The input delay per controlled tick, `tau_u(t) = t - s` with `s` the send stamp of the
+    /// command in force (on the robot's clock): the simulator's `tau_u` of a packetised input
+    /// delay (the age of the command the robot applies).
     pub tau_u_effective: Histogram,
-    /// Time under control during which no input delay `<= taubar_u` explains the command in
-    /// force: ticks with `t - (s + T_c) > taubar_u` (`s` its send stamp, `T_c` the control
-    /// period; the simulator holds `u` between control instants, so the command in force at
-    /// `t` is `u(t - tau)` for `tau` in `(t - s - T_c, t - s]`) \[s\].
-    pub time_above_taubar_u: f64,
+    /// The same `tau_u(t)` folded against `taubar_u` as the simulator folds it (the
+    /// `input_delay` of `metrics.json`).
+    pub input_delay: ppc_sim::InputDelayFold,
+    /// The plant step \[s\].
+    pub dt: f64,
     /// `taubar_u` \[s\].
     pub taubar_u: f64,
     /// The offset estimate from the commands' echoes (controller clock minus robot clock).
@@ -409,7 +411,6 @@ struct Core {
     grid: TimeGrid,
     steps: u64,
     control_every: u64,
-    control_period: f64,
     state_every: u64,
     record_every: u64,
     sampled_observer: bool,
@@ -479,6 +480,8 @@ struct Core {
     bound: Vec<f64>,
     zero_diag: Diagnostics,
     zero_u: Vec<f64>,
+    torque_limit: Option<Vec<f64>>,
+    saturated: Vec<bool>,
 
     report: RobotReport,
 }
@@ -549,7 +552,8 @@ impl Robot {
             tau_u_packets: Histogram::delays(),
             loop_delay: Histogram::delays(),
             tau_u_effective: Histogram::delays(),
-            time_above_taubar_u: 0.0,
+            input_delay: ppc_sim::InputDelayFold::new(taubar_u),
+            dt: cfg.dt(),
             taubar_u,
             offset: OffsetEstimator::default(),
             clock: opts.clock,
@@ -561,7 +565,6 @@ impl Robot {
             grid: TimeGrid::new(cfg.dt()),
             steps,
             control_every: cfg.control_every(),
-            control_period: cfg.control_period(),
             state_every,
             record_every: cfg.record_every().max(1),
             sampled_observer: cfg.sampled_observer(),
@@ -637,6 +640,8 @@ impl Robot {
             bound: z.clone(),
             zero_diag: Diagnostics::new(n),
             zero_u: z,
+            torque_limit: cfg.torque_limit().map(<[f64]>::to_vec),
+            saturated: vec![false; n],
             report,
         };
         Ok(Robot { port, core })
@@ -1322,6 +1327,15 @@ impl Core {
                 *f = u - d_hat;
             }
         }
+        // The drives saturate what they apply (the observer then integrates the applied F).
+        if let Some(limit) = &self.torque_limit {
+            for ((f, s), &l) in self.f.iter_mut().zip(self.saturated.iter_mut()).zip(limit) {
+                *s = f.abs() > l;
+                if *s {
+                    *f = f.clamp(-l, l);
+                }
+            }
+        }
         if observer_instant && self.sampled_observer {
             ppc_control::copy_slice(&mut self.f_observer, &self.f);
         }
@@ -1401,20 +1415,18 @@ impl Core {
             &self.zero_u
         };
         if controlled {
-            // The effective input delay: the command in force is u(t - tau) for some tau in
-            // (t - s - T_c, t - s]; before a session's first command s = its start - T_c.
+            // The input delay: the age of the command in force, t - s (s its send stamp on
+            // this clock); before a session's first command s = the session's start.
             let s = if self.cmd.have && self.cmd_in_session {
                 let c2r = self.controller_to_robot_ns() as i128;
                 secs_between((self.cmd.stamp as i128 + c2r).max(0) as u64, self.origin_ns)
             } else {
-                self.session_start_t - self.control_period
+                self.session_start_t
             };
-            let eff = t - s - self.control_period;
+            let age = (t - s).max(0.0);
             if self.link == Link::Active {
-                self.report.tau_u_effective.add_secs(eff.max(0.0));
-                if eff > self.taubar_u {
-                    self.report.time_above_taubar_u += self.dt;
-                }
+                self.report.tau_u_effective.add_secs(age);
+                self.report.input_delay.add(k as u64, age);
             }
             let view = TickView {
                 k,
@@ -1433,6 +1445,8 @@ impl Core {
                 d_hat: self.observer.estimate(),
                 diagnostics: &self.zero_diag,
                 observer_active: self.observer.is_observer(),
+                dt: self.dt,
+                saturated: self.torque_limit.as_ref().map(|_| &self.saturated[..]),
             };
             self.report.metrics.observe(&view);
             self.report.controlled_ticks += 1;
@@ -1531,6 +1545,18 @@ pub fn stop_name(r: StopReason) -> &'static str {
 }
 
 impl RobotReport {
+    /// The input delay as applied, folded as the simulator folds it (`metrics.json`'s
+    /// `input_delay`; no packetised directions: the real link's are in its `link` section).
+    pub fn delay_report(&self) -> ppc_sim::DelayReport {
+        let grid = TimeGrid::new(self.dt);
+        self.input_delay.report(self.dt, |k| grid.at(k as i64))
+    }
+
+    /// Time under control with `tau_u(t) > taubar_u` \[s\] (`dt` per tick).
+    pub fn time_above_taubar_u(&self) -> f64 {
+        self.delay_report().ticks_above as f64 * self.dt
+    }
+
     /// The summaries of the timing and delay histograms.
     pub fn summaries(&self) -> [(&'static str, Summary); 5] {
         [

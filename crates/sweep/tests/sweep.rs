@@ -722,6 +722,22 @@ fn a_seed_sweep_without_noise_warns() {
 }
 
 #[test]
+fn a_seed_sweep_over_a_random_link_does_not_warn_unless_the_link_has_its_own_seed() {
+    let base = repo().join("scenarios/links/random-link.toml");
+    let plan = |set: &str| {
+        let text = format!(
+            "base = \"{}\"\nseeds = 2\nset = [\"sim.t_end=0.1\"{set}]\n",
+            base.display()
+        );
+        Sweep::from_text(&text, Path::new("test-sweep.toml"), false).unwrap()
+    };
+    let s = plan("");
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    let s = plan(", \"delay.state.seed=5\", \"delay.input.seed=6\"");
+    assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
+}
+
+#[test]
 fn an_output_directory_with_foreign_content_needs_force() {
     let dir = tempfile::tempdir().unwrap();
     check_out_dir(&dir.path().join("new"), false).unwrap();
