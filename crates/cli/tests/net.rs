@@ -1,6 +1,7 @@
 //! `ppc net` end to end on 127.0.0.1: the paper's Delay-1 scenario over the link against
 //! `ppc run`, a lossy and jittery link whose counters are the seeded decisions packet by
-//! packet, and Ctrl-C leaving a published run marked partial.
+//! packet and whose `delays.csv` replayed in `ppc run` gives the same metrics, and Ctrl-C
+//! leaving a published run marked partial.
 //!
 //! Real time on a shared machine: the tests run one at a time (a lock), use 1 kHz control
 //! (the paper's 10 kHz loop on a loaded 2-core machine would measure the machine, not the
@@ -262,6 +263,66 @@ fn a_lossy_jittery_link_runs_to_the_end_and_its_counters_are_the_seeded_decision
     assert_eq!(
         proxy["input"]["forwarded"].as_u64().unwrap(),
         link["robot"]["inbound"]["datagrams"].as_u64().unwrap()
+    );
+    replay_agrees_with_the_network(tmp.path(), "lossy", &m);
+}
+
+/// Replays the `delays.csv` of the networked run in `dir` in `ppc run` (`kind = "trace"` on
+/// both directions, the scenario's `taubar_u`) and checks that the metrics agree: the same
+/// status, per joint the RMSE within 2 % and `max |e| / lambda` within 0.02, and the input
+/// delay's largest value within 1 ms.
+///
+/// Why the tolerance is not zero: the simulator sends one packet per control period at `k T_c`
+/// and samples the recorded trace there (the delay interpolated, the loss of the nearest
+/// row), while the robot measured each state at its real wake-up and the controller sent
+/// each command a few microseconds after its deadline; arrivals are rounded to the plant step
+/// (0.1 ms) in the simulator. Measured here: RMSE within 0.01 %, `max |e| / lambda` within
+/// 3e-5.
+fn replay_agrees_with_the_network(cwd: &Path, run: &str, net: &Value) {
+    let trace = cwd.join(run).join("delays.csv");
+    let trace = trace.to_str().unwrap();
+    let state = format!("delay.state={{ kind = \"trace\", trace = \"{trace}\" }}");
+    let input = format!(
+        "delay.input={{ kind = \"trace\", trace = \"{trace}\", bound = {} }}",
+        net["input_delay"]["bound"]
+    );
+    let scenario = paper("delay1");
+    let mut args = vec!["run", scenario.as_str(), "--out", "replay", "--no-plots"];
+    args.extend_from_slice(&SHORT);
+    args.extend_from_slice(&["--set", &state, "--set", &input]);
+    let o = ppc(&args, cwd);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let sim = json(&cwd.join("replay/metrics.json"));
+    assert_eq!(sim["status"], net["status"]);
+    assert_eq!(sim["link"]["state"]["kind"], "trace");
+    for (j, (a, b)) in net["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(sim["joints"].as_array().unwrap())
+        .enumerate()
+    {
+        let (r_net, r_sim) = (a["rmse"].as_f64().unwrap(), b["rmse"].as_f64().unwrap());
+        assert!(
+            (r_net - r_sim).abs() <= 0.02 * r_net,
+            "joint {j}: rmse {r_net} over the network, {r_sim} replayed"
+        );
+        let (m_net, m_sim) = (
+            a["max_error_over_bound"].as_f64().unwrap(),
+            b["max_error_over_bound"].as_f64().unwrap(),
+        );
+        assert!(
+            (m_net - m_sim).abs() <= 0.02,
+            "joint {j}: max |e|/lambda {m_net} over the network, {m_sim} replayed"
+        );
+    }
+    let (t_net, t_sim) = (
+        net["input_delay"]["max"].as_f64().unwrap(),
+        sim["input_delay"]["max"].as_f64().unwrap(),
+    );
+    assert!(
+        (t_net - t_sim).abs() <= 1e-3,
+        "largest tau_u {t_net} over the network, {t_sim} replayed"
     );
 }
 

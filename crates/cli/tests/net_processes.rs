@@ -89,7 +89,10 @@ fn json(path: &Path) -> Value {
 
 fn finish(child: Child, rx: &Receiver<String>, seen: &mut Vec<String>) -> (Option<i32>, String) {
     let o = child.wait_with_output().unwrap();
-    seen.extend(rx.try_iter());
+    // The reader thread may still hold the last lines: read until it hangs up (EOF).
+    while let Ok(l) = rx.recv_timeout(Duration::from_secs(10)) {
+        seen.push(l);
+    }
     (o.status.code(), seen.join("\n"))
 }
 
@@ -173,7 +176,17 @@ fn a_killed_controller_leaves_the_robot_safe_within_the_timeout() {
     let (t, qd1, qd2, f1, f2) = (at("t"), at("qdot_1"), at("qdot_2"), at("f_1"), at("f_2"));
     let mut rows = 0;
     for line in traj.lines().skip(1) {
-        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        // An undefined value (no controller record here) is an empty field.
+        let v: Vec<f64> = line
+            .split(',')
+            .map(|x| {
+                if x.is_empty() {
+                    f64::NAN
+                } else {
+                    x.parse().unwrap()
+                }
+            })
+            .collect();
         if v[t] > safe_t {
             assert_eq!(v[f1], -2.0 * v[qd1], "t = {}", v[t]);
             assert_eq!(v[f2], -2.0 * v[qd2], "t = {}", v[t]);

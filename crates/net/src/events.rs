@@ -133,7 +133,11 @@ impl EventLog {
             }
         }
         let mut err = std::io::stderr().lock();
-        let _ = writeln!(err, "{}: t = {:.4} s: {message}", self.side, e.t);
+        if e.t.is_finite() {
+            let _ = writeln!(err, "{}: t = {:.4} s: {message}", self.side, e.t);
+        } else {
+            let _ = writeln!(err, "{}: before the session: {message}", self.side);
+        }
         if hold && self.holds_printed == PRINTED_HOLDS {
             let _ = writeln!(
                 err,
@@ -153,15 +157,23 @@ impl EventLog {
     /// The events as CSV text (`side,t,wall_ns,event,value,code`).
     pub fn csv(&self, out: &mut String) {
         use std::fmt::Write as _;
+        // Not finite (`t` before a session's time base, a value with no meaning): empty.
+        let field = |x: f64| {
+            if x.is_finite() {
+                format!("{x:?}")
+            } else {
+                String::new()
+            }
+        };
         for e in &self.events {
             let _ = writeln!(
                 out,
-                "{},{:?},{},{},{:?},{}",
+                "{},{},{},{},{},{}",
                 self.side,
-                e.t,
+                field(e.t),
                 e.wall_ns,
                 e.kind.as_str(),
-                e.value,
+                field(e.value),
                 e.code
             );
         }

@@ -1,59 +1,24 @@
 //! The real-time paths allocate nothing: `encode`, `decode`, `Receiver::receive` (valid and
 //! rejected datagrams) and `Impairment::decide`, checked with a counting global allocator
 //! (per thread, so that parallel tests do not interfere).
-#![allow(unsafe_code)]
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
 use ppc_link::{Direction, Impairment, JitterDistribution, LinkParams, LossModel, Trace};
 use ppc_net::{
     Arrays, Body, Echo, HandshakeStatus, Hello, MAX_DATAGRAM, Message, Receiver, Role, StateFlags,
     StopReason, decode, encode,
 };
-
-struct Counting;
-
-thread_local! {
-    static ALLOCS: Cell<Option<u64>> = const { Cell::new(None) };
-}
-
-fn count() {
-    let _ = ALLOCS.try_with(|c| {
-        if let Some(n) = c.get() {
-            c.set(Some(n + 1));
-        }
-    });
-}
-
-// SAFETY: every call is forwarded unchanged to the system allocator; the counter is a
-// const-initialised thread-local `Cell` without destructor, so touching it never allocates.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+use ppc_testkit::{CountingAllocator, allocations_during};
 
 #[global_allocator]
-static ALLOC: Counting = Counting;
+static ALLOC: CountingAllocator = CountingAllocator;
 
 fn allocations(f: impl FnOnce()) -> u64 {
-    ALLOCS.with(|c| c.set(Some(0)));
-    f();
-    ALLOCS.with(|c| c.replace(None)).unwrap_or(0)
+    allocations_during(f) as u64
 }
 
 #[test]
 fn the_counter_sees_allocations() {
-    assert!(allocations(|| drop(std::hint::black_box(vec![1u8; 64]))) >= 1);
+    assert!(ppc_testkit::is_counting());
 }
 
 #[test]

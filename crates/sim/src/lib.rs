@@ -145,6 +145,5 @@ pub use scenario::Scenario;
 pub use signals::DelayModel;
 pub use simulator::{
     BuildError, CANCEL_CHECK_TICKS, Cancelled, DelayReport, InputDelayFold, LinkReport, Outcome,
-    Probe, RunStatus,
-    Simulator, TickView, ViolationRecord,
+    Probe, RunStatus, Simulator, TickView, ViolationRecord,
 };

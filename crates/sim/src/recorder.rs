@@ -112,14 +112,18 @@ pub fn recorded(v: &TickView<'_>, every: u64) -> bool {
     v.k.is_multiple_of(every) || v.last
 }
 
-/// One CSV line: the values in shortest round-trip form (`{:?}`), comma-separated, `\n`.
+/// One CSV line: the values in shortest round-trip form (`{:?}`), comma-separated, `\n`; a
+/// value that is not finite (undefined, e.g. a networked run's delay before its first
+/// packet) is an empty field, never `NaN` or `inf`.
 pub fn csv_line(row: &[f64], out: &mut String) {
     use std::fmt::Write as _;
     for (j, x) in row.iter().enumerate() {
         if j > 0 {
             out.push(',');
         }
-        let _ = write!(out, "{x:?}");
+        if x.is_finite() {
+            let _ = write!(out, "{x:?}");
+        }
     }
     out.push('\n');
 }
