@@ -677,11 +677,11 @@ impl Robot {
         self.core.report.events.note(format_args!(
             "listening on {addr} ({} joints, {} s in steps of {} s, a state every {} s; watchdog: hold {} s, safe state {} s)",
             self.core.n,
-            self.core.steps as f64 * self.core.dt,
+            self.core.grid.at(self.core.steps as i64),
             self.core.dt,
-            self.core.state_every as f64 * self.core.dt,
-            self.core.hold_ns as f64 * 1e-9,
-            self.core.timeout_ns as f64 * 1e-9,
+            self.core.grid.at(self.core.state_every as i64),
+            self.core.hold_ns as f64 / 1e9,
+            self.core.timeout_ns as f64 / 1e9,
         ));
         let started = now_ns();
         let give_up = self.core.wait.map(|w| started + (w * 1e9) as u64);
@@ -1426,7 +1426,7 @@ impl Core {
             let age = (t - s).max(0.0);
             if self.link == Link::Active {
                 self.report.tau_u_effective.add_secs(age);
-                self.report.input_delay.add(k as u64, age);
+                self.report.input_delay.add(k, age);
             }
             let view = TickView {
                 k,
