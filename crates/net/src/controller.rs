@@ -531,7 +531,7 @@ impl Controller {
             return core.end(&port.sock, ControllerEnd::Completed, None);
         }
         let tb = core.report.time_base;
-        let deadline = tb.local_at(core.grid.at((j * core.control_every) as i64));
+        let deadline = tb.local_at(core.grid.time((j * core.control_every) as i64));
         let waited = port.wait_until(deadline, core.spin_ns, cancel, &mut |b, from, at, s| {
             core.ingest(b, from, at, s);
             false
@@ -554,12 +554,12 @@ impl Controller {
         // Deadlines that passed while late are skipped.
         let mut j = j;
         while j < core.updates_due
-            && tb.local_at(core.grid.at(((j + 1) * core.control_every) as i64)) <= now
+            && tb.local_at(core.grid.time(((j + 1) * core.control_every) as i64)) <= now
         {
             j += 1;
             core.report.deadline_misses += 1;
         }
-        let deadline = tb.local_at(core.grid.at((j * core.control_every) as i64));
+        let deadline = tb.local_at(core.grid.time((j * core.control_every) as i64));
         core.report
             .lateness
             .add(now.saturating_sub(deadline) as i64);

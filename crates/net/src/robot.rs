@@ -677,9 +677,9 @@ impl Robot {
         self.core.report.events.note(format_args!(
             "listening on {addr} ({} joints, {} s in steps of {} s, a state every {} s; watchdog: hold {} s, safe state {} s)",
             self.core.n,
-            self.core.grid.at(self.core.steps as i64),
+            self.core.grid.time(self.core.steps as i64),
             self.core.dt,
-            self.core.grid.at(self.core.state_every as i64),
+            self.core.grid.time(self.core.state_every as i64),
             self.core.hold_ns as f64 / 1e9,
             self.core.timeout_ns as f64 / 1e9,
         ));
@@ -772,12 +772,12 @@ pub enum Step {
 impl Core {
     /// The deadline of tick `k` on `CLOCK_MONOTONIC` \[ns\].
     fn deadline(&self, k: i64) -> u64 {
-        let t = self.grid.at(k);
+        let t = self.grid.time(k);
         (self.origin_ns as i128 + (t * 1e9).round() as i128).max(0) as u64
     }
 
     fn t(&self, k: i64) -> f64 {
-        self.grid.at(k)
+        self.grid.time(k)
     }
 
     /// The task time of an event: the tick's once the loop runs, the clock's during the
@@ -1549,7 +1549,7 @@ impl RobotReport {
     /// `input_delay`; no packetised directions: the real link's are in its `link` section).
     pub fn delay_report(&self) -> ppc_sim::DelayReport {
         let grid = TimeGrid::new(self.dt);
-        self.input_delay.report(self.dt, |k| grid.at(k as i64))
+        self.input_delay.report(self.dt, |k| grid.time(k as i64))
     }
 
     /// Time under control with `tau_u(t) > taubar_u` \[s\] (`dt` per tick).

@@ -126,36 +126,9 @@ pub(crate) fn check_positive(e: &mut Vec<OptionError>, option: &'static str, v: 
     }
 }
 
-/// The simulator's time of tick `k`: `k / (1/dt)` when `1/dt` is whole (correctly rounded:
-/// `t` prints as `1.9663`), else `k dt`; bit for bit `ppc_sim::Simulator::time_of`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TimeGrid {
-    rate: f64,
-    dt: f64,
-}
-
-impl TimeGrid {
-    /// The grid of step `dt`.
-    pub fn new(dt: f64) -> TimeGrid {
-        let rate = (1.0 / dt).round();
-        let rate = if (rate * dt - 1.0).abs() < 1e-12 {
-            rate
-        } else {
-            0.0
-        };
-        TimeGrid { rate, dt }
-    }
-
-    /// The time of tick `k` (negative before `t = 0`).
-    #[inline]
-    pub fn at(&self, k: i64) -> f64 {
-        if self.rate > 0.0 {
-            k as f64 / self.rate
-        } else {
-            k as f64 * self.dt
-        }
-    }
-}
+/// The simulator's time of tick `k`, bit for bit `ppc_sim::Simulator::time_of`: the
+/// simulator's own clock.
+pub use ppc_sim::packets::Clock as TimeGrid;
 
 /// The handshake of one end for a scenario: its joints, periods and scenario hash (the
 /// FNV-1a hash of the resolved scenario's TOML text), origin 0.
@@ -195,11 +168,11 @@ mod tests {
         let sim = ppc_sim::Simulator::new(&cfg).unwrap();
         let g = TimeGrid::new(cfg.dt());
         for k in [0u64, 1, 3, 7, 99, 100] {
-            assert_eq!(g.at(k as i64).to_bits(), sim.time_of(k).to_bits());
+            assert_eq!(g.time(k as i64).to_bits(), sim.time_of(k).to_bits());
         }
-        assert_eq!(g.at(-3), -3e-4);
+        assert_eq!(g.time(-3), -3e-4);
         let odd = TimeGrid::new(0.3e-3);
-        assert_eq!(odd.at(2), 2.0 * 0.3e-3);
+        assert_eq!(odd.time(2), 2.0 * 0.3e-3);
     }
 
     #[test]

@@ -325,9 +325,10 @@ fn display_path(key: &str) -> String {
     out
 }
 
-/// For serde's "unknown field `x`, expected one of `a`, `b`" (and "unknown variant"), the
-/// closest valid name.
-fn suggestion(message: &str) -> Option<String> {
+/// For serde's "unknown field `x`, expected one of `a`, `b`" (and "unknown variant"): the
+/// closest valid name by Jaro-Winkler similarity (> 0.7) and the valid names, as a fix.
+/// Every reader of our TOML files (scenarios, sweeps) uses it.
+pub fn suggestion(message: &str) -> Option<String> {
     let unknown = message.split('`').nth(1)?;
     let (_, expected) = message.split_once("expected")?;
     let options: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();

@@ -269,9 +269,9 @@ pub struct Cancelled;
 #[derive(Debug, Clone)]
 pub struct Simulator {
     dt: f64,
-    /// `1 / dt` when that is a whole number (then `t = k / rate`, correctly rounded, so that
-    /// `t` prints as `1.9663` rather than `1.9663000000000002`), else 0.
-    rate: f64,
+    /// The time of tick `k` (`k / (1/dt)` when `1/dt` is whole, correctly rounded, so that
+    /// `t` prints as `1.9663` rather than `1.9663000000000002`).
+    clock: Clock,
     steps: u64,
     control_every: u64,
     plant: Plant,
@@ -359,12 +359,6 @@ impl Simulator {
         observer.activate();
         let x0: Vec<f64> = cfg.q0().iter().chain(cfg.qd0()).copied().collect();
         let z = vec![0.0; n];
-        let rate = (1.0 / cfg.dt()).round();
-        let rate = if (rate * cfg.dt() - 1.0).abs() < 1e-12 {
-            rate
-        } else {
-            0.0
-        };
         let measurements =
             DelayLine::new(2 * n, cfg.state_history(), &x0, cfg.state_interpolation())
                 .map_err(|e| err(&e))?;
@@ -384,7 +378,7 @@ impl Simulator {
         let continuous = |m: &DelayModel| m.continuous().unwrap_or(Delay::None);
         Ok(Simulator {
             dt: cfg.dt(),
-            rate,
+            clock,
             steps: cfg.steps(),
             control_every: cfg.control_every(),
             plant: Plant::new(cfg.robot().clone(), cfg.q0(), cfg.qd0()),
@@ -469,11 +463,7 @@ impl Simulator {
 
     /// The time of tick `k`: `k dt`, computed as `k / (1/dt)` when `1/dt` is whole.
     pub fn time_of(&self, k: u64) -> f64 {
-        if self.rate > 0.0 {
-            k as f64 / self.rate
-        } else {
-            k as f64 * self.dt
-        }
+        self.clock.time(k as i64)
     }
 
     /// The index of the next tick, i.e. the plant steps integrated so far.

@@ -545,7 +545,7 @@ fn parse_file(text: &str, file: &str) -> Result<SweepFile, SweepError> {
             .map(|s| ppc_sim::load::line_col(text, s.start))
             .unwrap_or((1, 1));
         let mut message = e.message().trim().to_string();
-        if let Some(fix) = suggestion(&message) {
+        if let Some(fix) = ppc_sim::load::suggestion(&message) {
             message.push_str(&format!("\n    fix: {fix}"));
         }
         SweepError::Syntax {
@@ -555,21 +555,6 @@ fn parse_file(text: &str, file: &str) -> Result<SweepFile, SweepError> {
             message,
         }
     })
-}
-
-/// For serde's "unknown field `x`, expected one of `a`, `b`", the closest valid name.
-fn suggestion(message: &str) -> Option<String> {
-    if !message.starts_with("unknown field") && !message.starts_with("unknown variant") {
-        return None;
-    }
-    let unknown = message.split('`').nth(1)?;
-    let (_, expected) = message.split_once("expected")?;
-    let options: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
-    let (score, best) = options
-        .iter()
-        .map(|o| (strsim::jaro_winkler(unknown, o), *o))
-        .fold((0.0, ""), |a, b| if b.0 > a.0 { b } else { a });
-    (score > 0.7).then(|| format!("did you mean `{best}`?"))
 }
 
 /// A scenario error as text for a sweep message, with `--set` locations replaced by what set
