@@ -58,6 +58,20 @@ pub(crate) fn tune_failure(e: TuneError) -> Failure {
     }
 }
 
+/// A search's failure; Ctrl-C (exit code 130) says that `out` is untouched.
+pub(crate) fn search_failure(e: TuneError, out: &std::path::Path) -> Failure {
+    match e {
+        TuneError::Interrupted => Failure {
+            code: crate::run::INTERRUPTED,
+            message: format!(
+                "interrupted: nothing was written ({} is as it was)",
+                out.display()
+            ),
+        },
+        other => tune_failure(other),
+    }
+}
+
 /// `text` as a portable file-name fragment.
 pub(crate) fn portable(text: &str) -> String {
     text.chars()
@@ -101,16 +115,7 @@ pub(crate) fn margin(args: &Args) -> Result<(), Failure> {
         progress: Some("margin: a round of runs".to_string()),
         cancel: Some(cancel),
     };
-    let report = search.run(&exec).map_err(|e| match e {
-        TuneError::Interrupted => Failure {
-            code: crate::run::INTERRUPTED,
-            message: format!(
-                "interrupted: nothing was written ({} is as it was)",
-                out.display()
-            ),
-        },
-        other => tune_failure(other),
-    })?;
+    let report = search.run(&exec).map_err(|e| search_failure(e, &out))?;
     let staging = ppc_outdir::Staging::begin(&out, ppc_outdir::Kind::Margin, policy)
         .map_err(crate::run::outdir_failure)?;
     for note in staging.notes() {

@@ -9,7 +9,6 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use ppc_sweep::ExecOptions;
-use ppc_tune::TuneError;
 use ppc_tune::margin::sig;
 use ppc_tune::tune::{
     CONVERGENCE_PLOT, DEFAULT_BUDGET, TUNE_FILE, TUNED_SCENARIO, TuneRequest, Tuner,
@@ -86,16 +85,9 @@ pub(crate) fn tune(args: &Args) -> Result<(), Failure> {
         progress: None,
         cancel: Some(cancel),
     };
-    let report = tuner.run(&exec, true).map_err(|e| match e {
-        TuneError::Interrupted => Failure {
-            code: crate::run::INTERRUPTED,
-            message: format!(
-                "interrupted: nothing was written ({} is as it was)",
-                out.display()
-            ),
-        },
-        other => tune_failure(other),
-    })?;
+    let report = tuner
+        .run(&exec, true)
+        .map_err(|e| crate::margin::search_failure(e, &out))?;
     let staging = ppc_outdir::Staging::begin(&out, ppc_outdir::Kind::Tune, policy)
         .map_err(crate::run::outdir_failure)?;
     for note in staging.notes() {

@@ -270,7 +270,7 @@ fn a_lossy_jittery_link_runs_to_the_end_and_its_counters_are_the_seeded_decision
 /// Replays the `delays.csv` of the networked run in `dir` in `ppc run` (`kind = "trace"` on
 /// both directions, the scenario's `taubar_u`) and checks that the metrics agree: the same
 /// status, per joint the RMSE within 2 % and `max |e| / lambda` within 0.02, and the input
-/// delay's largest value within 1 ms.
+/// delay's largest value no larger than the network's (+ 1 ms).
 ///
 /// Why the tolerance is not zero: the simulator sends one packet per control period at `k T_c`
 /// and samples the recorded trace there (the delay interpolated, the loss of the nearest
@@ -316,12 +316,15 @@ fn replay_agrees_with_the_network(cwd: &Path, run: &str, net: &Value) {
             "joint {j}: max |e|/lambda {m_net} over the network, {m_sim} replayed"
         );
     }
+    // The largest tau_u: the replay sends a command every period, the real controller skips
+    // the periods it wakes too late for (deadline misses: no packet, so no row in
+    // delays.csv), and the robot's command then ages further. The replay can only see less.
     let (t_net, t_sim) = (
         net["input_delay"]["max"].as_f64().unwrap(),
         sim["input_delay"]["max"].as_f64().unwrap(),
     );
     assert!(
-        (t_net - t_sim).abs() <= 1e-3,
+        t_sim <= t_net + 1e-3 && t_sim >= 0.006,
         "largest tau_u {t_net} over the network, {t_sim} replayed"
     );
 }

@@ -590,14 +590,7 @@ impl Controller {
     }
 }
 
-/// Whether the loop goes on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Step {
-    /// More periods to do.
-    Continue,
-    /// The run is over.
-    Done,
-}
+pub use crate::runtime::Step;
 
 impl Core {
     fn skips(&self) -> u64 {

@@ -760,14 +760,7 @@ impl Robot {
     }
 }
 
-/// Whether the loop goes on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Step {
-    /// More ticks to do.
-    Continue,
-    /// The run is over (`t_end`, divergence or cancel).
-    Done,
-}
+pub use crate::runtime::Step;
 
 impl Core {
     /// The deadline of tick `k` on `CLOCK_MONOTONIC` \[ns\].

@@ -126,6 +126,15 @@ pub(crate) fn check_positive(e: &mut Vec<OptionError>, option: &'static str, v: 
     }
 }
 
+/// Whether a real-time loop (robot ticks, controller periods) goes on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Step {
+    /// More ticks or periods to do.
+    Continue,
+    /// The run is over (`t_end`, a stop, divergence or cancel).
+    Done,
+}
+
 /// The simulator's time of tick `k`, bit for bit `ppc_sim::Simulator::time_of`: the
 /// simulator's own clock.
 pub use ppc_sim::packets::Clock as TimeGrid;
