@@ -88,8 +88,21 @@ macro_rules! direction_args {
 
         impl $name {
             /// `base` with every field given on the command line replaced (`ppc net`: the
-            /// scenario's delays, then the flags).
+            /// scenario's delays, then the flags); a trace flag replaces the base's delay and
+            /// loss model whole.
             pub(crate) fn overlay(&self, base: LinkParams) -> LinkParams {
+                // A trace flag replaces the base's whole delay and loss model.
+                let base = if self.trace.is_some() {
+                    LinkParams {
+                        duplicate: base.duplicate,
+                        reorder: base.reorder,
+                        corrupt: base.corrupt,
+                        rate_bps: base.rate_bps,
+                        ..LinkParams::default()
+                    }
+                } else {
+                    base
+                };
                 LinkParams {
                     delay: self.delay.unwrap_or(base.delay),
                     jitter: self.jitter.unwrap_or(base.jitter),

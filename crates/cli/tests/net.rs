@@ -469,3 +469,30 @@ fn an_estimated_clock_on_an_asymmetric_link_is_off_by_half_the_difference() {
     let d = &m["link"]["input"]["delay"];
     assert!(d["min_s"].as_f64().unwrap() > 0.004, "{d}");
 }
+
+/// A trace flag replaces the scenario's delay model whole (Delay 1's constant 8 ms does not
+/// conflict with it), and a missing trace file is refused before anything runs, named.
+#[test]
+fn a_trace_flag_replaces_the_scenarios_delay_and_a_missing_one_is_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    let missing = tmp.path().join("no-such-trace.csv");
+    let o = ppc(
+        &[
+            "net",
+            &paper("delay1"),
+            "--state-trace",
+            missing.to_str().unwrap(),
+            "--out",
+            "x",
+        ],
+        tmp.path(),
+    );
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--state-trace") && err.contains("no-such-trace.csv"),
+        "{err}"
+    );
+    assert!(!err.contains("delay is set too"), "{err}");
+    assert!(!tmp.path().join("x").exists());
+}
