@@ -23,7 +23,12 @@ pub(crate) struct Args {
     #[arg(long, value_name = "ADDR")]
     robot: SocketAddr,
     /// Wait at most this long for the robot's handshake reply.
-    #[arg(long, default_value_t = 5.0, value_name = "SECONDS")]
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        default_value_t = 5.0,
+        value_name = "SECONDS"
+    )]
     connect_timeout: f64,
     #[command(flatten)]
     tuning: ControllerTuning,

@@ -183,7 +183,7 @@ pub(crate) struct Args {
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Stop after this many seconds (default: on Ctrl-C).
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, allow_negative_numbers = true, value_name = "SECONDS")]
     duration: Option<f64>,
     /// Also write the counters as JSON to FILE (atomically).
     #[arg(long, value_name = "FILE")]
@@ -193,7 +193,12 @@ pub(crate) struct Args {
     queue: usize,
     /// Spin this many microseconds before each release instead of sleeping (precision against
     /// CPU time).
-    #[arg(long, default_value_t = 200.0, value_name = "MICROSECONDS")]
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        default_value_t = 200.0,
+        value_name = "MICROSECONDS"
+    )]
     spin_us: f64,
     // Boxed: the 30 model options would make `Command` large.
     #[command(flatten)]

@@ -43,7 +43,7 @@ pub(crate) struct Common {
     pub(crate) force: bool,
     /// Seconds between two published states, a whole number of plant steps [default: the
     /// control period]. The robot and the controller must agree (checked at the handshake).
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, allow_negative_numbers = true, value_name = "SECONDS")]
     pub(crate) state_period: Option<f64>,
     /// shared: both ends read this host's CLOCK_MONOTONIC; estimated: the offset is estimated
     /// from round trips (across hosts; off by (tau_s - tau_u) / 2 on an asymmetric link).
@@ -51,12 +51,18 @@ pub(crate) struct Common {
     pub(crate) clock: ClockMode,
     /// Poll without sleeping this many microseconds before each deadline (precision against
     /// CPU time).
-    #[arg(long, default_value_t = 0.0, value_name = "MICROSECONDS")]
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        default_value_t = 0.0,
+        value_name = "MICROSECONDS"
+    )]
     pub(crate) spin_us: f64,
     /// The nice value of the real-time threads: a negative one lets them preempt busy
     /// processes when they wake (needs root or CAP_SYS_NICE; otherwise a note and the default
     /// priority). 0 leaves the priority alone.
-    #[arg(long, default_value_t = -10, allow_negative_numbers = true, value_name = "N")]
+    #[arg(long, default_value_t = -10, allow_negative_numbers = true, value_name = "N",
+          value_parser = clap::value_parser!(i32).range(-20..=19))]
     pub(crate) nice: i32,
 }
 
@@ -109,18 +115,33 @@ pub(crate) fn options_failure(e: Vec<OptionError>) -> Failure {
 pub(crate) struct RobotTuning {
     /// Hold the last command (flagged) after this long without a fresh one [default: 3
     /// control periods].
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, allow_negative_numbers = true, value_name = "SECONDS")]
     pub(crate) hold: Option<f64>,
     /// Latch the safe state (zero torque and joint damping, until the controller hand-shakes
     /// again) after this long without a fresh command.
-    #[arg(long, default_value_t = 0.02, value_name = "SECONDS")]
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        default_value_t = 0.02,
+        value_name = "SECONDS"
+    )]
     pub(crate) timeout: f64,
     /// Joint damping of the safe state [N m s/rad].
-    #[arg(long, default_value_t = 2.0, value_name = "NMS_PER_RAD")]
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        default_value_t = 2.0,
+        value_name = "NMS_PER_RAD"
+    )]
     pub(crate) damping: f64,
     /// Lead-in from the handshake to t = 0: the initial state is published meanwhile
     /// (the simulator's pre-history).
-    #[arg(long, default_value_t = 0.1, value_name = "SECONDS")]
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        default_value_t = 0.1,
+        value_name = "SECONDS"
+    )]
     pub(crate) lead: f64,
 }
 
@@ -141,7 +162,7 @@ impl RobotTuning {
 pub(crate) struct ControllerTuning {
     /// Stop commanding when the newest state is older than this [default: the scenario's
     /// largest tau_s + 0.02].
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, allow_negative_numbers = true, value_name = "SECONDS")]
     pub(crate) state_timeout: Option<f64>,
 }
 
@@ -161,7 +182,12 @@ pub(crate) struct Args {
     seed: Option<u64>,
     /// The link scheduler's spin before each release, in microseconds (precision against CPU
     /// time).
-    #[arg(long, default_value_t = 0.0, value_name = "MICROSECONDS")]
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        default_value_t = 0.0,
+        value_name = "MICROSECONDS"
+    )]
     link_spin_us: f64,
     /// Skip the plots.
     #[arg(long)]
@@ -235,13 +261,47 @@ pub(crate) fn net(args: &Args) -> Result<(), Failure> {
         co.state_timeout = s;
     }
     let mut problems = ro.check(&cfg).err().unwrap_or_default();
-    problems.extend(co.check().err().unwrap_or_default());
+    // Options both ends share (--spin-us, --state-period) are reported once.
+    for p in co.check().err().unwrap_or_default() {
+        if !problems.contains(&p) {
+            problems.push(p);
+        }
+    }
     if !(args.link_spin_us.is_finite() && (0.0..=10_000.0).contains(&args.link_spin_us)) {
         problems.push(OptionError::new(
             "link-spin-us",
             args.link_spin_us,
             "must be between 0 and 10000 microseconds",
         ));
+    }
+    if !args.no_link {
+        // The handshake crosses the link too: a base delay and jitter that outlast
+        // --connect-timeout would leave it unanswered (a sine's peak is bounded by the
+        // scenario's own checks).
+        let dry = |m: &ppc_sim::DelayModel| match m {
+            ppc_sim::DelayModel::Packets(p) => p.params().clone(),
+            ppc_sim::DelayModel::Continuous(ppc_sim::signals::Delay::Constant(v)) => LinkParams {
+                delay: *v,
+                ..LinkParams::default()
+            },
+            ppc_sim::DelayModel::Continuous(_) => LinkParams::default(),
+        };
+        for (name, p) in [
+            ("state-delay", args.state.overlay(dry(cfg.tau_s()))),
+            ("input-delay", args.input.overlay(dry(cfg.tau_u()))),
+        ] {
+            let worst = p.delay + p.jitter;
+            if worst.is_nan() || worst >= co.connect_timeout {
+                problems.push(OptionError::new(
+                    name,
+                    worst,
+                    format!(
+                        "the delay plus the jitter must stay below --connect-timeout ({} s): the handshake crosses the link too",
+                        co.connect_timeout
+                    ),
+                ));
+            }
+        }
     }
     if !problems.is_empty() {
         return Err(options_failure(problems));

@@ -24,7 +24,7 @@ pub(crate) struct Args {
     #[arg(long, value_name = "ADDR")]
     listen: SocketAddr,
     /// Wait at most this long for a controller (default: until Ctrl-C).
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, allow_negative_numbers = true, value_name = "SECONDS")]
     wait: Option<f64>,
     /// Skip the plots.
     #[arg(long)]

@@ -496,3 +496,65 @@ fn a_trace_flag_replaces_the_scenarios_delay_and_a_missing_one_is_named() {
     assert!(!err.contains("delay is set too"), "{err}");
     assert!(!tmp.path().join("x").exists());
 }
+
+/// Bad options of the networked commands: exit 2 before anything runs, the option named, its
+/// value shown short, nothing written, never a NaN, a panic or clap's "unexpected argument"
+/// for a negative number.
+#[test]
+fn bad_network_options_are_refused_by_name_before_anything_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cases: [(&[&str], &str); 9] = [
+        (&["net", "--state-delay", "1e300"], "--state-delay = 1e300"),
+        (&["net", "--damping", "-1"], "--damping = -1"),
+        (&["net", "--nice", "100"], "--nice"),
+        (&["net", "--hold", "0"], "--hold = 0"),
+        (&["net", "--timeout", "nan"], "--timeout = NaN"),
+        (&["net", "--spin-us", "1e9"], "--spin-us"),
+        (
+            &["robot", "--listen", "127.0.0.1:0", "--wait", "-1"],
+            "--wait = -1",
+        ),
+        (
+            &[
+                "controller",
+                "--robot",
+                "127.0.0.1:9",
+                "--connect-timeout",
+                "1e300",
+            ],
+            "--connect-timeout = 1e300",
+        ),
+        (
+            &[
+                "link",
+                "--listen",
+                "127.0.0.1:0",
+                "--to",
+                "127.0.0.1:9",
+                "--duration",
+                "-1",
+            ],
+            "--duration = -1",
+        ),
+    ];
+    for (args, named) in cases {
+        let o = ppc(args, tmp.path());
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(named), "{args:?}: {err}");
+        assert_eq!(
+            err.matches("--spin-us").count().min(1),
+            usize::from(named == "--spin-us")
+        );
+        assert!(
+            !err.contains("unexpected argument") && !err.contains("NaN ms"),
+            "{args:?}: {err}"
+        );
+        assert!(err.len() < 600, "{args:?}: {} bytes", err.len());
+    }
+    assert_eq!(
+        std::fs::read_dir(tmp.path()).unwrap().count(),
+        0,
+        "something was written"
+    );
+}

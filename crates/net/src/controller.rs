@@ -110,6 +110,13 @@ impl ControllerOptions {
             ));
         }
         check_positive(&mut e, "connect-timeout", self.connect_timeout);
+        if self.connect_timeout > crate::runtime::MAX_WAIT {
+            e.push(OptionError::new(
+                "connect-timeout",
+                self.connect_timeout,
+                "must be at most 86400 s (a day)",
+            ));
+        }
         if !(self.spin.is_finite() && (0.0..=0.01).contains(&self.spin)) {
             e.push(OptionError::new(
                 "spin-us",

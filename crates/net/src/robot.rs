@@ -50,7 +50,9 @@ use crate::events::{Event, EventKind, EventLog};
 use crate::histogram::{Histogram, Summary};
 use crate::packets::{Arrival, Inbound, PacketLog};
 use crate::port::{Port, Waited};
-use crate::runtime::{OptionError, RuntimeError, TimeGrid, check_positive, scenario_hello};
+use crate::runtime::{
+    MAX_WAIT, OptionError, RuntimeError, TimeGrid, check_positive, scenario_hello,
+};
 use crate::session::{RoundTrip, check_hello, describe_refusal};
 
 /// Commands waiting for their tick (arrived but not yet due).
@@ -148,6 +150,13 @@ impl RobotOptions {
         }
         if let Some(w) = self.wait {
             check_positive(&mut e, "wait", w);
+            if w > MAX_WAIT {
+                e.push(OptionError::new(
+                    "wait",
+                    w,
+                    "must be at most 86400 s (a day)",
+                ));
+            }
         }
         if !(self.spin.is_finite() && (0.0..=0.01).contains(&self.spin)) {
             e.push(OptionError::new(
@@ -1159,6 +1168,14 @@ impl Core {
         let code = reason.map_or(0, |r| i64::from(r.code()));
         let timeout_ms = self.timeout_ns as f64 * 1e-6;
         match reason {
+            None if !age.is_finite() => self.event(
+                EventKind::SafeState,
+                age,
+                code,
+                format_args!(
+                    "SAFE STATE latched: no command has arrived in this session (timeout {timeout_ms:.1} ms); zero torque and joint damping until the controller hand-shakes again"
+                ),
+            ),
             None => self.event(
                 EventKind::SafeState,
                 age,

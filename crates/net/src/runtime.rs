@@ -26,9 +26,17 @@ impl OptionError {
         value: impl std::fmt::Display,
         problem: impl Into<String>,
     ) -> OptionError {
+        // A long value is shown short: 1e300, not its 301 digits.
+        let mut value = value.to_string();
+        if value.len() > 32 {
+            value = match value.parse::<f64>() {
+                Ok(x) => format!("{x:e}"),
+                Err(_) => format!("{}...", value.chars().take(32).collect::<String>()),
+            };
+        }
         OptionError {
             option,
-            value: value.to_string(),
+            value,
             problem: problem.into(),
         }
     }
@@ -114,6 +122,9 @@ impl RuntimeError {
         !matches!(self, RuntimeError::Build { .. })
     }
 }
+
+/// The longest wait for the other end (`--wait`, `--connect-timeout`) \[s\]: a day.
+pub const MAX_WAIT: f64 = 86_400.0;
 
 /// Pushes a problem if `v` is not finite and `> 0`.
 pub(crate) fn check_positive(e: &mut Vec<OptionError>, option: &'static str, v: f64) {
