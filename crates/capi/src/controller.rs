@@ -10,8 +10,7 @@ use ppc_control::{
 };
 
 use crate::{
-    Failure, PpcStatus, PpcStatusRecord, finish_new, guard, load_config, slice, slice_mut, text,
-    usable, wrong_length,
+    Failure, PpcStatus, PpcStatusRecord, finish_new, guard, slice, slice_mut, usable, wrong_length,
 };
 
 /// Most joints a handle built from plain parameters may have (a bound on `dof` read from the
@@ -69,6 +68,35 @@ pub(crate) unsafe fn with_mut<H: Handle>(
             h.poisoned().set(true);
             PpcStatusRecord::api(PpcStatus::Panic, 0.0)
         }
+    }
+}
+
+/// A lifecycle call (`activate`, `deactivate`, `reset`): `f` on the handle, then `OK`.
+///
+/// # Safety
+///
+/// As `with_mut`.
+pub(crate) unsafe fn lifecycle<H: Handle>(p: *mut H, f: impl FnOnce(&mut H)) -> PpcStatusRecord {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_mut(p, |h| {
+            f(h);
+            PpcStatusRecord::OK
+        })
+    }
+}
+
+/// Frees a handle made by a constructor (NULL is ignored).
+///
+/// # Safety
+///
+/// `p` is NULL or a live handle from `Box::into_raw`, not used after this call.
+pub(crate) unsafe fn destroy<H>(p: *mut H) {
+    if usable(p.cast_const()) {
+        // SAFETY: a live handle from `Box::into_raw` (the caller's contract), freed once.
+        let h = unsafe { Box::from_raw(p) };
+        // Dropping frees vectors only; a panic there (none is possible) must not unwind out.
+        let _ = guard(move || drop(h));
     }
 }
 
@@ -350,14 +378,8 @@ pub unsafe extern "C" fn ppc_controller_from_scenario(
     error_len: usize,
 ) -> PpcStatusRecord {
     let result = guard(|| {
-        if !usable(out.cast_const()) {
-            return Err(Failure::null(4, "argument 4 (out) is NULL".into()));
-        }
-        // SAFETY: NUL-terminated (the caller's contract).
-        let path = unsafe { text(path, 1) }?;
-        // SAFETY: `n_overrides` NUL-terminated strings (the caller's contract).
-        let set = unsafe { crate::overrides(overrides, n_overrides, 2) }?;
-        let cfg = load_config(path, &set)?;
+        // SAFETY: the caller's contract on the arguments.
+        let cfg = unsafe { crate::scenario_for(path, overrides, n_overrides, out) }?;
         configure(cfg.controller().clone(), "controller of the scenario")
     });
     // SAFETY: the caller's contract on `out` and `error`.
@@ -371,12 +393,8 @@ pub unsafe extern "C" fn ppc_controller_from_scenario(
 /// `controller` is NULL or a live handle from this library, not used after this call.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn ppc_controller_destroy(controller: *mut PpcController) {
-    if usable(controller.cast_const()) {
-        // SAFETY: a live handle from `Box::into_raw` (the caller's contract), freed once.
-        let h = unsafe { Box::from_raw(controller) };
-        // Dropping frees vectors only; a panic there (none is possible) must not unwind out.
-        let _ = guard(move || drop(h));
-    }
+    // SAFETY: the caller's contract.
+    unsafe { destroy(controller) }
 }
 
 /// Starts (or restarts) control: zero command, no past output (the integral's pre-history
@@ -390,12 +408,7 @@ pub unsafe extern "C" fn ppc_controller_activate(
     controller: *mut PpcController,
 ) -> PpcStatusRecord {
     // SAFETY: the caller's contract.
-    unsafe {
-        with_mut(controller, |h| {
-            h.component.activate();
-            PpcStatusRecord::OK
-        })
-    }
+    unsafe { lifecycle(controller, |h| h.component.activate()) }
 }
 
 /// Stops control: the command is held; updates return `NOT_ACTIVE`.
@@ -408,12 +421,7 @@ pub unsafe extern "C" fn ppc_controller_deactivate(
     controller: *mut PpcController,
 ) -> PpcStatusRecord {
     // SAFETY: the caller's contract.
-    unsafe {
-        with_mut(controller, |h| {
-            h.component.deactivate();
-            PpcStatusRecord::OK
-        })
-    }
+    unsafe { lifecycle(controller, |h| h.component.deactivate()) }
 }
 
 /// Back to the just-configured state: inactive, zero command, no past output.
@@ -424,12 +432,7 @@ pub unsafe extern "C" fn ppc_controller_deactivate(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn ppc_controller_reset(controller: *mut PpcController) -> PpcStatusRecord {
     // SAFETY: the caller's contract.
-    unsafe {
-        with_mut(controller, |h| {
-            h.component.reset();
-            PpcStatusRecord::OK
-        })
-    }
+    unsafe { lifecycle(controller, |h| h.component.reset()) }
 }
 
 /// One update at the controller's time `t` (s) with the measurement `q`, `qd` (`n_q`, `n_qd`
@@ -568,7 +571,7 @@ mod tests {
     /// and poisons the handle for every later call.
     #[test]
     fn a_panic_poisons_the_handle() {
-        let cfg = load_config(
+        let cfg = crate::load_config(
             concat!(
                 env!("CARGO_MANIFEST_DIR"),
                 "/../../scenarios/paper/delay1.toml"

@@ -490,6 +490,30 @@ pub(crate) unsafe fn overrides(
     Ok(out)
 }
 
+/// The validated scenario of a `*_from_scenario` constructor: `out` (argument 4) must not be
+/// NULL, `path` (argument 1) and the `n_overrides` overrides (argument 2) are read, and the
+/// file is loaded with them as `ppc run --set` does.
+///
+/// # Safety
+///
+/// `path` is NULL or NUL-terminated; `overrides` points to `n_overrides` NUL-terminated strings
+/// (unless `n_overrides` is 0).
+pub(crate) unsafe fn scenario_for<H>(
+    path: *const c_char,
+    overrides: *const *const c_char,
+    n_overrides: usize,
+    out: *mut *mut H,
+) -> Result<ppc_sim::Config, Failure> {
+    if !usable(out.cast_const()) {
+        return Err(Failure::null(4, "argument 4 (out) is NULL".into()));
+    }
+    // SAFETY: NUL-terminated (the caller's contract).
+    let path = unsafe { text(path, 1) }?;
+    // SAFETY: `n_overrides` NUL-terminated strings (the caller's contract).
+    let set = unsafe { crate::overrides(overrides, n_overrides, 2) }?;
+    load_config(path, &set)
+}
+
 /// Loads and validates a scenario file with overrides, as `ppc run --set` does.
 pub(crate) fn load_config(path: &str, set: &[String]) -> Result<ppc_sim::Config, Failure> {
     let source = ppc_sim::Source::from_file(std::path::Path::new(path))

@@ -7,10 +7,10 @@ use std::ffi::c_char;
 use ppc_control::{ChenGain, ObserverComponent, ObserverComponentConfig, ObserverLaw, StaGains};
 use ppc_dynamics::Model;
 
-use crate::controller::{Handle, PPC_MAX_DOF, with_mut, with_ref};
+use crate::controller::{Handle, PPC_MAX_DOF, destroy, lifecycle, with_mut, with_ref};
 use crate::{
-    Failure, PpcStatus, PpcStatusRecord, finish_new, guard, load_config, slice, slice_mut, text,
-    usable, wrong_length,
+    Failure, PpcStatus, PpcStatusRecord, finish_new, guard, slice, slice_mut, text, usable,
+    wrong_length,
 };
 
 /// An opaque disturbance observer: `ppc_control::ObserverComponent` (create with
@@ -248,14 +248,8 @@ pub unsafe extern "C" fn ppc_observer_from_scenario(
     error_len: usize,
 ) -> PpcStatusRecord {
     let result = guard(|| {
-        if !usable(out.cast_const()) {
-            return Err(Failure::null(4, "argument 4 (out) is NULL".into()));
-        }
-        // SAFETY: NUL-terminated (the caller's contract).
-        let path = unsafe { text(path, 1) }?;
-        // SAFETY: `n_overrides` NUL-terminated strings (the caller's contract).
-        let set = unsafe { crate::overrides(overrides, n_overrides, 2) }?;
-        let cfg = load_config(path, &set)?;
+        // SAFETY: the caller's contract on the arguments.
+        let cfg = unsafe { crate::scenario_for(path, overrides, n_overrides, out) }?;
         configure(cfg.observer().clone(), "observer of the scenario")
     });
     // SAFETY: the caller's contract on `out` and `error`.
@@ -269,11 +263,8 @@ pub unsafe extern "C" fn ppc_observer_from_scenario(
 /// `observer` is NULL or a live handle from this library, not used after this call.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn ppc_observer_destroy(observer: *mut PpcObserver) {
-    if usable(observer.cast_const()) {
-        // SAFETY: a live handle from `Box::into_raw` (the caller's contract), freed once.
-        let h = unsafe { Box::from_raw(observer) };
-        let _ = guard(move || drop(h));
-    }
+    // SAFETY: the caller's contract.
+    unsafe { destroy(observer) }
 }
 
 /// Starts (or restarts) observing: the next update initialises the state from its
@@ -285,12 +276,7 @@ pub unsafe extern "C" fn ppc_observer_destroy(observer: *mut PpcObserver) {
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn ppc_observer_activate(observer: *mut PpcObserver) -> PpcStatusRecord {
     // SAFETY: the caller's contract.
-    unsafe {
-        with_mut(observer, |h| {
-            h.component.activate();
-            PpcStatusRecord::OK
-        })
-    }
+    unsafe { lifecycle(observer, |h| h.component.activate()) }
 }
 
 /// Stops observing; the estimate stays readable, updates return `NOT_ACTIVE`.
@@ -301,12 +287,7 @@ pub unsafe extern "C" fn ppc_observer_activate(observer: *mut PpcObserver) -> Pp
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn ppc_observer_deactivate(observer: *mut PpcObserver) -> PpcStatusRecord {
     // SAFETY: the caller's contract.
-    unsafe {
-        with_mut(observer, |h| {
-            h.component.deactivate();
-            PpcStatusRecord::OK
-        })
-    }
+    unsafe { lifecycle(observer, |h| h.component.deactivate()) }
 }
 
 /// Back to the just-configured state (inactive, zero estimate).
@@ -317,12 +298,7 @@ pub unsafe extern "C" fn ppc_observer_deactivate(observer: *mut PpcObserver) -> 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn ppc_observer_reset(observer: *mut PpcObserver) -> PpcStatusRecord {
     // SAFETY: the caller's contract.
-    unsafe {
-        with_mut(observer, |h| {
-            h.component.reset();
-            PpcStatusRecord::OK
-        })
-    }
+    unsafe { lifecycle(observer, |h| h.component.reset()) }
 }
 
 /// One update at the robot's time `t` (s) with the local state `q`, `qd` and the torque

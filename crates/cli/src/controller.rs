@@ -12,7 +12,7 @@ use ppc_net::controller::{Controller, ControllerEnd, ControllerOptions};
 
 use crate::Failure;
 use crate::net::{Common, ControllerTuning, options_failure};
-use crate::run::{INTERRUPTED, cancel_on_ctrl_c, outdir_failure};
+use crate::run::{cancel_on_ctrl_c, outdir_failure};
 
 /// Arguments of `ppc controller`.
 #[derive(clap::Args, Debug)]
@@ -53,25 +53,20 @@ pub(crate) fn controller(args: &Args) -> Result<(), Failure> {
     };
     ppc_outdir::check_target(&out, kind, policy).map_err(outdir_failure)?;
     let controller = Controller::bind(&cfg, &o).map_err(Failure::input)?;
-    let staging = ppc_outdir::Staging::begin(&out, kind, policy).map_err(outdir_failure)?;
+    let staging = crate::run::begin_output(&out, kind, policy)?;
     let cancel = cancel_on_ctrl_c("controller")?;
-    let report = controller.run(&cancel).map_err(|e| {
-        if e.is_input() {
-            Failure::input(format!("{e}; nothing was written"))
-        } else {
-            Failure::internal(e)
-        }
-    })?;
+    let report = controller
+        .run(&cancel)
+        .map_err(crate::net::runtime_failure)?;
     let interrupted = report.end == ControllerEnd::Interrupted;
     let files = ppc_net::record::write_controller_run(staging.path(), &cfg, &report)
         .map_err(|e| Failure::internal(format!("writing the record: {e}")))?
         .len();
-    staging
-        .commit(
-            &format!("controller of scenario {}", cfg.name()),
-            !interrupted,
-        )
-        .map_err(outdir_failure)?;
+    crate::run::publish(
+        staging,
+        &format!("controller of scenario {}", cfg.name()),
+        !interrupted,
+    )?;
     println!("scenario {}", cfg.name());
     println!("status  {}", report.end.status());
     if let Some(m) = &report.message {
@@ -102,15 +97,5 @@ pub(crate) fn controller(args: &Args) -> Result<(), Failure> {
         report.sequence_gaps,
         report.states_received.reordered
     );
-    println!("wrote   {files} files to {}", out.display());
-    if interrupted {
-        return Err(Failure {
-            code: INTERRUPTED,
-            message: format!(
-                "interrupted: a partial record (marked partial) was published in {}",
-                out.display()
-            ),
-        });
-    }
-    Ok(())
+    crate::net::wrote(files, &out, interrupted, "record")
 }

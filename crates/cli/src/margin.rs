@@ -39,15 +39,22 @@ pub(crate) struct Args {
     /// Output directory [default: runs/margin-NAME-KEY].
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Override a key of the base scenario, as for `run`.
+    #[command(flatten)]
+    common: SearchArgs,
+}
+
+/// The options `ppc margin` and `ppc tune` share.
+#[derive(clap::Args)]
+pub(crate) struct SearchArgs {
+    /// Override a key of the scenario, as for `run`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
+    pub(crate) set: Vec<String>,
     /// Worker threads (0 = one per core); the answer does not depend on it.
     #[arg(long, default_value_t = 0)]
-    jobs: usize,
+    pub(crate) jobs: usize,
     /// Replace an output directory that holds other files (moved aside, never deleted).
     #[arg(long)]
-    force: bool,
+    pub(crate) force: bool,
 }
 
 /// A failure of the tuning crate with its exit code.
@@ -61,13 +68,7 @@ pub(crate) fn tune_failure(e: TuneError) -> Failure {
 /// A search's failure; Ctrl-C (exit code 130) says that `out` is untouched.
 pub(crate) fn search_failure(e: TuneError, out: &std::path::Path) -> Failure {
     match e {
-        TuneError::Interrupted => Failure {
-            code: crate::run::INTERRUPTED,
-            message: format!(
-                "interrupted: nothing was written ({} is as it was)",
-                out.display()
-            ),
-        },
+        TuneError::Interrupted => crate::run::interrupted_untouched(out),
         other => tune_failure(other),
     }
 }
@@ -88,7 +89,7 @@ pub(crate) fn portable(text: &str) -> String {
 
 pub(crate) fn margin(args: &Args) -> Result<(), Failure> {
     let started = Instant::now();
-    let source = crate::run::source(Some(&args.scenario), &args.set)?;
+    let source = crate::run::source(Some(&args.scenario), &args.common.set)?;
     let request = MarginRequest {
         source,
         over: args.over.clone(),
@@ -105,35 +106,22 @@ pub(crate) fn margin(args: &Args) -> Result<(), Failure> {
             portable(&first_key)
         ))
     });
-    let policy = ppc_outdir::Policy { force: args.force };
+    let policy = ppc_outdir::Policy {
+        force: args.common.force,
+    };
     ppc_outdir::check_target(&out, ppc_outdir::Kind::Margin, policy)
         .map_err(crate::run::outdir_failure)?;
     ppc_outdir::check_space(&out, 4 * 1024 * 1024).map_err(crate::run::outdir_failure)?;
     let cancel = crate::run::cancel_on_ctrl_c("margin search")?;
     let exec = ExecOptions {
-        jobs: args.jobs,
+        jobs: args.common.jobs,
         progress: Some("margin: a round of runs".to_string()),
         cancel: Some(cancel),
     };
     let report = search.run(&exec).map_err(|e| search_failure(e, &out))?;
-    let staging = ppc_outdir::Staging::begin(&out, ppc_outdir::Kind::Margin, policy)
-        .map_err(crate::run::outdir_failure)?;
-    for note in staging.notes() {
-        eprintln!("note: {note}");
-    }
+    let staging = crate::run::begin_output(&out, ppc_outdir::Kind::Margin, policy)?;
     report.write(staging.path()).map_err(tune_failure)?;
-    let committed = staging
-        .commit(&report.summary, true)
-        .map_err(crate::run::outdir_failure)?;
-    for note in &committed.notes {
-        eprintln!("note: {note}");
-    }
-    if let Some(r) = &committed.replaced {
-        eprintln!(
-            "note: the directory's previous content (not a ppc output) was moved to {}",
-            r.display()
-        );
-    }
+    crate::run::publish(staging, &report.summary, true)?;
     println!("scenario {} ({})", report.scenario, report.source);
     println!("margin  {}", report.summary);
     println!(

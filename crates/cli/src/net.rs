@@ -109,6 +109,16 @@ pub(crate) fn options_failure(e: Vec<OptionError>) -> Failure {
     )
 }
 
+/// A runtime's error as a failure: the user's input (addresses, mismatched ends, no answer)
+/// exits 2 with nothing written, anything else is internal.
+pub(crate) fn runtime_failure(e: ppc_net::runtime::RuntimeError) -> Failure {
+    if e.is_input() {
+        Failure::input(format!("{e}; nothing was written"))
+    } else {
+        Failure::internal(e)
+    }
+}
+
 /// The watchdog and lead-in options of the robot.
 #[derive(clap::Args, Debug)]
 #[command(next_help_heading = "Robot")]
@@ -317,11 +327,7 @@ pub(crate) fn net(args: &Args) -> Result<(), Failure> {
         cfg.trajectory_bytes() as u64 + delays_bytes + EXTRA_BYTES,
     )
     .map_err(outdir_failure)?;
-    let staging =
-        ppc_outdir::Staging::begin(&out, ppc_outdir::Kind::Net, policy).map_err(outdir_failure)?;
-    for note in staging.notes() {
-        eprintln!("note: {note}");
-    }
+    let staging = crate::run::begin_output(&out, ppc_outdir::Kind::Net, policy)?;
     let seed = args.seed.unwrap_or_else(|| {
         [cfg.tau_s(), cfg.tau_u()]
             .into_iter()
@@ -419,15 +425,11 @@ pub(crate) fn net(args: &Args) -> Result<(), Failure> {
     }
     let metrics =
         ppc_net::record::run_metrics(&cfg, &run.robot, run.controller.as_ref(), run.interrupted);
-    let committed = staging
-        .commit(
-            &format!("scenario {} over the network", cfg.name()),
-            !run.interrupted,
-        )
-        .map_err(outdir_failure)?;
-    for note in &committed.notes {
-        eprintln!("note: {note}");
-    }
+    crate::run::publish(
+        staging,
+        &format!("scenario {} over the network", cfg.name()),
+        !run.interrupted,
+    )?;
     print_summary(
         &cfg,
         &metrics,
@@ -435,12 +437,23 @@ pub(crate) fn net(args: &Args) -> Result<(), Failure> {
         run.controller.as_ref(),
         run.wall_s,
     );
+    wrote(files, &out, run.interrupted, "run")
+}
+
+/// The end of a networked command: the files written; exit code 130 when it was interrupted
+/// (its output, marked partial, is published all the same).
+pub(crate) fn wrote(
+    files: usize,
+    out: &Path,
+    interrupted: bool,
+    what: &str,
+) -> Result<(), Failure> {
     println!("wrote   {files} files to {}", out.display());
-    if run.interrupted {
+    if interrupted {
         return Err(Failure {
             code: INTERRUPTED,
             message: format!(
-                "interrupted: a partial run (marked partial) was published in {}",
+                "interrupted: a partial {what} (marked partial) was published in {}",
                 out.display()
             ),
         });
@@ -551,37 +564,12 @@ pub(crate) fn print_summary(
     wall_s: f64,
 ) {
     println!("scenario {}", cfg.name());
-    let ended = match &m.violation {
-        Some(v) => format!(
-            "{}: the controller's normalised error reached +-1 at t = {} s (joint {}, {} stage, value {:.6})",
-            m.status, v.t, v.joint, v.stage, v.value
-        ),
-        None => m.status.to_string(),
-    };
-    println!("status  {ended}");
-    if let Some(msg) = &m.message {
-        println!("        {msg}");
-    }
+    crate::run::print_status(m, "the controller stopped commanding, the robot went safe");
     println!(
         "time    t = {} of {} s under control, in {:.3} s of real time",
         m.t_stop, m.t_end, wall_s
     );
-    println!("joint   rmse [rad]   max|e| [rad]  max|e|/lambda  observer rmse [N m]  max|F| [N m]");
-    for (i, j) in m.joints.iter().enumerate() {
-        let obs = j
-            .observer_rmse
-            .map(|x| format!("{x:.6}"))
-            .unwrap_or_else(|| "-".into());
-        println!(
-            "{:<7} {:<12.6} {:<13.6} {:<14.4} {:<20} {:.4}",
-            i + 1,
-            j.rmse,
-            j.max_abs_error,
-            j.max_error_over_bound,
-            obs,
-            j.max_abs_torque
-        );
-    }
+    crate::run::print_joints(m);
     if let Some(r) = robot {
         let link = ppc_net::record::link_report(r, controller, None, false);
         for (name, d) in [("state", &link.state), ("input", &link.input)] {

@@ -13,7 +13,7 @@ use ppc_net::robot::{Robot, RobotEnd, RobotOptions};
 
 use crate::Failure;
 use crate::net::{Common, RobotTuning, options_failure, print_summary, render_plots};
-use crate::run::{INTERRUPTED, cancel_on_ctrl_c, outdir_failure};
+use crate::run::{cancel_on_ctrl_c, outdir_failure};
 
 /// Arguments of `ppc robot`.
 #[derive(clap::Args, Debug)]
@@ -52,16 +52,10 @@ pub(crate) fn robot(args: &Args) -> Result<(), Failure> {
     ppc_outdir::check_space(&out, cfg.trajectory_bytes() as u64 + (24 << 20))
         .map_err(outdir_failure)?;
     let robot = Robot::bind(&cfg, &o).map_err(Failure::input)?;
-    let staging = ppc_outdir::Staging::begin(&out, kind, policy).map_err(outdir_failure)?;
+    let staging = crate::run::begin_output(&out, kind, policy)?;
     let cancel = cancel_on_ctrl_c("robot")?;
     let started = std::time::Instant::now();
-    let report = robot.run(&cancel).map_err(|e| {
-        if e.is_input() {
-            Failure::input(format!("{e}; nothing was written"))
-        } else {
-            Failure::internal(e)
-        }
-    })?;
+    let report = robot.run(&cancel).map_err(crate::net::runtime_failure)?;
     let interrupted = report.end == RobotEnd::Interrupted;
     let mut files = ppc_net::record::write_run(
         staging.path(),
@@ -78,9 +72,11 @@ pub(crate) fn robot(args: &Args) -> Result<(), Failure> {
         files += render_plots(staging.path(), cfg.dof(), Some(&report), None)?;
     }
     let metrics = ppc_net::record::run_metrics(&cfg, &report, None, interrupted);
-    staging
-        .commit(&format!("robot of scenario {}", cfg.name()), !interrupted)
-        .map_err(outdir_failure)?;
+    crate::run::publish(
+        staging,
+        &format!("robot of scenario {}", cfg.name()),
+        !interrupted,
+    )?;
     print_summary(
         &cfg,
         &metrics,
@@ -88,15 +84,5 @@ pub(crate) fn robot(args: &Args) -> Result<(), Failure> {
         None,
         started.elapsed().as_secs_f64(),
     );
-    println!("wrote   {files} files to {}", out.display());
-    if interrupted {
-        return Err(Failure {
-            code: INTERRUPTED,
-            message: format!(
-                "interrupted: a partial record (marked partial) was published in {}",
-                out.display()
-            ),
-        });
-    }
-    Ok(())
+    crate::net::wrote(files, &out, interrupted, "record")
 }

@@ -38,6 +38,51 @@ pub(crate) fn outdir_failure(e: ppc_outdir::OutDirError) -> Failure {
     }
 }
 
+/// Ctrl-C before anything was published: exit code 130, `out` as it was.
+pub(crate) fn interrupted_untouched(out: &Path) -> Failure {
+    Failure {
+        code: INTERRUPTED,
+        message: format!(
+            "interrupted: nothing was written ({} is as it was)",
+            out.display()
+        ),
+    }
+}
+
+/// Starts an output at `out` (the one policy of `crates/outdir`): the staging directory
+/// beside it, with a note for each stale staging directory of ours that was cleaned.
+pub(crate) fn begin_output(
+    out: &Path,
+    kind: ppc_outdir::Kind,
+    policy: ppc_outdir::Policy,
+) -> Result<ppc_outdir::Staging, Failure> {
+    let staging = ppc_outdir::Staging::begin(out, kind, policy).map_err(outdir_failure)?;
+    for note in staging.notes() {
+        eprintln!("note: {note}");
+    }
+    Ok(staging)
+}
+
+/// Publishes a staged output whole (marker `summary`, `complete` or marked partial), with a
+/// note for what the publication did (a user's directory moved aside with `--force`).
+pub(crate) fn publish(
+    staging: ppc_outdir::Staging,
+    summary: &str,
+    complete: bool,
+) -> Result<(), Failure> {
+    let committed = staging.commit(summary, complete).map_err(outdir_failure)?;
+    for note in &committed.notes {
+        eprintln!("note: {note}");
+    }
+    if let Some(r) = &committed.replaced {
+        eprintln!(
+            "note: the directory's previous content (not a ppc output) was moved to {}",
+            r.display()
+        );
+    }
+    Ok(())
+}
+
 /// Installs the Ctrl-C handler of a long command: the first Ctrl-C sets the returned flag
 /// (the command stops and publishes nothing, or a marked-partial output), a second exits.
 pub(crate) fn cancel_on_ctrl_c(what: &'static str) -> Result<Arc<AtomicBool>, Failure> {
@@ -79,11 +124,7 @@ pub(crate) fn run(
     let cancel = cancel_on_ctrl_c("run")?;
 
     let started = Instant::now();
-    let staging =
-        ppc_outdir::Staging::begin(&out, ppc_outdir::Kind::Run, policy).map_err(outdir_failure)?;
-    for note in staging.notes() {
-        eprintln!("note: {note}");
-    }
+    let staging = begin_output(&out, ppc_outdir::Kind::Run, policy)?;
     let n = cfg.dof();
     let plot_every = cfg.record_every().max(cfg.steps().div_ceil(MAX_PLOT_ROWS));
     let mut plot_rec = Recorder::new(
@@ -99,13 +140,7 @@ pub(crate) fn run(
     let run =
         ppc_sim::run_into(staging.path(), &cfg, &mut extra, Some(&cancel)).map_err(
             |e| match e {
-                ppc_sim::RunIntoError::Cancelled => Failure {
-                    code: INTERRUPTED,
-                    message: format!(
-                        "interrupted: nothing was written ({} is as it was)",
-                        out.display()
-                    ),
-                },
+                ppc_sim::RunIntoError::Cancelled => interrupted_untouched(&out),
                 other => Failure::internal(other),
             },
         )?;
@@ -124,16 +159,7 @@ pub(crate) fn run(
                 cancel: Some(cancel.clone()),
             };
             let report = ppc_tune::refine::refine(&src, &cfg, k, Some(&run.metrics), &exec)
-                .map_err(|e| match e {
-                    ppc_tune::TuneError::Interrupted => Failure {
-                        code: INTERRUPTED,
-                        message: format!(
-                            "interrupted: nothing was written ({} is as it was)",
-                            out.display()
-                        ),
-                    },
-                    other => crate::margin::tune_failure(other),
-                })?;
+                .map_err(|e| crate::margin::search_failure(e, &out))?;
             let json = serde_json::to_string_pretty(&report).map_err(Failure::internal)?;
             let path = staging.path().join(ppc_tune::refine::REFINE_FILE);
             ppc_outdir::write_atomic(&path, format!("{json}\n").as_bytes())
@@ -143,18 +169,7 @@ pub(crate) fn run(
         }
         None => None,
     };
-    let committed = staging
-        .commit(&format!("scenario {}", cfg.scenario().name), true)
-        .map_err(outdir_failure)?;
-    for note in &committed.notes {
-        eprintln!("note: {note}");
-    }
-    if let Some(r) = &committed.replaced {
-        eprintln!(
-            "note: the directory's previous content (not a ppc output) was moved to {}",
-            r.display()
-        );
-    }
+    publish(staging, &format!("scenario {}", cfg.scenario().name), true)?;
     print_summary(
         &src,
         &cfg,
@@ -222,21 +237,7 @@ fn print_summary(
     files: usize,
 ) {
     println!("scenario {} ({})", cfg.scenario().name, src.name);
-    let ended = match &m.violation {
-        Some(v) if m.clamped => format!(
-            "{}: funnel reached at t = {} s (joint {}, {} stage, value {:.6}); continued with clamped errors",
-            m.status, v.t, v.joint, v.stage, v.value
-        ),
-        Some(v) => format!(
-            "{}: the controller's normalised error reached +-1 at t = {} s (joint {}, {} stage, value {:.6}); run stopped there",
-            m.status, v.t, v.joint, v.stage, v.value
-        ),
-        None => m.status.to_string(),
-    };
-    println!("status  {ended}");
-    if let Some(msg) = &m.message {
-        println!("        {msg}");
-    }
+    print_status(m, "run stopped there");
     println!(
         "time    t = {} of {} s, {} steps of {} s; simulated in {:.3} s, {:.3} s with outputs",
         m.t_stop,
@@ -246,6 +247,32 @@ fn print_summary(
         sim.as_secs_f64(),
         total.as_secs_f64()
     );
+    print_joints(m);
+    println!("wrote   {files} files to {}", out.display());
+}
+
+/// The summary's `status` line (with the violation: time, joint, stage, value; `stopped`
+/// says what followed a funnel exit) and the run's message.
+pub(crate) fn print_status(m: &ppc_sim::RunMetrics, stopped: &str) {
+    let ended = match &m.violation {
+        Some(v) if m.clamped => format!(
+            "{}: funnel reached at t = {} s (joint {}, {} stage, value {:.6}); continued with clamped errors",
+            m.status, v.t, v.joint, v.stage, v.value
+        ),
+        Some(v) => format!(
+            "{}: the controller's normalised error reached +-1 at t = {} s (joint {}, {} stage, value {:.6}); {stopped}",
+            m.status, v.t, v.joint, v.stage, v.value
+        ),
+        None => m.status.to_string(),
+    };
+    println!("status  {ended}");
+    if let Some(msg) = &m.message {
+        println!("        {msg}");
+    }
+}
+
+/// The summary's table of the joints' metrics.
+pub(crate) fn print_joints(m: &ppc_sim::RunMetrics) {
     println!("joint   rmse [rad]   max|e| [rad]  max|e|/lambda  observer rmse [N m]  max|F| [N m]");
     for (i, j) in m.joints.iter().enumerate() {
         let obs = j
@@ -267,7 +294,6 @@ fn print_summary(
             j.max_abs_torque
         );
     }
-    println!("wrote   {files} files to {}", out.display());
 }
 
 pub(crate) fn check(path: &Path, set: &[String]) -> Result<(), Failure> {
@@ -340,8 +366,7 @@ pub(crate) fn plot(dir: &Path) -> Result<(), Failure> {
     // the plots drawn there, then one exchange (a kill leaves the old run, entire).
     let marker = ppc_outdir::read_marker(dir).map_err(outdir_failure)?;
     let policy = ppc_outdir::Policy { force: false };
-    let staging =
-        ppc_outdir::Staging::begin(dir, ppc_outdir::Kind::Run, policy).map_err(outdir_failure)?;
+    let staging = begin_output(dir, ppc_outdir::Kind::Run, policy)?;
     let plots: Vec<String> = ppc_plot::RUN_STEMS
         .iter()
         .flat_map(|s| [format!("{s}.png"), format!("{s}.svg")])
@@ -359,9 +384,7 @@ pub(crate) fn plot(dir: &Path) -> Result<(), Failure> {
             .map_err(|e| Failure::internal(format!("copying {}: {e}", entry.path().display())))?;
     }
     let written = ppc_plot::render_run(&table, n, staging.path()).map_err(Failure::internal)?;
-    staging
-        .commit(&marker.summary, marker.complete)
-        .map_err(outdir_failure)?;
+    publish(staging, &marker.summary, marker.complete)?;
     println!("redrew {} plot files in {}", written.len(), dir.display());
     Ok(())
 }

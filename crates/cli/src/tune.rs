@@ -46,21 +46,13 @@ pub(crate) struct Args {
     /// Output directory [default: runs/tune-NAME].
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Override a key of the scenario, as for `run`.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
-    /// Worker threads for the cases of an evaluation (0 = one per core); the answer does not
-    /// depend on it.
-    #[arg(long, default_value_t = 0)]
-    jobs: usize,
-    /// Replace an output directory that holds other files (moved aside, never deleted).
-    #[arg(long)]
-    force: bool,
+    #[command(flatten)]
+    common: crate::margin::SearchArgs,
 }
 
 pub(crate) fn tune(args: &Args) -> Result<(), Failure> {
     let started = Instant::now();
-    let source = crate::run::source(Some(&args.scenario), &args.set)?;
+    let source = crate::run::source(Some(&args.scenario), &args.common.set)?;
     let request = TuneRequest {
         source,
         cases: args.cases.clone(),
@@ -75,37 +67,24 @@ pub(crate) fn tune(args: &Args) -> Result<(), Failure> {
         .out
         .clone()
         .unwrap_or_else(|| crate::run::default_out(&format!("tune-{}", tuner.base().name())));
-    let policy = ppc_outdir::Policy { force: args.force };
+    let policy = ppc_outdir::Policy {
+        force: args.common.force,
+    };
     ppc_outdir::check_target(&out, ppc_outdir::Kind::Tune, policy)
         .map_err(crate::run::outdir_failure)?;
     ppc_outdir::check_space(&out, 8 * 1024 * 1024).map_err(crate::run::outdir_failure)?;
     let cancel = crate::run::cancel_on_ctrl_c("tuning")?;
     let exec = ExecOptions {
-        jobs: args.jobs,
+        jobs: args.common.jobs,
         progress: None,
         cancel: Some(cancel),
     };
     let report = tuner
         .run(&exec, true)
         .map_err(|e| crate::margin::search_failure(e, &out))?;
-    let staging = ppc_outdir::Staging::begin(&out, ppc_outdir::Kind::Tune, policy)
-        .map_err(crate::run::outdir_failure)?;
-    for note in staging.notes() {
-        eprintln!("note: {note}");
-    }
+    let staging = crate::run::begin_output(&out, ppc_outdir::Kind::Tune, policy)?;
     tuner.write(&report, staging.path()).map_err(tune_failure)?;
-    let committed = staging
-        .commit(&report.verdict, true)
-        .map_err(crate::run::outdir_failure)?;
-    for note in &committed.notes {
-        eprintln!("note: {note}");
-    }
-    if let Some(r) = &committed.replaced {
-        eprintln!(
-            "note: the directory's previous content (not a ppc output) was moved to {}",
-            r.display()
-        );
-    }
+    crate::run::publish(staging, &report.verdict, true)?;
     let fmt = |v: &[f64]| v.iter().map(|x| sig(*x)).collect::<Vec<_>>().join(", ");
     println!("scenario {} ({})", report.scenario, report.source);
     println!(

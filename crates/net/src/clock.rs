@@ -73,6 +73,15 @@ pub fn set_thread_nice(nice: i32) -> std::io::Result<()> {
         .map_err(std::io::Error::from)
 }
 
+/// Prepares the calling thread for a real-time loop: the tightest timer slack, then the nice
+/// value (a refusal is noted in `events`, and the loop runs at the default priority).
+pub fn prepare_thread(nice: Option<i32>, events: &crate::events::EventLog) {
+    tighten_timer_slack();
+    if let Some(why) = apply_nice(nice) {
+        events.note(format_args!("{why}"));
+    }
+}
+
 /// Applies `nice` to this thread if given; on failure, a sentence for the log.
 pub fn apply_nice(nice: Option<i32>) -> Option<String> {
     let n = nice?;

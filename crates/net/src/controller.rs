@@ -412,10 +412,7 @@ impl Controller {
     /// Runs a whole session: handshake, the loop to `t_end` (or an earlier end), the final
     /// stop, late packets. Handshake failures are errors; every end after it is in the report.
     pub fn run(mut self, cancel: &AtomicBool) -> Result<ControllerReport, RuntimeError> {
-        crate::clock::tighten_timer_slack();
-        if let Some(why) = crate::clock::apply_nice(self.core.nice) {
-            self.core.report.events.note(format_args!("{why}"));
-        }
+        crate::clock::prepare_thread(self.core.nice, &self.core.report.events);
         if !self.connect(cancel)? {
             return Ok(self.finish());
         }
@@ -576,12 +573,10 @@ impl Controller {
     /// After the end: keeps reading for a grace period (late states are recorded).
     pub fn drain_grace(&mut self, cancel: &AtomicBool) {
         let Controller { port, core } = self;
-        let until = now_ns() + core.grace_ns;
-        port.wait_until(until, 0, cancel, &mut |b, from, at, s| {
-            core.ingest(b, from, at, s);
-            false
-        });
-        core.report.inbound.receive_errors = port.errors;
+        core.report.inbound.receive_errors =
+            port.drain_grace(core.grace_ns, cancel, &mut |b, from, at, s| {
+                core.ingest(b, from, at, s)
+            });
     }
 
     /// The report.

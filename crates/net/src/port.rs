@@ -86,6 +86,22 @@ impl Port {
         }
     }
 
+    /// The end of a run: reads the datagrams that arrive within `grace_ns` from now (late
+    /// packets, recorded by `on`, never applied) and returns the socket's receive errors.
+    pub(crate) fn drain_grace(
+        &mut self,
+        grace_ns: u64,
+        cancel: &AtomicBool,
+        on: &mut impl FnMut(&[u8], SocketAddr, u64, &UdpSocket),
+    ) -> u64 {
+        let until = now_ns() + grace_ns;
+        self.wait_until(until, 0, cancel, &mut |b, from, at, sock| {
+            on(b, from, at, sock);
+            false
+        });
+        self.errors
+    }
+
     /// Waits until `deadline_ns`, handing every datagram that arrives meanwhile to `on` as it
     /// arrives. Sleeps in `poll` until `spin_ns` before the deadline, then polls the socket
     /// without sleeping. Returns early when `cancel` is set, or when `on` returns `true`.

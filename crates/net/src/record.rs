@@ -27,7 +27,7 @@ use serde::Serialize;
 
 use crate::clock::{ClockMode, secs_between};
 use crate::controller::{ControllerEnd, ControllerReport};
-use crate::events::EVENTS_HEADER;
+use crate::events::{EVENTS_HEADER, EventLog};
 use crate::histogram::Summary;
 use crate::packets::{Inbound, PacketLog};
 use crate::proxy::ProxyStats;
@@ -670,14 +670,29 @@ pub fn write_run(
             |a| secs_between(a, robot.origin_ns),
         ),
     };
+    let logs: Vec<&EventLog> = std::iter::once(&robot.events)
+        .chain(controller.map(|c| &c.events))
+        .collect();
+    write_shared(dir, cfg, &rows, &logs, &mut paths)?;
+    Ok(paths)
+}
+
+/// The files every record has: `delays.csv` (`rows`), `events.csv` (the `logs` in order) and
+/// the resolved `scenario.toml`; their paths are appended to `paths`.
+fn write_shared(
+    dir: &Path,
+    cfg: &Config,
+    rows: &[DelayRow],
+    logs: &[&EventLog],
+    paths: &mut Vec<PathBuf>,
+) -> std::io::Result<()> {
     let p = dir.join("delays.csv");
-    write_delays(&p, &rows)?;
+    write_delays(&p, rows)?;
     paths.push(p);
     let mut ev = String::from(EVENTS_HEADER);
     ev.push('\n');
-    robot.events.csv(&mut ev);
-    if let Some(c) = controller {
-        c.events.csv(&mut ev);
+    for log in logs {
+        log.csv(&mut ev);
     }
     let p = dir.join("events.csv");
     std::fs::write(&p, ev)?;
@@ -688,7 +703,7 @@ pub fn write_run(
         toml::to_string(cfg.scenario()).map_err(std::io::Error::other)?,
     )?;
     paths.push(p);
-    Ok(paths)
+    Ok(())
 }
 
 /// The files of a controller-only record: `updates.csv` (one row per update),
@@ -750,20 +765,6 @@ pub fn write_controller_run(
         |p| secs_between(p.aux_ns, tb.origin_ns),
         |a| tb.task_time(a),
     );
-    let p = dir.join("delays.csv");
-    write_delays(&p, &rows)?;
-    paths.push(p);
-    let mut ev = String::from(EVENTS_HEADER);
-    ev.push('\n');
-    c.events.csv(&mut ev);
-    let p = dir.join("events.csv");
-    std::fs::write(&p, ev)?;
-    paths.push(p);
-    let p = dir.join("scenario.toml");
-    std::fs::write(
-        &p,
-        toml::to_string(cfg.scenario()).map_err(std::io::Error::other)?,
-    )?;
-    paths.push(p);
+    write_shared(dir, cfg, &rows, &[&c.events], &mut paths)?;
     Ok(paths)
 }

@@ -665,10 +665,7 @@ impl Robot {
     /// `cancel`), sends a stop, drains late packets, and returns the report. An interrupted
     /// run returns its report too (`end = Interrupted`).
     pub fn run(mut self, cancel: &AtomicBool) -> Result<RobotReport, RuntimeError> {
-        crate::clock::tighten_timer_slack();
-        if let Some(why) = crate::clock::apply_nice(self.core.nice) {
-            self.core.report.events.note(format_args!("{why}"));
-        }
+        crate::clock::prepare_thread(self.core.nice, &self.core.report.events);
         if !self.accept(cancel)? {
             return Ok(self.finish());
         }
@@ -748,12 +745,10 @@ impl Robot {
     /// After the last tick: keeps reading for a grace period (late packets are recorded).
     pub fn drain_grace(&mut self, cancel: &AtomicBool) {
         let Robot { port, core } = self;
-        let until = now_ns() + core.grace_ns;
-        port.wait_until(until, 0, cancel, &mut |b, from, at, sock| {
-            core.ingest(b, from, at, sock);
-            false
-        });
-        core.report.inbound.receive_errors = port.errors;
+        core.report.inbound.receive_errors =
+            port.drain_grace(core.grace_ns, cancel, &mut |b, from, at, sock| {
+                core.ingest(b, from, at, sock)
+            });
     }
 
     /// The report.
@@ -1339,12 +1334,7 @@ impl Core {
         }
         // The drives saturate what they apply (the observer then integrates the applied F).
         if let Some(limit) = &self.torque_limit {
-            for ((f, s), &l) in self.f.iter_mut().zip(self.saturated.iter_mut()).zip(limit) {
-                *s = f.abs() > l;
-                if *s {
-                    *f = f.clamp(-l, l);
-                }
-            }
+            ppc_sim::plant::saturate(&mut self.f, &mut self.saturated, limit);
         }
         if observer_instant && self.sampled_observer {
             ppc_control::copy_slice(&mut self.f_observer, &self.f);

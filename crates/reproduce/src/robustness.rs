@@ -255,41 +255,29 @@ impl Study {
     /// The largest loss rate `L` of the grid such that every cell at `jitter` with a loss
     /// rate up to `L` kept the funnel in every seed.
     pub fn largest_loss_at(&self, burst: Burst, jitter: f64) -> Option<f64> {
-        let mut best = None;
-        for l in self.losses() {
-            if !self.all_kept(burst, jitter, l) {
-                break;
-            }
-            best = Some(l);
-        }
-        best
+        self.losses()
+            .into_iter()
+            .take_while(|&l| self.all_kept(burst, jitter, l))
+            .last()
     }
 
     /// The largest jitter `J` of the grid such that every cell without loss and a jitter up
     /// to `J` kept the funnel in every seed.
     pub fn largest_jitter_without_loss(&self, burst: Burst) -> Option<f64> {
         let zero = *self.losses().first()?;
-        let mut best = None;
-        for j in self.jitters() {
-            if !self.all_kept(burst, j, zero) {
-                break;
-            }
-            best = Some(j);
-        }
-        best
+        self.jitters()
+            .into_iter()
+            .take_while(|&j| self.all_kept(burst, j, zero))
+            .last()
     }
 
     /// The largest loss rate `L` such that every cell with a loss rate up to `L`, at every
     /// jitter of the grid, kept the funnel in every seed.
     pub fn largest_loss_at_every_jitter(&self, burst: Burst) -> Option<f64> {
-        let mut best = None;
-        for l in self.losses() {
-            if !self.jitters().iter().all(|&j| self.all_kept(burst, j, l)) {
-                break;
-            }
-            best = Some(l);
-        }
-        best
+        self.losses()
+            .into_iter()
+            .take_while(|&l| self.jitters().iter().all(|&j| self.all_kept(burst, j, l)))
+            .last()
     }
 }
 

@@ -24,6 +24,7 @@
 
 use serde::Serialize;
 
+use crate::packets::LinkCounters;
 use crate::simulator::{DelayReport, LinkReport, Outcome, Probe, RunStatus, TickView};
 
 /// Metrics of one joint.
@@ -218,22 +219,9 @@ pub struct LinkJson {
 pub struct DirectionJson {
     /// `"trace"` or `"random"`.
     pub kind: &'static str,
-    /// Packets sent (one per control period).
-    pub sent: u64,
-    /// Dropped by the loss model.
-    pub lost: u64,
-    /// Rejected by the receiver's CRC (a flipped bit): lost too.
-    pub corrupted: u64,
-    /// Copies made by the link.
-    pub duplicated: u64,
-    /// Arrivals newer than the newest held: used.
-    pub accepted: u64,
-    /// Arrivals with the newest's stamp: discarded.
-    pub duplicate: u64,
-    /// Arrivals older than the newest (out of order): discarded.
-    pub stale: u64,
-    /// Still on the link when the run ended.
-    pub in_flight: u64,
+    /// The counters (`sent` one per control period), flattened into this object.
+    #[serde(flatten)]
+    pub counters: LinkCounters,
     /// Median of the effective delay (the newest packet's age) over the ticks \[s\].
     pub tau_p50: f64,
     /// Its 90th percentile \[s\].
@@ -246,17 +234,9 @@ pub struct DirectionJson {
 
 impl DirectionJson {
     fn from_report(r: &LinkReport) -> DirectionJson {
-        let c = r.counters;
         DirectionJson {
             kind: r.kind,
-            sent: c.sent,
-            lost: c.lost,
-            corrupted: c.corrupted,
-            duplicated: c.duplicated,
-            accepted: c.accepted,
-            duplicate: c.duplicate,
-            stale: c.stale,
-            in_flight: c.in_flight,
+            counters: r.counters,
             tau_p50: r.p50,
             tau_p90: r.p90,
             tau_p99: r.p99,

@@ -51,7 +51,7 @@ pub const fn command_datagram_len(n: usize) -> usize {
 
 /// What happened to one direction's packets (the pre-history not counted). At any time
 /// `sent + duplicated = lost + corrupted + accepted + duplicate + stale + in_flight`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct LinkCounters {
     /// Packets sent.
     pub sent: u64,

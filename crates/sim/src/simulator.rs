@@ -837,12 +837,7 @@ impl Simulator {
         }
         // The drives saturate what they apply (the observer then integrates the applied F).
         if let Some(limit) = &self.torque_limit {
-            for ((f, s), &l) in b.f.iter_mut().zip(b.saturated.iter_mut()).zip(limit) {
-                *s = f.abs() > l;
-                if *s {
-                    *f = f.clamp(-l, l);
-                }
-            }
+            crate::plant::saturate(&mut b.f, &mut b.saturated, limit);
         }
         if observer_instant && self.sampled_observer {
             ppc_control::copy_slice(&mut b.f_observer, &b.f);

@@ -208,10 +208,11 @@ fn a_hand_computed_trace_gives_the_ticks_each_packet_is_used() {
     // The counters: state 11 sent = 1 lost + 1 stale + 7 accepted + 2 in flight (sent at 18
     // and 20 ms, arriving after the last tick); input 11 = 1 lost + 1 stale + 8 accepted + 1.
     let link = run.metrics.link.as_ref().unwrap();
-    let (s, u) = (link.state.as_ref().unwrap(), link.input.as_ref().unwrap());
+    let (sj, uj) = (link.state.as_ref().unwrap(), link.input.as_ref().unwrap());
+    let (s, u) = (sj.counters, uj.counters);
     assert_eq!(
         (
-            s.kind,
+            sj.kind,
             s.sent,
             s.lost,
             s.corrupted,
@@ -236,13 +237,13 @@ fn a_hand_computed_trace_gives_the_ticks_each_packet_is_used() {
     // The percentiles of the ages, against a sort of the hand-computed ages.
     let state_ages: Vec<i64> = (0..21).map(|k| k as i64 - STATE_HELD[k]).collect();
     let input_ages: Vec<i64> = (0..21).map(|k| k as i64 - INPUT_HELD[k]).collect();
-    for (d, ages) in [(s, &state_ages), (u, &input_ages)] {
+    for (d, ages) in [(sj, &state_ages), (uj, &input_ages)] {
         assert_eq!(d.tau_p50, ms(quantile(ages, 0.5)));
         assert_eq!(d.tau_p90, ms(quantile(ages, 0.9)));
         assert_eq!(d.tau_p99, ms(quantile(ages, 0.99)));
         assert_eq!(d.tau_max, ms(*ages.iter().max().unwrap()));
     }
-    assert_eq!((s.tau_p50, s.tau_max), (0.004, 0.007));
+    assert_eq!((sj.tau_p50, sj.tau_max), (0.004, 0.007));
 
     // The paper's assumption, measured: tau_u > taubar_u = 4 ms at ticks 5 and 6 only (4 ms
     // at tick 4 is not above): 2 of 21 ticks, one stretch of 2 ms from t = 5 ms.
@@ -298,9 +299,9 @@ record_every = 1
     let link = packets.metrics.link.unwrap();
     let s = link.state.unwrap();
     assert_eq!((s.tau_p50, s.tau_max), (0.008, 0.008));
-    assert_eq!(s.sent, 10_001);
-    assert_eq!(s.accepted, 10_001 - 80);
-    assert_eq!(s.in_flight, 80);
+    assert_eq!(s.counters.sent, 10_001);
+    assert_eq!(s.counters.accepted, 10_001 - 80);
+    assert_eq!(s.counters.in_flight, 80);
 }
 
 /// A random link with every impairment on.
@@ -355,13 +356,13 @@ fn the_dry_run_sizes_the_link_exactly_and_the_counters_add_up() {
     let c = dry.counters;
     assert_eq!(
         (
-            s.sent,
-            s.lost,
-            s.corrupted,
-            s.duplicated,
-            s.accepted,
-            s.duplicate,
-            s.stale
+            s.counters.sent,
+            s.counters.lost,
+            s.counters.corrupted,
+            s.counters.duplicated,
+            s.counters.accepted,
+            s.counters.duplicate,
+            s.counters.stale
         ),
         (
             c.sent,
@@ -374,14 +375,15 @@ fn the_dry_run_sizes_the_link_exactly_and_the_counters_add_up() {
         )
     );
     for d in [s, run.metrics.link.unwrap().input.unwrap()] {
-        assert_eq!(d.sent, 2001);
+        let c = d.counters;
+        assert_eq!(c.sent, 2001);
         assert_eq!(
-            d.sent + d.duplicated,
-            d.lost + d.corrupted + d.accepted + d.duplicate + d.stale + d.in_flight,
+            c.sent + c.duplicated,
+            c.lost + c.corrupted + c.accepted + c.duplicate + c.stale + c.in_flight,
             "{d:?}"
         );
         assert!(
-            d.lost > 0 && d.duplicated > 0 && d.stale > 0 && d.duplicate > 0,
+            c.lost > 0 && c.duplicated > 0 && c.stale > 0 && c.duplicate > 0,
             "{d:?}"
         );
         assert!(d.tau_p50 <= d.tau_p90 && d.tau_p90 <= d.tau_p99 && d.tau_p99 <= d.tau_max);

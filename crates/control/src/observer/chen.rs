@@ -177,10 +177,7 @@ impl ChenObserver {
         for (d, z) in self.d_next.iter_mut().zip(&self.z_next) {
             *d += z;
         }
-        match self.d_next.iter().position(|x| !x.is_finite()) {
-            Some(i) => Err(i),
-            None => Ok(()),
-        }
+        super::all_finite(&self.d_next)
     }
 
     /// Makes the proposed state and estimate the current ones.

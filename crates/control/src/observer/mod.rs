@@ -30,6 +30,15 @@ pub enum ObserverStatus {
     NonFinite,
 }
 
+/// `Err(i)` for the first joint `i` whose value is not finite (a proposed estimate that must
+/// not be committed), else `Ok`.
+pub(crate) fn all_finite(x: &[f64]) -> Result<(), usize> {
+    match x.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(i),
+        None => Ok(()),
+    }
+}
+
 /// `sgn(x)` with `sgn(0) = 0` (SPEC section 4; `f64::signum(0.0)` is 1).
 #[inline]
 pub(crate) fn sgn(x: f64) -> f64 {

@@ -207,10 +207,7 @@ impl SuperTwistingObserver {
         }
         self.model
             .mass_times(&mut self.data, q, &self.scratch, &mut self.d_next);
-        match self.d_next.iter().position(|x| !x.is_finite()) {
-            Some(i) => Err(i),
-            None => Ok(()),
-        }
+        super::all_finite(&self.d_next)
     }
 
     /// Makes the proposed state and estimate the current ones.
