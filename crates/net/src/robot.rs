@@ -37,7 +37,7 @@ use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::AtomicBool;
 
 use ppc_control::{Diagnostics, Funnel, ObserverComponent, ObserverUpdateStatus, Sinusoids};
-use ppc_sim::noise::{Noise, Stream};
+use ppc_sim::noise::Noise;
 use ppc_sim::{Config, MetricsProbe, Plant, Probe, TickView};
 use serde::Serialize;
 
@@ -568,6 +568,7 @@ impl Robot {
             clock: opts.clock,
             events: EventLog::new("robot", opts.print),
         };
+        let [position_noise, velocity_noise, torque_noise] = cfg.noise().streams();
         let core = Core {
             n,
             dt: cfg.dt(),
@@ -594,17 +595,9 @@ impl Robot {
             reference: cfg.reference().clone(),
             disturbance: cfg.disturbance().clone(),
             funnels: cfg.position_funnel().to_vec(),
-            position_noise: Noise::new(
-                cfg.noise().seed,
-                Stream::Position,
-                &cfg.noise().position_std,
-            ),
-            velocity_noise: Noise::new(
-                cfg.noise().seed,
-                Stream::Velocity,
-                &cfg.noise().velocity_std,
-            ),
-            torque_noise: Noise::new(cfg.noise().seed, Stream::Torque, &cfg.noise().torque_std),
+            position_noise,
+            velocity_noise,
+            torque_noise,
             q0: cfg.q0().to_vec(),
             qd0: cfg.qd0().to_vec(),
             out: vec![0; MAX_DATAGRAM],

@@ -58,6 +58,18 @@ impl Noise {
     }
 }
 
+impl crate::NoiseConfig {
+    /// The scenario's three streams, `[position, velocity, torque]`, each seeded from `seed`
+    /// on its own [`Stream`] (the simulator and `ppc robot` draw the same numbers).
+    pub fn streams(&self) -> [Noise; 3] {
+        [
+            Noise::new(self.seed, Stream::Position, &self.position_std),
+            Noise::new(self.seed, Stream::Velocity, &self.velocity_std),
+            Noise::new(self.seed, Stream::Torque, &self.torque_std),
+        ]
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

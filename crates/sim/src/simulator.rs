@@ -11,7 +11,7 @@ use ppc_control::{
 };
 
 use crate::config::Config;
-use crate::noise::{Noise, Stream};
+use crate::noise::Noise;
 use crate::packets::{Clock, LinkCounters, PacketLink};
 use crate::plant::Plant;
 use crate::signals::{Delay, DelayModel, Sinusoids};
@@ -376,6 +376,7 @@ impl Simulator {
         let state_link = link(cfg.tau_s(), &x0)?;
         let input_link = link(cfg.tau_u(), &z)?;
         let continuous = |m: &DelayModel| m.continuous().unwrap_or(Delay::None);
+        let [position_noise, velocity_noise, torque_noise] = cfg.noise().streams();
         Ok(Simulator {
             dt: cfg.dt(),
             clock,
@@ -402,17 +403,9 @@ impl Simulator {
                 })
                 .collect(),
             sampled_observer: cfg.sampled_observer(),
-            position_noise: Noise::new(
-                cfg.noise().seed,
-                Stream::Position,
-                &cfg.noise().position_std,
-            ),
-            velocity_noise: Noise::new(
-                cfg.noise().seed,
-                Stream::Velocity,
-                &cfg.noise().velocity_std,
-            ),
-            torque_noise: Noise::new(cfg.noise().seed, Stream::Torque, &cfg.noise().torque_std),
+            position_noise,
+            velocity_noise,
+            torque_noise,
             measurements,
             commands,
             k: 0,
