@@ -143,3 +143,29 @@ impl ModelBased {
         StepStatus::Ok
     }
 }
+
+impl crate::ControlLaw for ModelBased {
+    fn name(&self) -> &str {
+        match self.law {
+            ModelBasedLaw::PdGravity => "pd_gravity",
+            ModelBasedLaw::ComputedTorque => "computed_torque",
+        }
+    }
+
+    fn dof(&self) -> usize {
+        ModelBased::dof(self)
+    }
+
+    fn update(
+        &mut self,
+        input: &ControlInput<'_>,
+        _history: &mut crate::CommandHistory,
+        u: &mut [f64],
+    ) -> StepStatus {
+        self.step(input, u)
+    }
+
+    fn diagnostics(&self) -> Option<&Diagnostics> {
+        Some(&self.diagnostics)
+    }
+}

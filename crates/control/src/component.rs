@@ -22,9 +22,13 @@
 //!     tau_s = t - stamp <= max_state_delay + 1 ns;  q, qd finite
 //! t_r = law.reference_time(t, stamp)             theta_s for the proposed PPC, t otherwise
 //! r = x_d(t_r) (and r', r'' for model-based laws) the reference sample (kept, readable)
-//! u = law.step(t, stamp, q, qd, r)                PPC (its integral of its own held outputs),
-//!                                                 Bechlioulis, PD + gravity or computed torque
-//! command = u if the step wrote one, else the previous command (held)
+//! history.advance(t)                             if the law reads its command history
+//! u = law.update(t, stamp, q, qd, r, history)    PPC (its integral of its own held outputs),
+//!                                                 Bechlioulis, PD + gravity, computed torque,
+//!                                                 or a user's ControlLaw
+//! every u_i finite?  command = u; history.hold(t, u)
+//!                    else NonFiniteCommand { joint, value }
+//! command = the previous command (held) on every other status
 //! ```
 //!
 //! After [`ControllerComponent::activate`] the command is zero and the controller has no
@@ -33,10 +37,12 @@
 use ppc_dynamics::Model;
 
 use crate::baselines::{ModelBased, ModelBasedLaw};
-use crate::config_error::ConfigErrors;
+use crate::config_error::{ConfigError, ConfigErrors};
 use crate::controller::Controller;
 use crate::delay_line::{DelayLineError, TIME_TOLERANCE};
-use crate::ppc::{Ppc, PpcConfig, check_timing};
+use crate::funnel::Funnel;
+use crate::law::{CommandHistory, LawFactory, LawSetup};
+use crate::ppc::{MAX_HISTORY_SAMPLES, Ppc, PpcConfig, check_timing};
 use crate::reference::{REFERENCE_PATHS, Sinusoids};
 use crate::status::{StatusRecord, StepStatus, Violation, code};
 use crate::{ControlInput, Diagnostics};
@@ -58,14 +64,46 @@ pub enum LawConfig {
         /// The controller's nominal model (its own, not the plant's).
         model: Model,
     },
+    /// A user's law, built by its factory when the component is configured.
+    User(UserLaw),
+}
+
+/// A user's law in a [`LawConfig`]: the factory and what it is told ([`LawSetup`]).
+#[derive(Debug, Clone)]
+pub struct UserLaw {
+    /// Builds the law.
+    pub factory: LawFactory,
+    /// The joint count.
+    pub dof: usize,
+    /// `taubar_u`, the known bound of the input delay \[s\].
+    pub input_delay_bound: f64,
+    /// The scenario's position funnels `lambda_i1`.
+    pub position_funnel: Vec<Funnel>,
+    /// The scenario's velocity funnels `lambda_i2`.
+    pub velocity_funnel: Vec<Funnel>,
+    /// The controller's nominal model, if any.
+    pub nominal: Option<Model>,
+    /// The free `controller.params` table as TOML text.
+    pub params: String,
 }
 
 impl LawConfig {
-    /// The law's joint count (`k_position`'s length, or the model's joints).
+    /// The law's joint count (`k_position`'s length, the model's joints, or a user law's).
     pub fn dof(&self) -> usize {
         match self {
             LawConfig::Ppc(p) => p.k_position.len(),
             LawConfig::ModelBased { model, .. } => model.dof(),
+            LawConfig::User(u) => u.dof,
+        }
+    }
+
+    /// `taubar_u` as the law knows it \[s\] (0 for the model-based laws, which do not use
+    /// it).
+    pub fn input_delay_bound(&self) -> f64 {
+        match self {
+            LawConfig::Ppc(p) => p.input_delay_bound,
+            LawConfig::ModelBased { .. } => 0.0,
+            LawConfig::User(u) => u.input_delay_bound,
         }
     }
 }
@@ -169,9 +207,127 @@ pub enum UpdateStatus {
     /// An intermediate value or the command would be NaN or infinite (e.g. a reference or a
     /// funnel evaluated at an absurd time).
     NonFiniteResult,
+    /// A user's law wrote a NaN or infinite command; the previous command is held.
+    NonFiniteCommand {
+        /// The first such joint, 0-based.
+        joint: usize,
+        /// Its value.
+        value: f64,
+    },
+    /// A user's law failed for a reason of its own ([`ControllerComponent::failure`] may
+    /// describe it); the previous command is held.
+    LawFailed {
+        /// The law's error code.
+        code: i32,
+    },
+}
+
+/// What every front end (the simulator, `ppc controller`, the C ABI, Python) does with an
+/// update's status: one policy.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// A new command was written: send or apply it.
+    Applied,
+    /// A new command was written from a clamped normalised error: apply it, flag the run
+    /// (a warning, [`UpdateStatus::Clamped`]).
+    Flagged,
+    /// The measurement was refused as out of order or early (a stamp backwards or in the
+    /// future, a time not increasing: what a real link's reordering and clock jitter give);
+    /// the command is held, the run goes on, the front end counts it.
+    Skipped,
+    /// The run ends: the command is held and the robot must be stopped.
+    Ends(EndCause),
+}
+
+/// Why a run ends on an update's status ([`Verdict::Ends`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EndCause {
+    /// A normalised error reached `+-1` under the stop policy.
+    FunnelLeft,
+    /// The newest measurement is older than the controller's `max_state_delay`.
+    LinkLost,
+    /// A measurement, an intermediate value or the output history failed: the loop is no
+    /// longer meaningful.
+    Diverged,
+    /// A user's law failed (its own error, or a NaN or infinite command).
+    ControllerFailed,
+    /// The caller broke the contract (wrong lengths, an inactive component): a bug.
+    CallerError,
 }
 
 impl UpdateStatus {
+    /// The policy for this status (see [`Verdict`]).
+    pub fn verdict(&self) -> Verdict {
+        use UpdateStatus as S;
+        match self {
+            S::Ok => Verdict::Applied,
+            S::Clamped(_) => Verdict::Flagged,
+            S::StampBackwards { .. } | S::StampInFuture { .. } | S::TimeNotIncreasing { .. } => {
+                Verdict::Skipped
+            }
+            S::FunnelLeft(_) => Verdict::Ends(EndCause::FunnelLeft),
+            S::StampTooOld { .. } => Verdict::Ends(EndCause::LinkLost),
+            S::NonFiniteMeasurement { .. }
+            | S::NonFiniteTime { .. }
+            | S::History(_)
+            | S::NonFiniteResult => Verdict::Ends(EndCause::Diverged),
+            S::NonFiniteCommand { .. } | S::LawFailed { .. } => {
+                Verdict::Ends(EndCause::ControllerFailed)
+            }
+            S::WrongLength { .. } | S::NotActive => Verdict::Ends(EndCause::CallerError),
+        }
+    }
+
+    /// A sentence for people (no internal type names): what happened, with its numbers.
+    /// `max_age_key` names the setting that bounds the state delay where the status can
+    /// be fixed by raising it (e.g. `"delay.state.max_age"`).
+    pub fn describe(&self, max_age_key: &str) -> String {
+        use UpdateStatus as S;
+        match *self {
+            S::Ok => "ok".into(),
+            S::Clamped(v) => format!(
+                "joint {}'s {} normalised error reached {} and was clamped",
+                v.joint + 1,
+                v.stage.as_str(),
+                v.value
+            ),
+            S::FunnelLeft(v) => format!(
+                "joint {}'s {} normalised error reached {} (the funnel was left)",
+                v.joint + 1,
+                v.stage.as_str(),
+                v.value
+            ),
+            S::NonFiniteMeasurement { joint, value } => {
+                format!("the measurement of joint {} is {value}", joint + 1)
+            }
+            S::NonFiniteTime { value } => format!("a time or stamp is {value}"),
+            S::StampBackwards { stamp, previous } => format!(
+                "the measurement's stamp {stamp} s is older than the previous one ({previous} s)"
+            ),
+            S::StampInFuture { stamp, t } => {
+                format!("the measurement's stamp {stamp} s lies after the controller's time {t} s")
+            }
+            S::StampTooOld { tau_s, max } => format!(
+                "the newest measurement is {tau_s} s old, more than the {max} s allowed (raise {max_age_key})"
+            ),
+            S::TimeNotIncreasing { t, previous } => {
+                format!("the update's time {t} s is not after the previous one ({previous} s)")
+            }
+            S::WrongLength { got, expected } => {
+                format!("a slice has {got} entries where the robot has {expected} joints")
+            }
+            S::NotActive => "the controller is not active".into(),
+            S::History(e) => format!("the command history could not serve the law: {e}"),
+            S::NonFiniteResult => {
+                "an intermediate value or the command would be NaN or infinite".into()
+            }
+            S::NonFiniteCommand { joint, value } => {
+                format!("the law's command for joint {} is {value}", joint + 1)
+            }
+            S::LawFailed { code } => format!("the law failed with code {code}"),
+        }
+    }
+
     /// Whether a new command was written (`Ok` or `Clamped`).
     pub fn wrote_command(&self) -> bool {
         matches!(self, UpdateStatus::Ok | UpdateStatus::Clamped(_))
@@ -206,6 +362,10 @@ impl UpdateStatus {
                 },
             ),
             S::NonFiniteResult => StatusRecord::plain(code::NON_FINITE_RESULT, 0.0),
+            S::NonFiniteCommand { joint, value } => {
+                StatusRecord::at_joint(code::NON_FINITE_COMMAND, joint, value)
+            }
+            S::LawFailed { code } => StatusRecord::plain(code::LAW_FAILED, f64::from(code)),
         }
     }
 }
@@ -227,16 +387,23 @@ pub struct ReferenceSample<'a> {
 }
 
 /// The controller component (see the module docs). Allocation-free after
-/// [`ControllerComponent::configure`].
-#[derive(Debug, Clone)]
+/// [`ControllerComponent::configure`] (for the built-in laws; a user's law allocates only if
+/// it does so itself).
+#[derive(Debug)]
 pub struct ControllerComponent {
     law: Controller,
+    /// The integral of the held commands, for a law that reads it.
+    history: CommandHistory,
     reference: Sinusoids,
     max_state_delay: f64,
     min_period: f64,
     stamp_tolerance: f64,
     active: bool,
     command: Vec<f64>,
+    /// The law's output, copied into `command` once it is checked finite.
+    candidate: Vec<f64>,
+    /// The diagnostics shown for a law that has none (zeros).
+    zero_diagnostics: Diagnostics,
     r: Vec<f64>,
     rd: Vec<f64>,
     rdd: Vec<f64>,
@@ -245,9 +412,128 @@ pub struct ControllerComponent {
     last: Option<(f64, f64)>,
 }
 
+/// Builds the law of `config` (a user's through its factory), checking its parameters.
+fn build_law(
+    law: LawConfig,
+    max_state_delay: f64,
+    min_period: f64,
+    errors: &mut ConfigErrors,
+) -> Option<Controller> {
+    let mut take = |r: Result<Controller, ConfigErrors>| match r {
+        Ok(c) => Some(c),
+        Err(e) => {
+            errors.0.extend(e.0);
+            None
+        }
+    };
+    match law {
+        LawConfig::Ppc(p) => take(Ppc::new(p, max_state_delay, min_period).map(Controller::Ppc)),
+        LawConfig::ModelBased { law, kp, kd, model } => {
+            let mut timing = ConfigErrors::default();
+            check_timing(max_state_delay, min_period, &mut timing);
+            let built = ModelBased::new(law, kp, kd, model).map(Controller::ModelBased);
+            take(match (timing.0.is_empty(), built) {
+                (true, b) => b,
+                (false, Ok(_)) => Err(timing),
+                (false, Err(mut e)) => {
+                    e.0.splice(0..0, timing.0);
+                    Err(e)
+                }
+            })
+        }
+        LawConfig::User(u) => {
+            let mut timing = ConfigErrors::default();
+            check_timing(max_state_delay, min_period, &mut timing);
+            if !timing.0.is_empty() {
+                return take(Err(timing));
+            }
+            let setup = LawSetup {
+                dof: u.dof,
+                min_period,
+                max_state_delay,
+                input_delay_bound: u.input_delay_bound,
+                nominal: u.nominal.as_ref(),
+                position_funnel: &u.position_funnel,
+                velocity_funnel: &u.velocity_funnel,
+                params: &u.params,
+            };
+            let built = u.factory.build(&setup).and_then(|law| {
+                if law.dof() == u.dof {
+                    Ok(law)
+                } else {
+                    Err(format!(
+                        "the law has {} joints but the robot has {}",
+                        law.dof(),
+                        u.dof
+                    ))
+                }
+            });
+            take(built.map(Controller::User).map_err(|why| {
+                ConfigErrors::from(ConfigError::with_reason(
+                    "law",
+                    None,
+                    0.0,
+                    format!("{} could not be built: {why}", u.factory.name()),
+                    "see the law's message; check its parameters (controller.params)",
+                ))
+            }))
+        }
+    }
+}
+
+/// The command history a law asks for: `max_state_delay + window` seconds of instants
+/// `min_period` apart (at most [`MAX_HISTORY_SAMPLES`]).
+fn build_history(
+    law: &Controller,
+    max_state_delay: f64,
+    min_period: f64,
+    errors: &mut ConfigErrors,
+) -> CommandHistory {
+    let Some(window) = law.history_window() else {
+        return CommandHistory::none();
+    };
+    let span = max_state_delay + window;
+    if !(window.is_finite() && window >= 0.0) {
+        errors.push(
+            "law",
+            None,
+            window,
+            "the law's history window must be finite and >= 0 seconds",
+            "fix the law's history_window()",
+        );
+        return CommandHistory::none();
+    }
+    // Compare in floating point before any conversion: a tiny min_period must not ask for an
+    // impossible buffer.
+    if (span / min_period) > (MAX_HISTORY_SAMPLES - 2) as f64 {
+        errors.push(
+            "min_period",
+            None,
+            min_period,
+            "with max_state_delay and the law's history window, the command history would need more than 2^22 instants",
+            "raise min_period to the real controller period, or lower the delay bounds",
+        );
+        return CommandHistory::none();
+    }
+    match CommandHistory::new(law.dof(), span, min_period) {
+        Ok(h) => h,
+        Err(_) => {
+            errors.push(
+                "min_period",
+                None,
+                min_period,
+                "the command history cannot be allocated",
+                "raise min_period or lower the delay bounds",
+            );
+            CommandHistory::none()
+        }
+    }
+}
+
 impl ControllerComponent {
     /// Builds the component from `config`, checking every parameter once and returning every
-    /// problem (field paths in [`crate::FIELD_PATHS`]). It starts inactive with a zero command.
+    /// problem (field paths in [`crate::FIELD_PATHS`]; a user law that cannot be built is a
+    /// problem at `law`). It starts inactive with a zero command.
     pub fn configure(
         config: ControllerComponentConfig,
     ) -> Result<ControllerComponent, ConfigErrors> {
@@ -260,24 +546,12 @@ impl ControllerComponent {
         } = config;
         let mut errors = ConfigErrors::default();
         let n = law.dof();
-        let law = match law {
-            LawConfig::Ppc(p) => match Ppc::new(p, max_state_delay, min_period) {
-                Ok(c) => Some(Controller::Ppc(c)),
-                Err(e) => {
-                    errors.0.extend(e.0);
-                    None
-                }
-            },
-            LawConfig::ModelBased { law, kp, kd, model } => {
-                check_timing(max_state_delay, min_period, &mut errors);
-                match ModelBased::new(law, kp, kd, model) {
-                    Ok(c) => Some(Controller::ModelBased(c)),
-                    Err(e) => {
-                        errors.0.extend(e.0);
-                        None
-                    }
-                }
+        let law = build_law(law, max_state_delay, min_period, &mut errors);
+        let history = match &law {
+            Some(l) if errors.0.is_empty() => {
+                build_history(l, max_state_delay, min_period, &mut errors)
             }
+            _ => CommandHistory::none(),
         };
         if n > 0 {
             reference.check(n, REFERENCE_PATHS, &mut errors);
@@ -290,12 +564,15 @@ impl ControllerComponent {
         match law {
             Some(law) if errors.0.is_empty() => Ok(ControllerComponent {
                 law,
+                history,
                 reference,
                 max_state_delay,
                 min_period,
                 stamp_tolerance,
                 active: false,
                 command: vec![0.0; n],
+                candidate: vec![0.0; n],
+                zero_diagnostics: Diagnostics::new(n),
                 r: vec![0.0; n],
                 rd: vec![0.0; n],
                 rdd: vec![0.0; n],
@@ -351,6 +628,7 @@ impl ControllerComponent {
     /// pre-history `u = 0`), zero diagnostics, no previous update. Allocation-free.
     pub fn activate(&mut self) {
         self.law.reset();
+        self.history.reset();
         self.command.fill(0.0);
         self.last = None;
         self.active = true;
@@ -365,6 +643,7 @@ impl ControllerComponent {
     /// diagnostics and reference sample. Allocation-free.
     pub fn reset(&mut self) {
         self.law.reset();
+        self.history.reset();
         self.command.fill(0.0);
         self.r.fill(0.0);
         self.rd.fill(0.0);
@@ -381,9 +660,21 @@ impl ControllerComponent {
     }
 
     /// The controller's intermediate values of its last update (zero for the model-based
-    /// laws; after a failed update see [`crate::Ppc::step`]).
+    /// laws and a user's law without diagnostics; after a failed update see
+    /// [`crate::Ppc::step`]).
     pub fn diagnostics(&self) -> &Diagnostics {
-        self.law.diagnostics()
+        self.law.diagnostics().unwrap_or(&self.zero_diagnostics)
+    }
+
+    /// The description of the last [`UpdateStatus::LawFailed`], if the law keeps one (a
+    /// plugin's message, a Python exception and its traceback).
+    pub fn failure(&self) -> Option<&str> {
+        self.law.failure()
+    }
+
+    /// The command history's capacity in instants (0 if the law reads none).
+    pub fn history_capacity(&self) -> usize {
+        self.history.capacity()
     }
 
     /// The reference sample the last update that reached the law used.
@@ -393,7 +684,7 @@ impl ControllerComponent {
             q: &self.r,
             qd: &self.rd,
             qdd: &self.rdd,
-            derivatives: matches!(self.law, Controller::ModelBased(_)),
+            derivatives: self.law.uses_reference_derivatives(),
         }
     }
 
@@ -457,15 +748,17 @@ impl ControllerComponent {
             }
         }
         let tr = self.law.reference_time(t, stamp);
-        match self.law {
+        if self.law.uses_reference_derivatives() {
+            self.reference
+                .derivatives(tr, &mut self.r, &mut self.rd, &mut self.rdd);
+        } else {
             // The PPC laws use x_d only.
-            Controller::Ppc(_) => self.reference.value(tr, &mut self.r),
-            Controller::ModelBased(_) => {
-                self.reference
-                    .derivatives(tr, &mut self.r, &mut self.rd, &mut self.rdd)
-            }
+            self.reference.value(tr, &mut self.r);
         }
         self.r_time = tr;
+        if let Err(e) = self.history.advance(t) {
+            return S::History(e);
+        }
         let input = ControlInput {
             t,
             stamp,
@@ -475,13 +768,28 @@ impl ControllerComponent {
             qd_ref: &self.rd,
             qdd_ref: &self.rdd,
         };
-        let status = self.law.step(&input, &mut self.command);
+        let status = self
+            .law
+            .step(&input, &mut self.history, &mut self.candidate);
         self.last = Some((t, stamp));
+        if status.wrote_output() {
+            if let Some((joint, &value)) = self
+                .candidate
+                .iter()
+                .enumerate()
+                .find(|(_, x)| !x.is_finite())
+            {
+                return S::NonFiniteCommand { joint, value };
+            }
+            crate::copy_slice(&mut self.command, &self.candidate);
+            self.history.hold(t, &self.command);
+        }
         match status {
             StepStatus::Ok => S::Ok,
             StepStatus::Clamped(v) => S::Clamped(v),
             StepStatus::FunnelLeft(v) => S::FunnelLeft(v),
             StepStatus::History(e) => S::History(e),
+            StepStatus::Failed { code } => S::LawFailed { code },
             // The lengths and the measurement were checked above: what remains non-finite is
             // the reference, a funnel, or the output.
             StepStatus::NonFiniteInput | StepStatus::BadInput => S::NonFiniteResult,

@@ -7,6 +7,7 @@
 //! length), what the value must satisfy and how to fix it. A front end (scenario files, Python,
 //! a C API) maps the paths to its own key names in one place.
 
+use std::borrow::Cow;
 use std::fmt;
 
 /// Every field path a [`ConfigError`] can name.
@@ -27,6 +28,7 @@ use std::fmt;
 /// | `max_state_delay` | the largest `tau_s = t - stamp` accepted \[s\], finite >= 0 |
 /// | `min_period` | the smallest spacing of updates \[s\], finite > 0 (sizes the history) |
 /// | `stamp_tolerance` | how far a stamp may lie after `t` \[s\], finite >= 0 |
+/// | `law` | a user's law (its factory's message when it cannot be built) |
 ///
 /// Observer component ([`crate::ObserverComponentConfig`]):
 ///
@@ -60,6 +62,7 @@ pub const FIELD_PATHS: &[&str] = &[
     "max_state_delay",
     "min_period",
     "stamp_tolerance",
+    "law",
     "observer.alpha1",
     "observer.alpha2",
     "observer.alpha3",
@@ -74,7 +77,7 @@ pub const FIELD_PATHS: &[&str] = &[
 ];
 
 /// One parameter that cannot be used.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ConfigError {
     /// The parameter's stable field path (one of [`FIELD_PATHS`]).
     pub path: &'static str,
@@ -82,8 +85,8 @@ pub struct ConfigError {
     pub joint: Option<usize>,
     /// The offending value (for a length problem: the length given).
     pub value: f64,
-    /// What the value must satisfy.
-    pub why: &'static str,
+    /// What the value must satisfy (or, for a user's law, what it said).
+    pub why: Cow<'static, str>,
     /// How to fix it.
     pub fix: &'static str,
 }
@@ -101,7 +104,24 @@ impl ConfigError {
             path,
             joint,
             value,
-            why,
+            why: Cow::Borrowed(why),
+            fix,
+        }
+    }
+
+    /// A new error whose reason is built at run time (a user law's own message).
+    pub fn with_reason(
+        path: &'static str,
+        joint: Option<usize>,
+        value: f64,
+        why: String,
+        fix: &'static str,
+    ) -> ConfigError {
+        ConfigError {
+            path,
+            joint,
+            value,
+            why: Cow::Owned(why),
             fix,
         }
     }

@@ -63,22 +63,39 @@ impl OutputIntegral {
     }
 
     /// Writes `integral over [a, t] of u(s) ds` into `out`, for `a <= t` and `t` at or after the
-    /// last recorded instant, and stamps `S(t)` into the history so that later windows can
-    /// start inside `(last_t, t]`. `t` must increase from call to call.
+    /// last recorded instant: [`Self::advance`] to `t`, then [`Self::since`] `a`. `t` must
+    /// increase from call to call.
     pub fn window(&mut self, a: f64, t: f64, out: &mut [f64]) -> Result<(), DelayLineError> {
+        self.advance(t)?;
+        self.since(a, out)
+    }
+
+    /// Moves the query instant to `t` (at or after the last recorded instant):
+    /// `S(t) = S(last_t) + u_last (t - last_t)`, stamped into the history so that later
+    /// windows can start inside `(last_t, t]`. `t` must increase from call to call.
+    pub fn advance(&mut self, t: f64) -> Result<(), DelayLineError> {
         match self.last_t {
             Some(last) if t > last => {
                 for ((s, s0), u) in self.s_now.iter_mut().zip(&self.s_last).zip(&self.u_last) {
                     *s = s0 + u * (t - last);
                 }
-                self.history.push(t, &self.s_now)?;
+                self.history.push(t, &self.s_now)
             }
-            Some(_) => crate::copy_slice(&mut self.s_now, &self.s_last),
+            Some(_) => {
+                crate::copy_slice(&mut self.s_now, &self.s_last);
+                Ok(())
+            }
             None => {
                 self.s_now.fill(0.0);
-                self.history.push(t, &self.s_now)?;
+                self.history.push(t, &self.s_now)
             }
         }
+    }
+
+    /// Writes `integral over [a, t] of u(s) ds = S(t) - S(a)` into `out`, `t` the instant of
+    /// the last [`Self::advance`]; `S(a)` is read from the history by linear interpolation
+    /// (exact: `S` is piecewise linear with breaks at the instants).
+    pub fn since(&mut self, a: f64, out: &mut [f64]) -> Result<(), DelayLineError> {
         self.history.read_monotone(a, out)?;
         for (o, s) in out.iter_mut().zip(&self.s_now) {
             *o = s - *o;

@@ -64,6 +64,7 @@ pub mod controller;
 pub mod delay_line;
 pub mod funnel;
 pub mod integral;
+pub mod law;
 pub mod observer;
 pub mod ppc;
 pub mod reference;
@@ -71,14 +72,15 @@ pub mod status;
 
 pub use baselines::{ModelBased, ModelBasedLaw};
 pub use component::{
-    ControllerComponent, ControllerComponentConfig, LawConfig, Measurement, ReferenceSample,
-    UpdateStatus,
+    ControllerComponent, ControllerComponentConfig, EndCause, LawConfig, Measurement,
+    ReferenceSample, UpdateStatus, UserLaw, Verdict,
 };
 pub use config_error::{ConfigError, ConfigErrors, FIELD_PATHS};
 pub use controller::Controller;
 pub use delay_line::{DelayLine, DelayLineError, Interpolation};
 pub use funnel::{Funnel, inverse_transform, transform, transform_derivative};
 pub use integral::OutputIntegral;
+pub use law::{BuildLaw, CommandHistory, ControlLaw, LawFactory, LawSetup};
 pub use observer::{
     ChenGain, ChenObserver, Observer, ObserverComponent, ObserverComponentConfig, ObserverLaw,
     ObserverStatus, ObserverUpdateStatus, StaGains, SuperTwistingObserver,

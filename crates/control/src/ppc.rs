@@ -19,9 +19,9 @@
 //! integral, with `Scaled` (variant B1) or `Plain` (variant B2). With zero delays and
 //! `taubar_u = 0`, both reduce to the delay-free law (Remark 5).
 
-use crate::config_error::{ConfigError, ConfigErrors};
+use crate::config_error::ConfigErrors;
 use crate::funnel::{Funnel, transform};
-use crate::integral::OutputIntegral;
+use crate::law::{CommandHistory, ControlLaw};
 use crate::status::{Stage, StepStatus, Violation};
 use crate::{ControlInput, Diagnostics};
 
@@ -249,7 +249,9 @@ pub(crate) fn check_timing(max_state_delay: f64, min_period: f64, errors: &mut C
 #[derive(Debug, Clone)]
 pub struct Ppc {
     config: PpcConfig,
-    integral: OutputIntegral,
+    /// The number of instants the command history must hold for the integral window (0
+    /// without the integral).
+    history_capacity: usize,
     diagnostics: Diagnostics,
     /// Candidate output, copied out only when every joint is inside its funnel.
     candidate: Vec<f64>,
@@ -316,17 +318,13 @@ impl Ppc {
         if !errors.0.is_empty() {
             return Err(errors);
         }
-        let integral = OutputIntegral::new(n, window, min_period).map_err(|_| {
-            ConfigErrors::from(ConfigError::new(
-                "min_period",
-                None,
-                min_period,
-                "the output history cannot be allocated",
-                "raise min_period or lower the delay bounds",
-            ))
-        })?;
+        let history_capacity = if config.integral {
+            crate::DelayLine::capacity_for(window, min_period)
+        } else {
+            0
+        };
         Ok(Ppc {
-            integral,
+            history_capacity,
             diagnostics: Diagnostics::new(n),
             candidate: vec![0.0; n],
             same_position_funnel: same_as_previous(&config.position_funnel),
@@ -359,15 +357,16 @@ impl Ppc {
         }
     }
 
-    /// Back to the just-built state: no past output (`u = 0` before the next step), zero
-    /// diagnostics. Allocation-free.
+    /// Back to the just-built state: zero diagnostics (the past outputs are the
+    /// [`CommandHistory`]'s, reset by its owner). Allocation-free.
     pub fn reset(&mut self) {
-        self.integral.reset();
         self.diagnostics.clear();
         self.candidate.fill(0.0);
     }
 
-    /// One step: computes `u(t)` into `u` (length `n`). Never allocates or panics; see
+    /// One step: computes `u(t)` into `u` (length `n`), reading `I_i` from `history` (the
+    /// integral of the held past outputs, advanced to `t` by its owner, who holds `u` in it
+    /// afterwards: [`crate::ControllerComponent`] does both). Never allocates or panics; see
     /// [`StepStatus`] for the outcomes. Steps must come with increasing `t`.
     ///
     /// Diagnostics of a step that does not write `u`: each joint's values form two groups,
@@ -379,7 +378,12 @@ impl Ppc {
     /// written. The groups after it (the velocity stage of a joint whose position stage left,
     /// and every later joint) keep the values of the last step that evaluated them. `integral`
     /// is written for every joint once the history has been read.
-    pub fn step(&mut self, input: &ControlInput<'_>, u: &mut [f64]) -> StepStatus {
+    pub fn step(
+        &mut self,
+        input: &ControlInput<'_>,
+        history: &mut CommandHistory,
+        u: &mut [f64],
+    ) -> StepStatus {
         let n = self.dof();
         if input.q.len() != n || input.qd.len() != n || input.q_ref.len() != n || u.len() != n {
             return StepStatus::BadInput;
@@ -392,7 +396,7 @@ impl Ppc {
         let d = &mut self.diagnostics;
         if cfg.integral {
             let start = stamp - cfg.input_delay_bound;
-            if let Err(e) = self.integral.window(start, t, &mut d.integral) {
+            if let Err(e) = history.integral_since(start, &mut d.integral) {
                 return StepStatus::History(e);
             }
         } else {
@@ -457,18 +461,61 @@ impl Ppc {
             return StepStatus::NonFiniteInput;
         }
         crate::copy_slice(u, candidate);
-        if cfg.integral {
-            self.integral.hold(t, u);
-        }
         match clamped {
             Some(v) => StepStatus::Clamped(v),
             None => StepStatus::Ok,
         }
     }
 
-    /// Number of past instants the output history holds (sized from the delay bounds).
+    /// Number of past instants the output history must hold (sized from the delay bounds;
+    /// 0 without the integral).
     pub fn history_capacity(&self) -> usize {
-        self.integral.capacity()
+        self.history_capacity
+    }
+}
+
+impl ControlLaw for Ppc {
+    fn name(&self) -> &str {
+        if self.config.integral {
+            "ppc"
+        } else {
+            "ppc (delay-unaware)"
+        }
+    }
+
+    fn dof(&self) -> usize {
+        Ppc::dof(self)
+    }
+
+    fn reference_time(&self, t: f64, stamp: f64) -> f64 {
+        Ppc::reference_time(self, t, stamp)
+    }
+
+    fn uses_reference_derivatives(&self) -> bool {
+        false
+    }
+
+    fn history_window(&self) -> Option<f64> {
+        self.config
+            .integral
+            .then_some(self.config.input_delay_bound)
+    }
+
+    fn reset(&mut self) {
+        Ppc::reset(self)
+    }
+
+    fn update(
+        &mut self,
+        input: &ControlInput<'_>,
+        history: &mut CommandHistory,
+        u: &mut [f64],
+    ) -> StepStatus {
+        self.step(input, history, u)
+    }
+
+    fn diagnostics(&self) -> Option<&Diagnostics> {
+        Some(&self.diagnostics)
     }
 }
 

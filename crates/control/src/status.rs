@@ -49,6 +49,12 @@ pub enum StepStatus {
     BadInput,
     /// The controller's own output history could not serve the integral window.
     History(DelayLineError),
+    /// The law failed for a reason of its own (a user's law: a plugin's negative return code,
+    /// a Python exception); `code` is the law's number. The output was not written.
+    Failed {
+        /// The law's error code (a plugin's return value; `-1` for a Python exception).
+        code: i32,
+    },
 }
 
 impl StepStatus {
@@ -139,6 +145,8 @@ impl StatusRecord {
 /// | 12 | `NON_FINITE_RESULT` | C, O | the joint, or -1 | 0 (an intermediate, the output or the observer's state would be NaN or infinite) |
 /// | 13 | `NON_FINITE_TORQUE` | O | the joint | the applied torque's value |
 /// | 14 | `PERIOD_MISMATCH` | O | -1 | `t - t_last` (not the configured period within its tolerance) |
+/// | 15 | `NON_FINITE_COMMAND` | C | the joint | the law's output for that joint (NaN or infinite; the command is held) |
+/// | 16 | `LAW_FAILED` | C | -1 | the law's own error code (a user's law: a plugin's return value, `-1` for a Python exception) |
 pub mod code {
     /// The update was done.
     pub const OK: u32 = 0;
@@ -170,6 +178,13 @@ pub mod code {
     pub const NON_FINITE_TORQUE: u32 = 13;
     /// The observer was updated after a time other than its period.
     pub const PERIOD_MISMATCH: u32 = 14;
+    /// The law's output is NaN or infinite (a user's law); the command is held.
+    pub const NON_FINITE_COMMAND: u32 = 15;
+    /// The law failed for a reason of its own (a user's law); the command is held.
+    pub const LAW_FAILED: u32 = 16;
+
+    /// The largest code in use.
+    pub const LAST: u32 = LAW_FAILED;
 
     /// The name of a code (`"OK"`, ...), `"UNKNOWN"` for an unknown number.
     pub fn name(code: u32) -> &'static str {
@@ -189,6 +204,8 @@ pub mod code {
             NON_FINITE_RESULT => "NON_FINITE_RESULT",
             NON_FINITE_TORQUE => "NON_FINITE_TORQUE",
             PERIOD_MISMATCH => "PERIOD_MISMATCH",
+            NON_FINITE_COMMAND => "NON_FINITE_COMMAND",
+            LAW_FAILED => "LAW_FAILED",
             _ => "UNKNOWN",
         }
     }

@@ -28,8 +28,42 @@ fn paper_config(taubar_u: f64) -> PpcConfig {
 }
 
 /// The paper's PPC sized for state delays up to `max_state_delay` at steps of 1e-4 s or more.
-fn paper_ppc(taubar_u: f64, max_state_delay: f64) -> Ppc {
-    Ppc::new(paper_config(taubar_u), max_state_delay, 1e-4).unwrap()
+fn paper_ppc(taubar_u: f64, max_state_delay: f64) -> Held {
+    held(paper_config(taubar_u), max_state_delay, 1e-4)
+}
+
+/// A PPC with its command history, stepped as the component steps it: the history advanced
+/// to `t`, the law's step, the output held in the history when one was written.
+struct Held {
+    ppc: Ppc,
+    history: CommandHistory,
+}
+
+fn held(config: PpcConfig, max_state_delay: f64, min_period: f64) -> Held {
+    let ppc = Ppc::new(config, max_state_delay, min_period).unwrap();
+    let history = match ControlLaw::history_window(&ppc) {
+        Some(w) => CommandHistory::new(ppc.dof(), max_state_delay + w, min_period).unwrap(),
+        None => CommandHistory::none(),
+    };
+    Held { ppc, history }
+}
+
+impl Held {
+    fn step(&mut self, x: &ControlInput<'_>, u: &mut [f64]) -> StepStatus {
+        self.history.advance(x.t).unwrap();
+        let st = self.ppc.step(x, &mut self.history, u);
+        if st.wrote_output() {
+            self.history.hold(x.t, u);
+        }
+        st
+    }
+}
+
+impl std::ops::Deref for Held {
+    type Target = Ppc;
+    fn deref(&self) -> &Ppc {
+        &self.ppc
+    }
 }
 
 fn paper_reference(t: f64) -> [f64; 2] {
@@ -101,12 +135,11 @@ fn delay_free_law(t: f64, q: &[f64], qd: &[f64], r: &[f64], k1: &[f64], k2: &[f6
 #[test]
 fn zero_delay_reduces_to_the_delay_free_law_and_equals_bechlioulis_b1() {
     let mut proposed = paper_ppc(0.0, 0.0);
-    let mut b1 = Ppc::new(
+    let mut b1 = held(
         paper_config(0.0).bechlioulis(VelocityLaw::Scaled),
         0.0,
         1e-3,
-    )
-    .unwrap();
+    );
     let mut u = [0.0; 2];
     let mut ub = [0.0; 2];
     for k in 0..2000usize {
@@ -142,7 +175,7 @@ fn the_integral_is_the_exact_sum_of_the_held_outputs_and_enters_sigma() {
     // I(t) = sum_j u_j |[t_j, t_j+1) cap [theta_s - taubar_u, t]|,
     // and sigma must be (qd + I - mu) / lambda_2 with that I.
     let (dt, tau_s, taubar) = (1e-3, 0.0037, 0.015);
-    let mut ppc = Ppc::new(paper_config(taubar), tau_s, dt).unwrap();
+    let mut ppc = held(paper_config(taubar), tau_s, dt);
     let mut u = [0.0; 2];
     let mut past: Vec<(f64, [f64; 2])> = Vec::new();
     for k in 0..300usize {
@@ -268,7 +301,7 @@ fn leaving_the_funnel_is_a_status_with_joint_stage_and_value() {
 fn clamp_policy_computes_a_finite_output_and_flags_it() {
     let mut c = paper_config(0.0);
     c.on_violation = OnViolation::Clamp;
-    let mut ppc = Ppc::new(c, 0.0, 1e-3).unwrap();
+    let mut ppc = held(c, 0.0, 1e-3);
     let mut u = [0.0; 2];
     let st = ppc.step(&input(0.0, 0.0, &[3.0, 0.0], &[0.0; 2], &[0.0; 2]), &mut u);
     assert!(matches!(
@@ -287,7 +320,7 @@ fn clamp_policy_computes_a_finite_output_and_flags_it() {
 fn plain_velocity_law_is_minus_k_t_sigma() {
     let mut c = paper_config(0.0);
     c.velocity_law = VelocityLaw::Plain;
-    let mut ppc = Ppc::new(c, 0.0, 1e-3).unwrap();
+    let mut ppc = held(c, 0.0, 1e-3);
     let mut u = [0.0; 2];
     ppc.step(&input(0.0, 0.0, &[0.0; 2], &[0.8, -0.4], &[0.0; 2]), &mut u);
     let s = ppc.diagnostics().sigma.clone();

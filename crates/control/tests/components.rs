@@ -7,10 +7,11 @@ mod common;
 use common::*;
 use ppc_control::status::code;
 use ppc_control::{
-    ChenGain, ChenObserver, ControlInput, ControllerComponent, ControllerComponentConfig,
-    FIELD_PATHS, Funnel, LawConfig, Measurement, ModelBased, ModelBasedLaw, Observer,
-    ObserverComponent, ObserverComponentConfig, ObserverLaw, ObserverUpdateStatus, OnViolation,
-    Ppc, Sinusoids, StaGains, Stage, StatusRecord, SuperTwistingObserver, UpdateStatus, Violation,
+    ChenGain, ChenObserver, CommandHistory, ControlInput, ControllerComponent,
+    ControllerComponentConfig, FIELD_PATHS, Funnel, LawConfig, LawFactory, Measurement, ModelBased,
+    ModelBasedLaw, Observer, ObserverComponent, ObserverComponentConfig, ObserverLaw,
+    ObserverUpdateStatus, OnViolation, Ppc, Sinusoids, StaGains, Stage, StatusRecord,
+    SuperTwistingObserver, UpdateStatus, UserLaw, Violation,
 };
 use ppc_dynamics::Model;
 
@@ -36,6 +37,13 @@ fn the_component_is_the_reference_plus_the_law_bit_for_bit() {
             LawConfig::ModelBased { law, kp, kd, model } => {
                 ppc_control::Controller::ModelBased(ModelBased::new(law, kp, kd, model).unwrap())
             }
+            LawConfig::User(_) => unreachable!("laws() lists the built-in laws"),
+        };
+        // The command history as the component keeps it: advanced to t before the step, the
+        // command held in it after.
+        let mut history = match manual.history_window() {
+            Some(w) => CommandHistory::new(2, 0.008 + w, 1e-4).unwrap(),
+            None => CommandHistory::none(),
         };
         let mut u = [0.0; 2];
         let (mut r, mut rd, mut rdd) = ([0.0; 2], [0.0; 2], [0.0; 2]);
@@ -63,7 +71,9 @@ fn the_component_is_the_reference_plus_the_law_bit_for_bit() {
                 qd_ref: &rd,
                 qdd_ref: &rdd,
             };
-            assert!(manual.step(&input, &mut u).wrote_output());
+            history.advance(t).unwrap();
+            assert!(manual.step(&input, &mut history, &mut u).wrote_output());
+            history.hold(t, &u);
             assert_eq!(c.command(), &u, "{name} k {k}");
             let s = c.reference_sample();
             assert_eq!((s.t, s.q), (tr, &r[..]));
@@ -78,7 +88,7 @@ fn the_component_is_the_reference_plus_the_law_bit_for_bit() {
                     "unused by PPC"
                 );
             }
-            assert_eq!(c.diagnostics(), manual.diagnostics(), "{name} k {k}");
+            assert_eq!(Some(c.diagnostics()), manual.diagnostics(), "{name} k {k}");
         }
         let expected_tr = if name == "ppc" {
             stamp_at(0.4999)
@@ -537,6 +547,23 @@ fn configuration_reports_every_problem_with_a_documented_path() {
             ("max_state_delay", None),
             ("min_period", None),
         ],
+    ));
+    // A user's law whose factory refuses its parameters: one problem at `law`, with the
+    // factory's message.
+    cases.push((
+        ControllerComponentConfig {
+            law: LawConfig::User(UserLaw {
+                factory: LawFactory::from_fn("refusing", |_| Err("gain k is missing".into())),
+                dof: 2,
+                input_delay_bound: 0.015,
+                position_funnel: vec![POS; 2],
+                velocity_funnel: vec![VEL; 2],
+                nominal: None,
+                params: String::new(),
+            }),
+            ..base()
+        },
+        vec![("law", None)],
     ));
     let mut seen = std::collections::BTreeSet::new();
     for (i, (config, want)) in cases.into_iter().enumerate() {
