@@ -215,7 +215,7 @@ pub(crate) struct Args {
 /// The estimate of the plots, the delays and the small files of a run \[bytes\].
 const EXTRA_BYTES: u64 = 24 * 1024 * 1024;
 /// Most trajectory rows drawn (longer runs are decimated for the plots).
-const MAX_PLOT_ROWS: usize = 20_000;
+const MAX_PLOT_ROWS: usize = ppc_run::MAX_PLOT_ROWS as usize;
 
 fn link_failure(direction: Direction, e: LinkError) -> Failure {
     match e {

@@ -1,12 +1,11 @@
 //! `ppc run`, `ppc check` and `ppc plot`.
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use ppc_sim::{Config, Probe, Recorder, Source};
+use ppc_sim::{Config, Probe, Source};
 
 use crate::Failure;
 
@@ -22,12 +21,6 @@ pub(crate) fn source(path: Option<&Path>, set: &[String]) -> Result<Source, Fail
 pub(crate) fn default_out(name: &str) -> PathBuf {
     Path::new("runs").join(name)
 }
-
-/// Most rows of a trajectory drawn in a plot (longer runs are decimated for the plots only;
-/// `trajectory.csv` keeps every recorded row).
-const MAX_PLOT_ROWS: u64 = 20_000;
-/// The estimate of the twelve plot files and the small files of a run \[bytes\].
-const PLOTS_BYTES: u64 = 16 * 1024 * 1024;
 
 /// An output-directory error as a failure: the file system's own errors are internal, every
 /// other (a foreign directory, no space, ...) is the user's input.
@@ -117,39 +110,26 @@ pub(crate) fn run(
     }
     let out = out.unwrap_or_else(|| default_out(&cfg.scenario().name));
     // Before anything runs: the output directory may be used, and the run fits on its disk.
-    let policy = ppc_outdir::Policy { force };
-    ppc_outdir::check_target(&out, ppc_outdir::Kind::Run, policy).map_err(outdir_failure)?;
-    let needed = cfg.trajectory_bytes() as u64 + PLOTS_BYTES;
-    ppc_outdir::check_space(&out, needed).map_err(outdir_failure)?;
+    let options = ppc_run::RunOptions {
+        out: out.clone(),
+        force,
+        plots,
+    };
+    ppc_run::check(&cfg, &options).map_err(run_failure)?;
     let cancel = cancel_on_ctrl_c("run")?;
 
-    let started = Instant::now();
-    let staging = begin_output(&out, ppc_outdir::Kind::Run, policy)?;
-    let n = cfg.dof();
-    let plot_every = cfg.record_every().max(cfg.steps().div_ceil(MAX_PLOT_ROWS));
-    let mut plot_rec = Recorder::new(
-        n,
-        if plots { plot_every } else { cfg.steps() + 1 },
-        cfg.steps(),
-    );
+    let prepared = ppc_run::prepare(&cfg, &options).map_err(run_failure)?;
+    for note in prepared.notes() {
+        eprintln!("note: {note}");
+    }
     let mut failpoints = Failpoints::new(cfg.steps());
-    let mut extra: Vec<&mut dyn Probe> = vec![&mut plot_rec];
+    let mut extra: Vec<&mut dyn Probe> = Vec::new();
     if failpoints.armed {
         extra.push(&mut failpoints);
     }
-    let run =
-        ppc_sim::run_into(staging.path(), &cfg, &mut extra, Some(&cancel)).map_err(
-            |e| match e {
-                ppc_sim::RunIntoError::Cancelled => interrupted_untouched(&out),
-                other => Failure::internal(other),
-            },
-        )?;
-    let sim_time = started.elapsed();
-    ppc_outdir::failpoint("run.before_plots");
-    let mut files = 3;
-    if plots {
-        files += render_plots(&plot_rec, n, staging.path())?.len();
-    }
+    let mut staged = prepared
+        .simulate(&mut extra, Some(&cancel))
+        .map_err(run_failure)?;
     // --refine K: refine.json in the run's directory, published with the run (one whole run).
     let refined = match refine {
         Some(k) => {
@@ -158,31 +138,44 @@ pub(crate) fn run(
                 progress: Some(format!("refine: dt/2 ... dt/{}", 1u64 << k)),
                 cancel: Some(cancel.clone()),
             };
-            let report = ppc_tune::refine::refine(&src, &cfg, k, Some(&run.metrics), &exec)
+            let report = ppc_tune::refine::refine(&src, &cfg, k, Some(staged.metrics()), &exec)
                 .map_err(|e| crate::margin::search_failure(e, &out))?;
             let json = serde_json::to_string_pretty(&report).map_err(Failure::internal)?;
-            let path = staging.path().join(ppc_tune::refine::REFINE_FILE);
+            let path = staged.staging_path().join(ppc_tune::refine::REFINE_FILE);
             ppc_outdir::write_atomic(&path, format!("{json}\n").as_bytes())
                 .map_err(|e| Failure::internal(format!("writing {}: {e}", path.display())))?;
-            files += 1;
+            staged.add_file();
             Some(report)
         }
         None => None,
     };
-    publish(staging, &format!("scenario {}", cfg.scenario().name), true)?;
+    let done = staged.publish().map_err(run_failure)?;
+    for note in &done.notes {
+        eprintln!("note: {note}");
+    }
     print_summary(
         &src,
         &cfg,
-        &run.metrics,
-        sim_time,
-        started.elapsed(),
+        &done.metrics,
+        done.simulated,
+        done.total,
         &out,
-        files,
+        done.files,
     );
     if let Some(r) = refined {
         print_refinement(&r);
     }
     Ok(())
+}
+
+/// A run's failure as the CLI's: the user's input (exit 2), an interruption (130, nothing
+/// written), or internal (1).
+pub(crate) fn run_failure(e: ppc_run::RunError) -> Failure {
+    match e {
+        ppc_run::RunError::Output(o) => outdir_failure(o),
+        ppc_run::RunError::Interrupted(out) => interrupted_untouched(&out),
+        other => Failure::internal(other),
+    }
 }
 
 /// The refinement's levels and verdict.
@@ -217,14 +210,6 @@ impl Probe for Failpoints {
             ppc_outdir::failpoint("run.mid_trajectory");
         }
     }
-}
-
-pub(crate) fn render_plots(rec: &Recorder, n: usize, out: &Path) -> Result<Vec<PathBuf>, Failure> {
-    let columns: Vec<Vec<f64>> = (0..rec.width())
-        .map(|j| (0..rec.rows()).map(|r| rec.row(r)[j]).collect())
-        .collect();
-    let table = ppc_plot::Table::from_columns(rec.columns(), columns).map_err(Failure::internal)?;
-    ppc_plot::render_run(&table, n, out).map_err(Failure::internal)
 }
 
 fn print_summary(
@@ -332,7 +317,7 @@ pub(crate) fn plot(dir: &Path) -> Result<(), Failure> {
     let rows = count_lines(&csv)
         .map_err(|e| Failure::input(format!("{}: {e}", csv.display())))?
         .saturating_sub(1);
-    let every = rows.div_ceil(MAX_PLOT_ROWS).max(1) as usize;
+    let every = rows.div_ceil(ppc_run::MAX_PLOT_ROWS).max(1) as usize;
     let table = ppc_plot::Table::read_csv_every(&csv, every).map_err(Failure::input)?;
     let n = (1..)
         .take_while(|i| table.column(&format!("q_{i}")).is_some())

@@ -308,7 +308,7 @@ impl UpdateStatus {
                 format!("the measurement's stamp {stamp} s lies after the controller's time {t} s")
             }
             S::StampTooOld { tau_s, max } => format!(
-                "the newest measurement is {tau_s} s old, more than the {max} s allowed (raise {max_age_key})"
+                "the newest measurement is {tau_s} s old, more than {max_age_key} = {max} s (raise it if the link's delays are this long)"
             ),
             S::TimeNotIncreasing { t, previous } => {
                 format!("the update's time {t} s is not after the previous one ({previous} s)")

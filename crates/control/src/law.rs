@@ -52,10 +52,11 @@ use crate::status::StepStatus;
 use crate::{ControlInput, Diagnostics};
 
 /// A control law: `u(t)` from one stamped measurement. `update` is called at every control
-/// instant that passed the component's checks, with increasing `t`; it must not allocate,
+/// instant that passed the component's checks, with increasing `t` (`Send + Sync`: a law is
+/// moved to a sweep's worker thread, and read through `&self` from bindings); it must not allocate,
 /// lock, do I/O or panic if the law is to be real-time safe (the built-in laws are; a user's
 /// law is judged by the same certificate of the true error in the simulator whatever it does).
-pub trait ControlLaw: Send {
+pub trait ControlLaw: Send + Sync {
     /// A short name for messages (`"ppc"`, `"pd_gravity"`, a plugin's name).
     fn name(&self) -> &str;
 

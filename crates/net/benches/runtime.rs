@@ -17,9 +17,9 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use divan::{Bencher, black_box};
-use ppc_control::{ControllerComponent, Measurement, ObserverComponent};
+use ppc_control::{ControllerComponent, Measurement};
 use ppc_net::{Arrays, Body, Echo, MAX_DATAGRAM, Message, StateFlags, decode, encode};
-use ppc_sim::{Config, Plant, Source};
+use ppc_sim::{Config, Drive, RobotSide, Source};
 
 fn main() {
     divan::main();
@@ -49,30 +49,16 @@ fn sink() -> (UdpSocket, std::net::SocketAddr, Arc<AtomicBool>) {
 #[divan::bench]
 fn robot_tick(bencher: Bencher) {
     let cfg = config();
-    let mut plant = Plant::new(cfg.robot().clone(), cfg.q0(), cfg.qd0());
-    let mut observer = ObserverComponent::configure(cfg.observer().clone()).unwrap();
-    observer.activate();
+    let mut robot = RobotSide::new(&cfg).unwrap();
     let (tx, to, stop) = sink();
     let (mut k, dt) = (0u64, cfg.dt());
-    let mut f = vec![0.0; 2];
-    let mut tau = vec![0.0; 2];
-    let mut d = vec![0.0; 2];
     let u = [0.1, -0.05];
     let mut out = [0u8; MAX_DATAGRAM];
-    let (mut q, mut qd) = (vec![0.0; 2], vec![0.0; 2]);
     bencher.bench_local(|| {
         let t = k as f64 * dt;
-        q.copy_from_slice(plant.q());
-        qd.copy_from_slice(plant.qd());
-        let _ = observer.update(t, &q, &qd, &f);
-        for ((f, u), e) in f.iter_mut().zip(&u).zip(observer.estimate()) {
-            *f = u - e;
-        }
-        cfg.disturbance().value(t, &mut d);
-        for i in 0..2 {
-            tau[i] = f[i] + d[i];
-        }
-        plant.step(dt, &tau);
+        robot.sense();
+        let _ = robot.actuate(k, t, Drive::Command(&u));
+        let _ = robot.integrate(dt);
         let len = encode(
             &Message {
                 seq: k + 1,
@@ -80,9 +66,9 @@ fn robot_tick(bencher: Bencher) {
                 echo: Echo::default(),
                 body: Body::State {
                     measured_ns: k,
-                    q: plant.q(),
-                    qd: plant.qd(),
-                    tau: &f,
+                    q: robot.q(),
+                    qd: robot.qd(),
+                    tau: robot.applied(),
                     flags: StateFlags(0),
                 },
             },

@@ -36,9 +36,8 @@
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::AtomicBool;
 
-use ppc_control::{Diagnostics, Funnel, ObserverComponent, ObserverUpdateStatus, Sinusoids};
-use ppc_sim::noise::Noise;
-use ppc_sim::{Config, MetricsProbe, Plant, Probe, TickView};
+use ppc_control::{Diagnostics, Funnel, Sinusoids};
+use ppc_sim::{Config, Drive, MetricsProbe, Probe, RobotSide, TickView};
 use serde::Serialize;
 
 use crate::clock::{ClockMode, OffsetEstimator, now_ns, secs_between};
@@ -419,10 +418,8 @@ struct Core {
     dt: f64,
     grid: TimeGrid,
     steps: u64,
-    control_every: u64,
     state_every: u64,
     record_every: u64,
-    sampled_observer: bool,
     hold_ns: u64,
     timeout_ns: u64,
     damping: f64,
@@ -436,16 +433,11 @@ struct Core {
     clock: ClockMode,
     hello: Hello,
 
-    plant: Plant,
-    observer: ObserverComponent,
+    /// The robot side: the plant, the observer, the drives, the disturbance, the noise (the
+    /// simulator's, one code path).
+    robot: RobotSide,
     reference: Sinusoids,
-    disturbance: Sinusoids,
     funnels: Vec<Funnel>,
-    position_noise: Noise,
-    velocity_noise: Noise,
-    torque_noise: Noise,
-    q0: Vec<f64>,
-    qd0: Vec<f64>,
 
     out: Vec<u8>,
     scratch: Arrays,
@@ -475,35 +467,38 @@ struct Core {
     k: i64,
     k_first: i64,
     started: bool,
-    x_q: Vec<f64>,
-    x_qd: Vec<f64>,
     y_q: Vec<f64>,
     y_qd: Vec<f64>,
-    f: Vec<f64>,
-    f_observer: Vec<f64>,
-    d: Vec<f64>,
-    tau: Vec<f64>,
     q_ref: Vec<f64>,
     qd_ref: Vec<f64>,
     qdd_ref: Vec<f64>,
     bound: Vec<f64>,
     zero_diag: Diagnostics,
     zero_u: Vec<f64>,
-    torque_limit: Option<Vec<f64>>,
-    saturated: Vec<bool>,
 
     report: RobotReport,
 }
 
 impl Robot {
-    /// Builds the robot of a validated scenario (plant, observer component, noise) and binds
-    /// its socket. Everything the loop needs is allocated here.
+    /// Builds the robot of a validated scenario (its robot side: plant, observer component,
+    /// noise) and binds its socket. Everything the loop needs is allocated here.
     pub fn bind(cfg: &Config, opts: &RobotOptions) -> Result<Robot, RuntimeError> {
+        Robot::bind_with(
+            cfg,
+            opts,
+            RobotSide::new(cfg).map_err(|e| RuntimeError::build("robot side", e))?,
+        )
+    }
+
+    /// As [`Robot::bind`], on a robot side of the caller's (e.g. another plant,
+    /// [`RobotSide::with_plant`]).
+    pub fn bind_with(
+        cfg: &Config,
+        opts: &RobotOptions,
+        robot: RobotSide,
+    ) -> Result<Robot, RuntimeError> {
         opts.check(cfg).map_err(RuntimeError::Options)?;
         let n = cfg.dof();
-        let mut observer = ObserverComponent::configure(cfg.observer().clone())
-            .map_err(|e| RuntimeError::build("observer", e))?;
-        observer.activate();
         let port = Port::bind(opts.listen).map_err(|source| RuntimeError::Socket {
             what: "bind",
             addr: opts.listen,
@@ -522,7 +517,9 @@ impl Robot {
         let rows = (steps / cfg.record_every().max(1)) as usize + 2;
         let width = 1 + ROBOT_COLUMNS.len() * n + 3;
         let z = vec![0.0; n];
-        let taubar_u = cfg.ppc().map_or(0.0, |p| p.input_delay_bound);
+        // The bound known to the controller, whatever the law (the simulator folds tau_u
+        // against the same value).
+        let taubar_u = cfg.input_delay_bound();
         let max_tau_s = cfg.controller().max_state_delay;
         let hello = scenario_hello(cfg, Role::Robot, state_every)?;
         let report = RobotReport {
@@ -568,16 +565,13 @@ impl Robot {
             clock: opts.clock,
             events: EventLog::new("robot", opts.print),
         };
-        let [position_noise, velocity_noise, torque_noise] = cfg.noise().streams();
         let core = Core {
             n,
             dt: cfg.dt(),
             grid: TimeGrid::new(cfg.dt()),
             steps,
-            control_every: cfg.control_every(),
             state_every,
             record_every: cfg.record_every().max(1),
-            sampled_observer: cfg.sampled_observer(),
             hold_ns: (opts.hold * 1e9).round() as u64,
             timeout_ns: (opts.timeout * 1e9).round() as u64,
             damping: opts.damping,
@@ -590,16 +584,9 @@ impl Robot {
             taubar_u,
             clock: opts.clock,
             hello,
-            plant: Plant::new(cfg.robot().clone(), cfg.q0(), cfg.qd0()),
-            observer,
+            robot,
             reference: cfg.reference().clone(),
-            disturbance: cfg.disturbance().clone(),
             funnels: cfg.position_funnel().to_vec(),
-            position_noise,
-            velocity_noise,
-            torque_noise,
-            q0: cfg.q0().to_vec(),
-            qd0: cfg.qd0().to_vec(),
             out: vec![0; MAX_DATAGRAM],
             scratch: Arrays::new(n),
             link: Link::Waiting,
@@ -628,22 +615,14 @@ impl Robot {
             k: 0,
             k_first: 0,
             started: false,
-            x_q: cfg.q0().to_vec(),
-            x_qd: cfg.qd0().to_vec(),
             y_q: z.clone(),
             y_qd: z.clone(),
-            f: z.clone(),
-            f_observer: z.clone(),
-            d: z.clone(),
-            tau: z.clone(),
             q_ref: z.clone(),
             qd_ref: z.clone(),
             qdd_ref: z.clone(),
             bound: z.clone(),
             zero_diag: Diagnostics::new(n),
             zero_u: z,
-            torque_limit: cfg.torque_limit().map(<[f64]>::to_vec),
-            saturated: vec![false; n],
             report,
         };
         Ok(Robot { port, core })
@@ -1283,56 +1262,30 @@ impl Core {
         self.commands_and_watchdog(t, deadline);
         let publish = k.rem_euclid(self.state_every as i64) == 0;
         if k < 0 {
-            // The pre-history: the initial state, held, published.
+            // The pre-history: the initial state, held (the plant is not stepped before
+            // t = 0, and no torque applied yet), published.
             if publish {
-                ppc_control::copy_slice(&mut self.x_q, &self.q0);
-                ppc_control::copy_slice(&mut self.x_qd, &self.qd0);
-                self.f.fill(0.0);
+                self.robot.sense();
                 self.publish(sock, deadline);
             }
             self.k += 1;
             return Step::Continue;
         }
-        ppc_control::copy_slice(&mut self.x_q, self.plant.q());
-        ppc_control::copy_slice(&mut self.x_qd, self.plant.qd());
-        // 3. The observer and the applied torque.
-        let observer_instant =
-            !self.sampled_observer || (k as u64).is_multiple_of(self.control_every);
-        if observer_instant {
-            let f_prev = if self.sampled_observer {
-                &self.f_observer
-            } else {
-                &self.f
-            };
-            match self.observer.update(t, &self.x_q, &self.x_qd, f_prev) {
-                ObserverUpdateStatus::Ok => {}
-                other => {
-                    return self.diverge(sock, t, format_args!("observer: {other:?}"));
-                }
+        // 3. The observer, the applied torque and the disturbance (the robot side).
+        self.robot.sense();
+        let drive = if self.mode == Mode::Safe {
+            Drive::Safe {
+                damping: self.damping,
             }
-        }
-        if self.mode == Mode::Safe {
-            for (f, v) in self.f.iter_mut().zip(&self.x_qd) {
-                *f = -self.damping * v;
-            }
+        } else if self.cmd.have {
+            Drive::Command(&self.cmd.u)
         } else {
-            let u = if self.cmd.have {
-                &self.cmd.u
-            } else {
-                &self.zero_u
-            };
-            for ((f, u), d_hat) in self.f.iter_mut().zip(u).zip(self.observer.estimate()) {
-                *f = u - d_hat;
-            }
+            Drive::Command(&self.zero_u)
+        };
+        let status = self.robot.actuate(k as u64, t, drive);
+        if !status.is_ok() {
+            return self.diverge(sock, t, format_args!("{}", status.describe()));
         }
-        // The drives saturate what they apply (the observer then integrates the applied F).
-        if let Some(limit) = &self.torque_limit {
-            ppc_sim::plant::saturate(&mut self.f, &mut self.saturated, limit);
-        }
-        if observer_instant && self.sampled_observer {
-            ppc_control::copy_slice(&mut self.f_observer, &self.f);
-        }
-        self.disturbance.value(t, &mut self.d);
         self.reference
             .derivatives(t, &mut self.q_ref, &mut self.qd_ref, &mut self.qdd_ref);
         for i in 0..n {
@@ -1352,13 +1305,7 @@ impl Core {
             return Step::Done;
         }
         // 5. The plant.
-        for i in 0..n {
-            self.tau[i] = self.f[i] + self.d[i];
-        }
-        if self.torque_noise.is_active() {
-            self.torque_noise.add_to(&mut self.tau);
-        }
-        if !self.plant.step(self.dt, &self.tau) {
+        if !self.robot.integrate(self.dt).is_ok() {
             return self.diverge(
                 sock,
                 t,
@@ -1427,19 +1374,19 @@ impl Core {
                 last,
                 tau_s,
                 tau_u,
-                q: &self.x_q,
-                qd: &self.x_qd,
+                q: self.robot.q(),
+                qd: self.robot.qd(),
                 q_ref: &self.q_ref,
                 qd_ref: &self.qd_ref,
                 bound: &self.bound,
                 u: u_in_force,
-                f: &self.f,
-                d: &self.d,
-                d_hat: self.observer.estimate(),
+                f: self.robot.applied(),
+                d: self.robot.disturbance(),
+                d_hat: self.robot.estimate(),
                 diagnostics: &self.zero_diag,
-                observer_active: self.observer.is_observer(),
+                observer_active: self.robot.observer().is_observer(),
                 dt: self.dt,
-                saturated: self.torque_limit.as_ref().map(|_| &self.saturated[..]),
+                saturated: self.robot.saturated(),
             };
             self.report.metrics.observe(&view);
             self.report.controlled_ticks += 1;
@@ -1450,14 +1397,14 @@ impl Core {
             if rows.len() + self.report.width <= rows.capacity() {
                 rows.push(t);
                 for g in [
-                    &self.x_q[..],
-                    &self.x_qd,
+                    self.robot.q(),
+                    self.robot.qd(),
                     &self.q_ref,
                     &self.qd_ref,
                     &self.bound,
-                    &self.f,
-                    &self.d,
-                    self.observer.estimate(),
+                    self.robot.applied(),
+                    self.robot.disturbance(),
+                    self.robot.estimate(),
                     u_in_force,
                 ] {
                     rows.extend_from_slice(g);
@@ -1479,14 +1426,7 @@ impl Core {
         let Some(peer) = self.peer.filter(|_| self.link == Link::Active) else {
             return;
         };
-        ppc_control::copy_slice(&mut self.y_q, &self.x_q);
-        ppc_control::copy_slice(&mut self.y_qd, &self.x_qd);
-        if self.position_noise.is_active() {
-            self.position_noise.add_to(&mut self.y_q);
-        }
-        if self.velocity_noise.is_active() {
-            self.velocity_noise.add_to(&mut self.y_qd);
-        }
+        self.robot.measure(&mut self.y_q, &mut self.y_qd);
         let mut flags = 0;
         if self.mode == Mode::Safe {
             flags |= StateFlags::SAFE_STATE;
@@ -1504,7 +1444,7 @@ impl Core {
                 measured_ns: deadline,
                 q: &self.y_q,
                 qd: &self.y_qd,
-                tau: &self.f,
+                tau: self.robot.applied(),
                 flags: StateFlags(flags),
             },
         };

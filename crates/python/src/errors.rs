@@ -145,7 +145,7 @@ pub fn config_error(py: Python<'_>, e: &ppc_control::ConfigErrors) -> PyErr {
             kw.set_item("path", p.path)?;
             kw.set_item("joint", p.joint)?;
             kw.set_item("value", p.value)?;
-            kw.set_item("message", p.why)?;
+            kw.set_item("message", &*p.why)?;
             kw.set_item("fix", p.fix)?;
             problems.append(cls.call((), Some(&kw))?)?;
         }

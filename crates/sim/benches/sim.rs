@@ -16,7 +16,7 @@ use ppc_control::{
     ControllerComponent, ControllerComponentConfig, LawConfig, Measurement, ObserverComponent,
     ObserverComponentConfig, ObserverLaw,
 };
-use ppc_sim::{Config, MetricsProbe, Plant, Recorder, Simulator, Source};
+use ppc_sim::{Config, MetricsProbe, Recorder, RigidBodyPlant, Simulator, Source};
 
 fn main() {
     divan::main();
@@ -112,7 +112,7 @@ fn observer_update(b: Bencher) {
 #[divan::bench]
 fn plant_step(b: Bencher) {
     let cfg = delay1();
-    let mut plant = Plant::new(cfg.robot().clone(), &[0.1, 0.2], &[0.0, 0.0]);
+    let mut plant = RigidBodyPlant::new(cfg.robot().clone(), &[0.1, 0.2], &[0.0, 0.0]);
     b.bench_local(|| black_box(plant.step(1e-4, black_box(&[4.0, 0.5]))));
 }
 

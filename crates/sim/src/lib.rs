@@ -125,6 +125,7 @@ pub mod output;
 pub mod packets;
 pub mod plant;
 pub mod recorder;
+pub mod robot_side;
 pub mod scenario;
 pub mod signals;
 pub mod simulator;
@@ -139,8 +140,9 @@ pub use output::{
     RunIntoError, RunResult, StreamedRun, run_into, simulate, trajectory_csv, write_run,
 };
 pub use packets::{LinkCounters, PacketLink};
-pub use plant::Plant;
+pub use plant::{EngineInfo, Plant, PlantError, RigidBodyPlant};
 pub use recorder::{CsvRecorder, Recorder, column_names};
+pub use robot_side::{Drive, RobotSide, RobotStatus};
 pub use scenario::Scenario;
 pub use signals::DelayModel;
 pub use simulator::{

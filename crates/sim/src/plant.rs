@@ -1,11 +1,98 @@
-//! The true robot: its model and state, integrated by the classical Runge-Kutta method with
-//! the torque held over the step.
+//! The true robot behind the robot side: the [`Plant`] seam (state, one step over `dt` with a
+//! held generalised force, the engine's name), our rigid-body model integrated by the
+//! classical Runge-Kutta method ([`RigidBodyPlant`]), and any other engine behind the same
+//! trait (a physics engine, a user's plant).
 
 use ppc_dynamics::{Data, Model};
 
-/// The simulated robot `M(q) qdd + C qd + G = tau` with state `(q, qd)`.
+/// Why a plant step failed. `Copy`, so the real-time path can return it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum PlantError {
+    /// The new state would not be finite (the state is left as it was).
+    #[error("the state became non-finite")]
+    NonFinite,
+    /// The engine reported a problem of its own (e.g. a physics engine's instability
+    /// warning); the text is the engine's stable name for it.
+    #[error("the engine reported: {0}")]
+    Engine(&'static str),
+}
+
+/// The engine that integrates a plant, for outputs (`metrics.json`'s `engine`).
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct EngineInfo {
+    /// Its name (`"ppc-rk4"` for ours).
+    pub name: String,
+    /// Its version.
+    pub version: String,
+    /// How it integrates (`"rk4, force held over the step"`).
+    pub integrator: String,
+}
+
+/// A robot that the robot side drives: `M(q) qdd + C qd + G = tau` (or whatever an engine
+/// integrates), state `(q, qd)`, advanced over `dt` with `tau` held. Implementations must not
+/// allocate, lock or panic in [`Plant::step`] (the robot side's tick is real-time in `ppc
+/// robot`).
+pub trait Plant: Send + Sync {
+    /// The joint count `n`.
+    fn dof(&self) -> usize;
+
+    /// Joint positions `q` \[rad\] (`n` entries).
+    fn q(&self) -> &[f64];
+
+    /// Joint velocities `qd` \[rad/s\] (`n` entries).
+    fn qd(&self) -> &[f64];
+
+    /// Advances the state over `dt` with the generalised force `tau` (`n` entries, N m) held;
+    /// on an error the state is left as it was.
+    fn step(&mut self, dt: f64, tau: &[f64]) -> Result<(), PlantError>;
+
+    /// The engine, for outputs.
+    fn engine(&self) -> EngineInfo;
+
+    /// The joint-space mass matrix `M(q)` at the current state into `out` (`n * n`,
+    /// row-major), where the engine provides it (a nominal model for an observer); `false`
+    /// if it does not.
+    fn mass_matrix(&mut self, out: &mut [f64]) -> bool {
+        let _ = out;
+        false
+    }
+
+    /// The bias `C(q, qd) qd + G(q)` at the current state into `out` (`n` entries), where the
+    /// engine provides it; `false` if it does not.
+    fn bias(&mut self, out: &mut [f64]) -> bool {
+        let _ = out;
+        false
+    }
+}
+
+impl<P: Plant + ?Sized> Plant for Box<P> {
+    fn dof(&self) -> usize {
+        (**self).dof()
+    }
+    fn q(&self) -> &[f64] {
+        (**self).q()
+    }
+    fn qd(&self) -> &[f64] {
+        (**self).qd()
+    }
+    fn step(&mut self, dt: f64, tau: &[f64]) -> Result<(), PlantError> {
+        (**self).step(dt, tau)
+    }
+    fn engine(&self) -> EngineInfo {
+        (**self).engine()
+    }
+    fn mass_matrix(&mut self, out: &mut [f64]) -> bool {
+        (**self).mass_matrix(out)
+    }
+    fn bias(&mut self, out: &mut [f64]) -> bool {
+        (**self).bias(out)
+    }
+}
+
+/// Our own plant: the scenario's rigid-body model (the closed-form 2-link arm or a URDF
+/// chain), state `(q, qd)`, integrated by RK4 with the torque held over the step.
 #[derive(Debug, Clone)]
-pub struct Plant {
+pub struct RigidBodyPlant {
     model: Model,
     data: Data,
     q: Vec<f64>,
@@ -17,11 +104,11 @@ pub struct Plant {
     sum_a: Vec<f64>,
 }
 
-impl Plant {
+impl RigidBodyPlant {
     /// A plant at `(q0, qd0)`.
-    pub fn new(model: Model, q0: &[f64], qd0: &[f64]) -> Plant {
+    pub fn new(model: Model, q0: &[f64], qd0: &[f64]) -> RigidBodyPlant {
         let n = model.dof();
-        Plant {
+        RigidBodyPlant {
             data: model.new_data(),
             model,
             q: q0.to_vec(),
@@ -66,6 +153,7 @@ impl Plant {
     /// The closed-form two-link arm takes [`rk4_fixed`] on stack arrays (the paper's plant, where
     /// loop overhead is comparable to the dynamics); every other model the slice loop below.
     /// Both evaluate the same stages in the same order; a test checks that they agree.
+    #[inline]
     pub fn step(&mut self, dt: f64, tau: &[f64]) -> bool {
         if let (Some(p), [q0, q1], [v0, v1], [t0, t1, ..]) = (
             self.model.two_link_params(),
@@ -88,7 +176,7 @@ impl Plant {
         self.step_slices(dt, tau)
     }
 
-    /// The slice-based RK4 step of [`Plant::step`] for any model.
+    /// The slice-based RK4 step of [`RigidBodyPlant::step`] for any model.
     pub fn step_slices(&mut self, dt: f64, tau: &[f64]) -> bool {
         // Stage s evaluates f at (stage_q, stage_v); its slope (stage_v, a) is added to the sums
         // with weight W[s], and the next stage is x + H[s] dt * slope.
@@ -132,6 +220,50 @@ impl Plant {
     }
 }
 
+impl Plant for RigidBodyPlant {
+    fn dof(&self) -> usize {
+        self.q.len()
+    }
+    fn q(&self) -> &[f64] {
+        &self.q
+    }
+    fn qd(&self) -> &[f64] {
+        &self.qd
+    }
+    #[inline]
+    fn step(&mut self, dt: f64, tau: &[f64]) -> Result<(), PlantError> {
+        if RigidBodyPlant::step(self, dt, tau) {
+            Ok(())
+        } else {
+            Err(PlantError::NonFinite)
+        }
+    }
+    fn engine(&self) -> EngineInfo {
+        EngineInfo {
+            name: "ppc-rk4".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            integrator: "classical Runge-Kutta (RK4), force held over the step".into(),
+        }
+    }
+    fn mass_matrix(&mut self, out: &mut [f64]) -> bool {
+        let n = self.q.len();
+        if out.len() != n * n {
+            return false;
+        }
+        self.model.compute_mass_matrix(&mut self.data, &self.q);
+        out.copy_from_slice(&self.data.mass);
+        true
+    }
+    fn bias(&mut self, out: &mut [f64]) -> bool {
+        if out.len() != self.q.len() {
+            return false;
+        }
+        self.model.compute_nle(&mut self.data, &self.q, &self.qd);
+        out.copy_from_slice(&self.data.nle);
+        true
+    }
+}
+
 /// The drives' saturation (`robot.torque_limit`): `F_i = clamp(F_i, -limit_i, limit_i)`,
 /// `saturated_i` whether joint `i` was clamped. Allocation-free; the simulator and `ppc robot`
 /// both apply it to the torque they apply.
@@ -144,7 +276,8 @@ pub fn saturate(f: &mut [f64], saturated: &mut [bool], limit: &[f64]) {
     }
 }
 
-/// One classical RK4 step of `q' = v, v' = f(q, v)` on stack arrays (see [`Plant::step`]).
+/// One classical RK4 step of `q' = v, v' = f(q, v)` on stack arrays (see
+/// [`RigidBodyPlant::step`]).
 #[inline(always)]
 pub fn rk4_fixed<const N: usize>(
     q: [f64; N],

@@ -473,6 +473,16 @@ pub struct ControllerSpec {
     /// `"stop"` the run when a normalised error reaches +-1, or `"clamp"` it and continue.
     #[serde(default)]
     pub on_violation: OnViolationSpec,
+    /// (`plugin`) The law's shared library, relative to the scenario file (absolute in the
+    /// resolved scenario).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub library: Option<String>,
+    /// (`plugin`) A free table handed to the law as TOML text.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub params: Option<toml::Table>,
+    /// (`user`) The name of the law given by code.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub law: Option<String>,
 }
 
 /// Bechlioulis's variants (SPEC 5.1).
@@ -586,6 +596,9 @@ impl Default for ControllerSpec {
             kp: None,
             kd: None,
             on_violation: OnViolationSpec::default(),
+            library: None,
+            params: None,
+            law: None,
         }
     }
 }
@@ -603,6 +616,26 @@ pub enum ControllerKind {
     PdGravity,
     /// Computed torque, delay-unaware.
     ComputedTorque,
+    /// A law in a shared library (`controller.library`, the C ABI of `ppc_law.h`), configured
+    /// by the free `controller.params` table.
+    Plugin,
+    /// A law given by code (Rust, `ppc.run(..., controller=...)` in Python); recorded in a
+    /// resolved scenario with its name (`controller.law`), not loadable from a file.
+    User,
+}
+
+impl ControllerKind {
+    /// The kind's name in a scenario file.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ControllerKind::Ppc => "ppc",
+            ControllerKind::Bechlioulis => "bechlioulis",
+            ControllerKind::PdGravity => "pd_gravity",
+            ControllerKind::ComputedTorque => "computed_torque",
+            ControllerKind::Plugin => "plugin",
+            ControllerKind::User => "user",
+        }
+    }
 }
 
 /// Where the reference is evaluated.

@@ -6,14 +6,14 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use ppc_control::{
-    ControllerComponent, DelayLine, Diagnostics, Funnel, Measurement, ObserverComponent,
-    ObserverUpdateStatus, Stage, UpdateStatus,
+    ControllerComponent, DelayLine, Diagnostics, EndCause, Funnel, Measurement, ObserverComponent,
+    Stage, UpdateStatus, Verdict,
 };
 
 use crate::config::Config;
-use crate::noise::Noise;
 use crate::packets::{Clock, LinkCounters, PacketLink};
 use crate::plant::Plant;
+use crate::robot_side::{Drive, RobotSide};
 use crate::signals::{Delay, DelayModel, Sinusoids};
 
 /// Ticks between two checks of the cancel flag in [`Simulator::run`].
@@ -39,6 +39,9 @@ pub enum RunStatus {
     LinkLost,
     /// Stopped by the operator before `t_end` (`ppc net` publishes such a run, marked so).
     Interrupted,
+    /// A user's control law failed (its own error, an exception, or a NaN or infinite
+    /// command); the message says which and why.
+    ControllerFailed,
 }
 
 impl std::fmt::Display for RunStatus {
@@ -55,8 +58,18 @@ impl serde::Serialize for RunStatus {
 }
 
 impl RunStatus {
-    /// `"completed"`, `"funnel_violated"`, `"diverged"`, `"link_lost"` or `"interrupted"`, as
-    /// in `metrics.json`.
+    /// Every status, in the order of their documentation.
+    pub const ALL: [RunStatus; 6] = [
+        RunStatus::Completed,
+        RunStatus::FunnelViolated,
+        RunStatus::Diverged,
+        RunStatus::LinkLost,
+        RunStatus::Interrupted,
+        RunStatus::ControllerFailed,
+    ];
+
+    /// `"completed"`, `"funnel_violated"`, `"diverged"`, `"link_lost"`, `"interrupted"` or
+    /// `"controller_failed"`, as in `metrics.json`.
     pub fn as_str(self) -> &'static str {
         match self {
             RunStatus::Completed => "completed",
@@ -64,6 +77,22 @@ impl RunStatus {
             RunStatus::Diverged => "diverged",
             RunStatus::LinkLost => "link_lost",
             RunStatus::Interrupted => "interrupted",
+            RunStatus::ControllerFailed => "controller_failed",
+        }
+    }
+
+    /// The status of a name ([`RunStatus::as_str`]'s), if it is one.
+    pub fn parse(name: &str) -> Option<RunStatus> {
+        RunStatus::ALL.into_iter().find(|s| s.as_str() == name)
+    }
+
+    /// The run status of a controller's end cause (the one policy, [`UpdateStatus::verdict`]).
+    pub fn of_end(cause: EndCause) -> RunStatus {
+        match cause {
+            EndCause::FunnelLeft => RunStatus::FunnelViolated,
+            EndCause::LinkLost => RunStatus::LinkLost,
+            EndCause::Diverged | EndCause::CallerError => RunStatus::Diverged,
+            EndCause::ControllerFailed => RunStatus::ControllerFailed,
         }
     }
 }
@@ -266,7 +295,7 @@ pub struct Cancelled;
 /// The closed loop of one scenario. Build with [`Simulator::new`]; then [`Simulator::run`], or
 /// [`Simulator::tick`] step by step. Allocation-free after construction (until the tick that
 /// ends the run, which formats its message).
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct Simulator {
     dt: f64,
     /// The time of tick `k` (`k / (1/dt)` when `1/dt` is whole, correctly rounded, so that
@@ -274,12 +303,11 @@ pub struct Simulator {
     clock: Clock,
     steps: u64,
     control_every: u64,
-    plant: Plant,
     controller: ControllerComponent,
-    observer: ObserverComponent,
+    /// The robot side: the plant, the observer, the drives, the disturbance and the noise.
+    robot: RobotSide,
     /// The true reference `x_d(t)` for the probes (the controller has its own copy).
     reference: Sinusoids,
-    disturbance: Sinusoids,
     /// The continuous `tau_s(t)` (unused when the state is packetised).
     tau_s: Delay,
     /// The continuous `tau_u(t)` (unused when the input is packetised).
@@ -291,15 +319,10 @@ pub struct Simulator {
     /// The packetised kinds' names (`""` for a continuous direction).
     state_kind: &'static str,
     input_kind: &'static str,
-    torque_limit: Option<Vec<f64>>,
     input_delay: InputDelayFold,
     position_funnel: Vec<Funnel>,
     /// Whether `position_funnel[i]` is `position_funnel[i - 1]`, bit for bit.
     same_funnel: Vec<bool>,
-    sampled_observer: bool,
-    position_noise: Noise,
-    velocity_noise: Noise,
-    torque_noise: Noise,
     /// `x = (q, qd)` stamped at the robot.
     measurements: DelayLine,
     /// `u` stamped at the controller (every plant step, held between control instants).
@@ -319,8 +342,6 @@ struct Buffers {
     t: f64,
     tau_s: f64,
     tau_u: f64,
-    /// True state `(q, qd)` at `t`.
-    x: Vec<f64>,
     /// The measurement the controller receives, `x(theta_s) + w_y`.
     y: Vec<f64>,
     q_ref: Vec<f64>,
@@ -328,14 +349,6 @@ struct Buffers {
     qdd_ref: Vec<f64>,
     bound: Vec<f64>,
     u_applied: Vec<f64>,
-    f: Vec<f64>,
-    /// With a sampled observer, `F` at the last observer instant: the torque the observer's
-    /// next update integrates (without, that is the previous tick's `f`).
-    f_observer: Vec<f64>,
-    d: Vec<f64>,
-    tau: Vec<f64>,
-    /// Per joint, whether the drive saturated `F` this tick.
-    saturated: Vec<bool>,
     /// The measurement a packetised robot sends, `x(t) + w_y`.
     send: Vec<f64>,
 }
@@ -346,17 +359,20 @@ struct Buffers {
 pub struct BuildError(pub String);
 
 impl Simulator {
-    /// Builds the loop of a validated [`Config`]: configures and activates the controller and
-    /// observer components.
+    /// Builds the loop of a validated [`Config`] on our plant: configures and activates the
+    /// controller and observer components.
     pub fn new(cfg: &Config) -> Result<Simulator, BuildError> {
+        Simulator::with_robot(cfg, RobotSide::new(cfg)?)
+    }
+
+    /// Builds the loop of a validated [`Config`] with a robot side of the caller's (e.g. on
+    /// another plant, [`RobotSide::with_plant`]).
+    pub fn with_robot(cfg: &Config, robot: RobotSide) -> Result<Simulator, BuildError> {
         let n = cfg.dof();
         let err = |e: &dyn std::fmt::Display| BuildError(e.to_string());
         let mut controller =
             ControllerComponent::configure(cfg.controller().clone()).map_err(|e| err(&e))?;
         controller.activate();
-        let mut observer =
-            ObserverComponent::configure(cfg.observer().clone()).map_err(|e| err(&e))?;
-        observer.activate();
         let x0: Vec<f64> = cfg.q0().iter().chain(cfg.qd0()).copied().collect();
         let z = vec![0.0; n];
         let measurements =
@@ -376,24 +392,20 @@ impl Simulator {
         let state_link = link(cfg.tau_s(), &x0)?;
         let input_link = link(cfg.tau_u(), &z)?;
         let continuous = |m: &DelayModel| m.continuous().unwrap_or(Delay::None);
-        let [position_noise, velocity_noise, torque_noise] = cfg.noise().streams();
         Ok(Simulator {
             dt: cfg.dt(),
             clock,
             steps: cfg.steps(),
             control_every: cfg.control_every(),
-            plant: Plant::new(cfg.robot().clone(), cfg.q0(), cfg.qd0()),
             controller,
-            observer,
+            robot,
             reference: cfg.reference().clone(),
-            disturbance: cfg.disturbance().clone(),
             tau_s: continuous(cfg.tau_s()),
             tau_u: continuous(cfg.tau_u()),
             state_link,
             input_link,
             state_kind: cfg.tau_s().packets().map_or("", |p| p.kind()),
             input_kind: cfg.tau_u().packets().map_or("", |p| p.kind()),
-            torque_limit: cfg.torque_limit().map(<[f64]>::to_vec),
             input_delay: InputDelayFold::new(cfg.input_delay_bound()),
             position_funnel: cfg.position_funnel().to_vec(),
             same_funnel: (0..n)
@@ -402,10 +414,6 @@ impl Simulator {
                     i > 0 && bits(&cfg.position_funnel()[i]) == bits(&cfg.position_funnel()[i - 1])
                 })
                 .collect(),
-            sampled_observer: cfg.sampled_observer(),
-            position_noise,
-            velocity_noise,
-            torque_noise,
             measurements,
             commands,
             k: 0,
@@ -418,18 +426,12 @@ impl Simulator {
                 tau_s: 0.0,
                 tau_u: 0.0,
                 y: x0.clone(),
-                send: x0.clone(),
-                x: x0,
-                saturated: vec![false; n],
+                send: x0,
                 q_ref: z.clone(),
                 qd_ref: z.clone(),
                 qdd_ref: z.clone(),
                 bound: z.clone(),
-                u_applied: z.clone(),
-                f: z.clone(),
-                f_observer: z.clone(),
-                d: z.clone(),
-                tau: z,
+                u_applied: z,
             },
         })
     }
@@ -471,17 +473,22 @@ impl Simulator {
 
     /// The plant's current positions `q` \[rad\].
     pub fn q(&self) -> &[f64] {
-        self.plant.q()
+        self.robot.plant().q()
     }
 
     /// The plant's current velocities `qd` \[rad/s\].
     pub fn qd(&self) -> &[f64] {
-        self.plant.qd()
+        self.robot.plant().qd()
     }
 
     /// The plant (true robot).
-    pub fn plant(&self) -> &Plant {
-        &self.plant
+    pub fn plant(&self) -> &dyn Plant {
+        self.robot.plant()
+    }
+
+    /// The robot side (plant, observer, drives, disturbance, noise).
+    pub fn robot(&self) -> &RobotSide {
+        &self.robot
     }
 
     /// The controller component.
@@ -491,7 +498,7 @@ impl Simulator {
 
     /// The observer component.
     pub fn observer(&self) -> &ObserverComponent {
-        &self.observer
+        self.robot.observer()
     }
 
     /// How the run ended, once it has.
@@ -507,26 +514,25 @@ impl Simulator {
     /// The view of the last tick (before the first tick: the initial buffers, all zero but
     /// the state).
     pub fn view(&self) -> TickView<'_> {
-        let n = self.dof();
         TickView {
             k: self.b.k,
             t: self.b.t,
             last: self.outcome.is_some(),
             tau_s: self.b.tau_s,
             tau_u: self.b.tau_u,
-            q: &self.b.x[..n],
-            qd: &self.b.x[n..],
+            q: self.robot.q(),
+            qd: self.robot.qd(),
             q_ref: &self.b.q_ref,
             qd_ref: &self.b.qd_ref,
             bound: &self.b.bound,
             u: self.controller.command(),
-            f: &self.b.f,
-            d: &self.b.d,
-            d_hat: self.observer.estimate(),
+            f: self.robot.applied(),
+            d: self.robot.disturbance(),
+            d_hat: self.robot.estimate(),
             diagnostics: self.controller.diagnostics(),
-            observer_active: self.observer.is_observer(),
+            observer_active: self.robot.observer().is_observer(),
             dt: self.dt,
-            saturated: self.torque_limit.as_ref().map(|_| &self.b.saturated[..]),
+            saturated: self.robot.saturated(),
         }
     }
 
@@ -658,17 +664,12 @@ impl Simulator {
         b.t = t;
         // 1. The robot's state: stamped into the measurement history, or (packets) sent at a
         //    control instant with its noise, then the packets arrived by now received.
-        ppc_control::copy_slice(&mut b.x[..n], self.plant.q());
-        ppc_control::copy_slice(&mut b.x[n..], self.plant.qd());
+        let x = self.robot.sense();
         if let Some(link) = &mut self.state_link {
             if control_instant {
-                ppc_control::copy_slice(&mut b.send, &b.x);
-                if self.position_noise.is_active() {
-                    self.position_noise.add_to(&mut b.send[..n]);
-                }
-                if self.velocity_noise.is_active() {
-                    self.velocity_noise.add_to(&mut b.send[n..]);
-                }
+                ppc_control::copy_slice(&mut b.send, x);
+                let (q, qd) = b.send.split_at_mut(n);
+                self.robot.add_measurement_noise(q, qd);
                 if let Err(e) = link.send(k, &b.send) {
                     return Some(self.finish(
                         RunStatus::Diverged,
@@ -677,7 +678,7 @@ impl Simulator {
                 }
             }
             link.receive(k);
-        } else if let Err(e) = self.measurements.push(t, &b.x) {
+        } else if let Err(e) = self.measurements.push(t, x) {
             return Some(self.finish(
                 RunStatus::Diverged,
                 Some(format!("measurement at t = {t}: {e}")),
@@ -707,57 +708,15 @@ impl Simulator {
                             Some(format!("state history at t = {t}: {e}")),
                         ));
                     }
-                    if self.position_noise.is_active() {
-                        self.position_noise.add_to(&mut b.y[..n]);
-                    }
-                    if self.velocity_noise.is_active() {
-                        self.velocity_noise.add_to(&mut b.y[n..]);
-                    }
+                    let (q, qd) = b.y.split_at_mut(n);
+                    self.robot.add_measurement_noise(q, qd);
                 }
             }
             let (q, qd) = b.y.split_at(n);
-            match self.controller.update(t, &Measurement { stamp, q, qd }) {
-                UpdateStatus::Ok => {}
-                UpdateStatus::Clamped(v) => {
-                    self.clamped = true;
-                    self.violation.get_or_insert(ViolationRecord {
-                        t,
-                        joint: v.joint,
-                        stage: v.stage,
-                        value: v.value,
-                    });
-                }
-                UpdateStatus::FunnelLeft(v) => {
-                    self.violation = Some(ViolationRecord {
-                        t,
-                        joint: v.joint,
-                        stage: v.stage,
-                        value: v.value,
-                    });
-                    stop = Some((RunStatus::FunnelViolated, None));
-                }
-                UpdateStatus::NonFiniteMeasurement { .. } | UpdateStatus::NonFiniteResult => {
-                    stop = Some((
-                        RunStatus::Diverged,
-                        Some(format!("non-finite controller input at t = {t}")),
-                    ));
-                }
-                UpdateStatus::StampTooOld { tau_s, max } => {
-                    stop = Some((
-                        RunStatus::LinkLost,
-                        Some(format!(
-                            "link lost at t = {t}: the newest measurement is {tau_s} s old, more than delay.state.max_age = {max} s"
-                        )),
-                    ));
-                }
-                other => {
-                    stop = Some((
-                        RunStatus::Diverged,
-                        Some(format!("controller failure at t = {t}: {other:?}")),
-                    ));
-                }
-            }
+            let status = self.controller.update(t, &Measurement { stamp, q, qd });
+            stop = self.judge(t, status);
         }
+        let b = &mut self.b;
         match &mut self.input_link {
             Some(link) => {
                 if control_instant && let Err(e) = link.send(k, self.controller.command()) {
@@ -776,8 +735,8 @@ impl Simulator {
                 }
             }
         }
-        // 3. Robot side: the delayed command (packets: the newest arrived, held), the
-        //    observer, the applied torque.
+        // 3. Robot side: the delayed command (packets: the newest arrived, held), then the
+        //    observer, the applied torque and the disturbance (RobotSide::actuate).
         match &mut self.input_link {
             Some(link) => {
                 link.receive(k);
@@ -795,47 +754,13 @@ impl Simulator {
             }
         }
         self.input_delay.add(k, b.tau_u);
-        let (q, qd) = b.x.split_at(n);
-        let observer_instant = !self.sampled_observer || k.is_multiple_of(self.control_every);
-        if observer_instant {
-            // F since the previous update: the previous tick's F (still in `f`), or with a
-            // sampled observer the F of the previous instant.
-            let f_prev = if self.sampled_observer {
-                &b.f_observer
-            } else {
-                &b.f
-            };
-            match self.observer.update(t, q, qd, f_prev) {
-                ObserverUpdateStatus::Ok => {}
-                ObserverUpdateStatus::NonFiniteState { .. } => {
-                    stop.get_or_insert((
-                        RunStatus::Diverged,
-                        Some(format!("observer became non-finite at t = {t}")),
-                    ));
-                }
-                other => {
-                    stop.get_or_insert((
-                        RunStatus::Diverged,
-                        Some(format!("observer failure at t = {t}: {other:?}")),
-                    ));
-                }
-            }
+        let robot = self.robot.actuate(k, t, Drive::Command(&b.u_applied));
+        if !robot.is_ok() {
+            stop.get_or_insert((
+                RunStatus::Diverged,
+                Some(format!("at t = {t}: {}", robot.describe())),
+            ));
         }
-        for ((f, u), d_hat) in
-            b.f.iter_mut()
-                .zip(&b.u_applied)
-                .zip(self.observer.estimate())
-        {
-            *f = u - d_hat;
-        }
-        // The drives saturate what they apply (the observer then integrates the applied F).
-        if let Some(limit) = &self.torque_limit {
-            crate::plant::saturate(&mut b.f, &mut b.saturated, limit);
-        }
-        if observer_instant && self.sampled_observer {
-            ppc_control::copy_slice(&mut b.f_observer, &b.f);
-        }
-        self.disturbance.value(t, &mut b.d);
         if let Some((status, message)) = stop {
             return Some(self.finish(status, message));
         }
@@ -848,13 +773,7 @@ impl Simulator {
             return Some(self.finish(status, None));
         }
         // 4. The plant advances over [t, t + dt] with F + d (+ noise) held.
-        for i in 0..n {
-            b.tau[i] = b.f[i] + b.d[i];
-        }
-        if self.torque_noise.is_active() {
-            self.torque_noise.add_to(&mut b.tau);
-        }
-        if !self.plant.step(self.dt, &b.tau) {
+        if !self.robot.integrate(self.dt).is_ok() {
             return Some(self.finish(
                 RunStatus::Diverged,
                 Some(format!("the state became non-finite after t = {t}")),
@@ -862,5 +781,44 @@ impl Simulator {
         }
         self.k += 1;
         None
+    }
+
+    /// The one status policy ([`UpdateStatus::verdict`]) applied to a control instant at `t`:
+    /// the violation recorded, and the end of the run with its message, if it ends.
+    fn judge(&mut self, t: f64, status: UpdateStatus) -> Option<(RunStatus, Option<String>)> {
+        let record = |v: ppc_control::Violation| ViolationRecord {
+            t,
+            joint: v.joint,
+            stage: v.stage,
+            value: v.value,
+        };
+        match (status.verdict(), status) {
+            (Verdict::Applied | Verdict::Skipped, _) => None,
+            (Verdict::Flagged, UpdateStatus::Clamped(v)) => {
+                self.clamped = true;
+                self.violation.get_or_insert(record(v));
+                None
+            }
+            (Verdict::Ends(EndCause::FunnelLeft), UpdateStatus::FunnelLeft(v)) => {
+                self.violation = Some(record(v));
+                Some((RunStatus::FunnelViolated, None))
+            }
+            (Verdict::Ends(cause), _) => {
+                let what = status.describe("delay.state.max_age");
+                let message = match cause {
+                    EndCause::LinkLost => format!("link lost at t = {t}: {what}"),
+                    EndCause::ControllerFailed => {
+                        let law = self.controller.law().name();
+                        match self.controller.failure() {
+                            Some(why) => format!("the law {law} failed at t = {t}: {what}: {why}"),
+                            None => format!("the law {law} failed at t = {t}: {what}"),
+                        }
+                    }
+                    _ => format!("controller failure at t = {t}: {what}"),
+                };
+                Some((RunStatus::of_end(cause), Some(message)))
+            }
+            (Verdict::Flagged, _) => None,
+        }
     }
 }

@@ -180,7 +180,7 @@ fn the_same_scenario_twice_gives_bit_identical_outputs() {
 fn free_plant_conserves_energy() {
     // F = d = 0, g = 0: the plant's RK4 must conserve kinetic energy over 20 s to 1e-10.
     let cfg = common::load("delay0", &["robot.g=0"]);
-    let mut plant = ppc_sim::Plant::new(cfg.robot().clone(), &[0.2, -0.5], &[1.5, -2.0]);
+    let mut plant = ppc_sim::RigidBodyPlant::new(cfg.robot().clone(), &[0.2, -0.5], &[1.5, -2.0]);
     let e0 = plant.energy();
     for _ in 0..200_000 {
         assert!(plant.step(1e-4, &[0.0, 0.0]));
@@ -313,7 +313,7 @@ fn a_sampled_observer_holds_its_estimate_for_one_period() {
 #[test]
 fn the_two_link_fast_path_agrees_with_the_generic_rk4() {
     let cfg = common::load("delay1", &[]);
-    let mut fast = ppc_sim::Plant::new(cfg.robot().clone(), &[0.2, -0.5], &[1.5, -2.0]);
+    let mut fast = ppc_sim::RigidBodyPlant::new(cfg.robot().clone(), &[0.2, -0.5], &[1.5, -2.0]);
     let mut slow = fast.clone();
     for k in 0..20_000 {
         let tau = [4.0 * (k as f64 * 1e-3).sin(), 0.3];

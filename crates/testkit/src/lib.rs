@@ -89,3 +89,71 @@ pub fn allocations_during(f: impl FnOnce()) -> usize {
 pub fn is_counting() -> bool {
     allocations_during(|| drop(std::hint::black_box(vec![0u8; 64]))) == 1
 }
+
+/// C compilers for tests that build C code (the C ABI's examples, plugin laws).
+pub mod cc {
+    use std::path::{Path, PathBuf};
+    use std::process::Command;
+
+    /// Whether `PPC_REQUIRE_CC=1` (CI): a missing compiler is then a failure, not a skip.
+    pub fn required() -> bool {
+        std::env::var_os("PPC_REQUIRE_CC").is_some_and(|v| v == "1")
+    }
+
+    /// Prints `SKIPPED: why` (or panics when a compiler is required).
+    pub fn skip(why: &str) {
+        if required() {
+            panic!("PPC_REQUIRE_CC=1 but {why}");
+        }
+        eprintln!("SKIPPED: {why}");
+    }
+
+    /// The C compiler (`$CC` or `cc`), if it runs; otherwise prints SKIPPED (see [`skip`]).
+    pub fn compiler() -> Option<String> {
+        let cc = std::env::var("CC").unwrap_or_else(|_| "cc".to_string());
+        let ok = Command::new(&cc)
+            .arg("--version")
+            .output()
+            .is_ok_and(|o| o.status.success());
+        if !ok {
+            skip(&format!("no C compiler ({cc} does not run)"));
+            return None;
+        }
+        Some(cc)
+    }
+
+    /// Compiles the C `sources` into the shared library `out` (`-shared -fPIC -O2
+    /// -ffp-contract=off`, no fused multiply-add, so that C arithmetic rounds as Rust's),
+    /// with the `include` directories and extra `flags` (e.g. `-DNAME=1`). Panics with the
+    /// compiler's output on failure.
+    pub fn shared_library(
+        cc: &str,
+        sources: &[&Path],
+        include: &[&Path],
+        flags: &[&str],
+        out: &Path,
+    ) -> PathBuf {
+        let mut cmd = Command::new(cc);
+        cmd.args([
+            "-shared",
+            "-fPIC",
+            "-O2",
+            "-ffp-contract=off",
+            "-Wall",
+            "-Werror",
+        ]);
+        cmd.args(flags);
+        for dir in include {
+            cmd.arg("-I").arg(dir);
+        }
+        cmd.args(sources).arg("-o").arg(out).arg("-lm");
+        let o = cmd.output().unwrap_or_else(|e| panic!("running {cc}: {e}"));
+        assert!(
+            o.status.success(),
+            "{cc} failed for {}:\n{}",
+            out.display(),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        out.to_path_buf()
+    }
+}

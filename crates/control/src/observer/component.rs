@@ -125,6 +125,35 @@ pub enum ObserverUpdateStatus {
 }
 
 impl ObserverUpdateStatus {
+    /// A sentence for people (no internal type names): what happened, with its numbers.
+    pub fn describe(&self) -> String {
+        use ObserverUpdateStatus as S;
+        match *self {
+            S::Ok => "ok".into(),
+            S::NotActive => "the observer is not active".into(),
+            S::WrongLength { got, expected } => {
+                format!("a slice has {got} entries where the robot has {expected} joints")
+            }
+            S::NonFiniteTime { value } => format!("the observer's time is {value}"),
+            S::NonFiniteMeasurement { joint, value } => {
+                format!(
+                    "the observer's measurement of joint {} is {value}",
+                    joint + 1
+                )
+            }
+            S::NonFiniteTorque { joint, value } => {
+                format!("the torque applied to joint {} is {value}", joint + 1)
+            }
+            S::PeriodMismatch { elapsed, period } => format!(
+                "the observer was updated {elapsed} s after its previous update, not its period {period} s"
+            ),
+            S::NonFiniteState { joint } => format!(
+                "the observer's state of joint {} became non-finite",
+                joint + 1
+            ),
+        }
+    }
+
     /// The plain record (codes in [`code`]).
     pub fn record(&self) -> StatusRecord {
         use ObserverUpdateStatus as S;

@@ -128,7 +128,13 @@ impl<'s> Validator<'s> {
             {
                 continue;
             }
-            let mut p = Problem::new(key, fmt(e.value), e.why);
+            // A user law's refusal has no number of its own.
+            let value = if e.path == "law" {
+                "(the law's parameters)".to_string()
+            } else {
+                fmt(e.value)
+            };
+            let mut p = Problem::new(key, value, e.why.to_string());
             if !e.fix.is_empty() {
                 p = p.fix(e.fix);
             }
@@ -154,6 +160,7 @@ pub fn component_key(path: &str) -> String {
         "min_period" | "observer.period" => "sim.control_period".into(),
         "stamp_tolerance" | "observer.period_tolerance" => "sim".into(),
         "observer.dof" => "robot".into(),
+        "law" => "controller.params".into(),
         other => other.to_string(),
     }
 }

@@ -4,7 +4,7 @@
 //! [`super::component_key`] maps back to these keys.
 
 use ppc_control::{
-    Funnel, LawConfig, ModelBasedLaw, OnViolation, PpcConfig, TimeBase, VelocityLaw,
+    Funnel, LawConfig, ModelBasedLaw, OnViolation, PpcConfig, TimeBase, UserLaw, VelocityLaw,
 };
 use ppc_dynamics::Model;
 
@@ -14,16 +14,16 @@ use crate::error::Problem;
 use crate::scenario::*;
 
 impl Validator<'_> {
-    /// The law (over the `nominal` model for the model-based kinds) and the position funnels
+    /// The law (over the `nominal` model for the model-based kinds), the position funnels
     /// `lambda_i1` (the prescribed performance, also the yardstick of the true error for every
-    /// kind of controller).
+    /// kind of controller) and the velocity funnels `lambda_i2` (a user law is told both).
     pub(crate) fn controller(
         &mut self,
         c: &ControllerSpec,
         n: usize,
         input_delay_bound: f64,
         nominal: Option<&Model>,
-    ) -> (Option<LawConfig>, Vec<Funnel>) {
+    ) -> (Option<LawConfig>, Vec<Funnel>, Vec<Funnel>) {
         let kp = self.shape("controller.k_position", &c.k_position, n);
         let kv = self.shape("controller.k_velocity", &c.k_velocity, n);
         let pf = self.funnel("controller.position_funnel", &c.position_funnel, n);
@@ -32,7 +32,7 @@ impl Validator<'_> {
             k_position: kp,
             k_velocity: kv,
             position_funnel: pf.clone(),
-            velocity_funnel: vf,
+            velocity_funnel: vf.clone(),
             sign: c.sign,
             input_delay_bound,
             reference_time: match c.reference_time.unwrap_or_default() {
@@ -75,8 +75,84 @@ impl Validator<'_> {
                     model: model.clone(),
                 })
             }
+            ControllerKind::Plugin => self.plugin(c, n, input_delay_bound, nominal, &ppc),
+            ControllerKind::User => {
+                self.push(
+                    Problem::new(
+                        "controller.kind",
+                        "\"user\"",
+                        format!(
+                            "is a law given by code ({}), which a scenario file cannot load",
+                            c.law.as_deref().unwrap_or("unnamed")
+                        ),
+                    )
+                    .fix("give the law again from code (ppc.run(..., controller=obj) in Python, Config::with_law in Rust), or set controller.kind to a built-in law or \"plugin\""),
+                );
+                None
+            }
         };
-        (law, pf)
+        (law, pf, vf)
+    }
+
+    /// `kind = "plugin"`: the library loaded and its table checked (`ppc_plugin`); the law
+    /// itself is built, and its parameters checked by it, when the component is configured.
+    fn plugin(
+        &mut self,
+        c: &ControllerSpec,
+        n: usize,
+        input_delay_bound: f64,
+        nominal: Option<&Model>,
+        ppc: &PpcConfig,
+    ) -> Option<LawConfig> {
+        let Some(library) = &c.library else {
+            self.push(
+                Problem::new(
+                    "controller.library",
+                    "(missing)",
+                    "is required with kind = \"plugin\": the shared library of the law",
+                )
+                .fix("add library = \"liblaw.so\" under [controller] (relative to the scenario file; see docs/plugin-abi.md)"),
+            );
+            return None;
+        };
+        let path = self.source.base_dir().join(library);
+        let factory = match ppc_plugin::PluginFactory::open(&path) {
+            Ok(f) => f,
+            Err(e) => {
+                self.push(
+                    Problem::new(
+                        "controller.library",
+                        format!("\"{}\"", super::check::bounded(library)),
+                        e.to_string(),
+                    )
+                    .fix("build the law as a shared library against ppc_law.h (see docs/plugin-abi.md), and give its path relative to the scenario file"),
+                );
+                return None;
+            }
+        };
+        let params = match &c.params {
+            Some(t) => match toml::to_string(t) {
+                Ok(text) => text,
+                Err(e) => {
+                    self.push(Problem::new(
+                        "controller.params",
+                        "(table)",
+                        format!("cannot be written as TOML text: {e}"),
+                    ));
+                    return None;
+                }
+            },
+            None => String::new(),
+        };
+        Some(LawConfig::User(UserLaw {
+            factory: factory.into_factory(),
+            dof: n,
+            input_delay_bound,
+            position_funnel: ppc.position_funnel.clone(),
+            velocity_funnel: ppc.velocity_funnel.clone(),
+            nominal: nominal.cloned(),
+            params,
+        }))
     }
 
     /// A funnel table: each of `start`, `end`, `rate` one number or one per joint.

@@ -8,8 +8,8 @@
 //! at `q(0)`, condition (9).
 
 use ppc_control::{
-    ControllerComponent, ControllerComponentConfig, Funnel, Interpolation, LawConfig,
-    ObserverComponent, ObserverComponentConfig, PpcConfig,
+    ControllerComponent, ControllerComponentConfig, Funnel, Interpolation, LawConfig, LawFactory,
+    ObserverComponent, ObserverComponentConfig, PpcConfig, UserLaw,
 };
 
 use ppc_dynamics::Model;
@@ -79,6 +79,7 @@ pub struct Config {
     controller: ControllerComponentConfig,
     observer: ObserverComponentConfig,
     position_funnel: Vec<Funnel>,
+    velocity_funnel: Vec<Funnel>,
     sampled_observer: bool,
     noise: NoiseConfig,
     dt: f64,
@@ -182,7 +183,7 @@ impl Config {
     pub fn ppc(&self) -> Option<&PpcConfig> {
         match &self.controller.law {
             LawConfig::Ppc(p) => Some(p),
-            LawConfig::ModelBased { .. } => None,
+            LawConfig::ModelBased { .. } | LawConfig::User(_) => None,
         }
     }
 
@@ -190,6 +191,38 @@ impl Config {
     /// error is measured whatever the controller.
     pub fn position_funnel(&self) -> &[Funnel] {
         &self.position_funnel
+    }
+
+    /// The velocity funnels `lambda_i2` of `[controller]` (the PPC laws' second stage; a
+    /// user law is told them).
+    pub fn velocity_funnel(&self) -> &[Funnel] {
+        &self.velocity_funnel
+    }
+
+    /// This scenario with a user's law in place of its controller: the law is built once by
+    /// `factory` (with the scenario's joints, timing, `taubar_u`, funnels and nominal model;
+    /// its refusal is returned) to check it, then once per run. Everything else (the plant,
+    /// the delays, the observer, the certificate of the true error against
+    /// `controller.position_funnel`, the outputs) stays the scenario's. The resolved scenario
+    /// records `controller.kind = "user"` and the law's name.
+    pub fn with_law(&self, factory: LawFactory) -> Result<Config, ppc_control::ConfigErrors> {
+        let mut cfg = self.clone();
+        let name = factory.name();
+        cfg.controller.law = LawConfig::User(UserLaw {
+            factory,
+            dof: self.dof(),
+            input_delay_bound: self.input_delay_bound,
+            position_funnel: self.position_funnel.clone(),
+            velocity_funnel: self.velocity_funnel.clone(),
+            nominal: Some(self.nominal.clone()),
+            params: String::new(),
+        });
+        ControllerComponent::configure(cfg.controller.clone())?;
+        let c = &mut cfg.scenario.controller;
+        c.kind = ControllerKind::User;
+        c.law = Some(name);
+        resolve_controller(c, &cfg.controller.law);
+        Ok(cfg)
     }
 
     /// Whether the observer runs only at control instants (sampled).
@@ -291,7 +324,8 @@ impl Config {
             .and_then(|g| v.delays(&s.delay, g, &packet_context));
         let torque_limit = v.torque_limit(s.robot.torque_limit.as_ref(), n);
         let bound = s.delay.input.bound.unwrap_or(0.0);
-        let (law, position_funnel) = v.controller(&s.controller, n, bound, models.nominal.as_ref());
+        let (law, position_funnel, velocity_funnel) =
+            v.controller(&s.controller, n, bound, models.nominal.as_ref());
         let shapes_ok = v.count() == shapes;
         let noise = v.noise(&s.noise, n);
         let sim = &s.sim;
@@ -422,6 +456,16 @@ impl Config {
             scenario.delay.input.trace = trace_u;
         }
         resolve_controller(&mut scenario.controller, &controller.law);
+        if let Some(lib) = &mut scenario.controller.library {
+            // Absolute in the resolved scenario, as a trace (a rerun from another directory
+            // loads the same library).
+            let path = source.base_dir().join(&*lib);
+            let path = path
+                .canonicalize()
+                .or_else(|_| std::path::absolute(&path))
+                .unwrap_or(path);
+            *lib = path.to_string_lossy().into_owned();
+        }
         let interp = |i: InterpolationSpec| match i {
             InterpolationSpec::Linear => Interpolation::Linear,
             InterpolationSpec::Zoh => Interpolation::ZeroOrderHold,
@@ -445,6 +489,7 @@ impl Config {
             controller,
             observer,
             position_funnel,
+            velocity_funnel,
             sampled_observer,
             noise,
             dt: grid.dt,
@@ -475,10 +520,17 @@ fn resolve_controller(cs: &mut ControllerSpec, controller: &LawConfig) {
             cs.kp = Some(kp.clone());
             cs.kd = Some(kd.clone());
         }
-        LawConfig::Ppc(_) => {
+        LawConfig::Ppc(_) | LawConfig::User(_) => {
             cs.kp = None;
             cs.kd = None;
         }
+    }
+    if cs.kind != ControllerKind::Plugin {
+        cs.library = None;
+        cs.params = None;
+    }
+    if cs.kind != ControllerKind::User {
+        cs.law = None;
     }
 }
 
