@@ -26,7 +26,7 @@
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::AtomicBool;
 
-use ppc_control::{ControllerComponent, Measurement, Stage, UpdateStatus};
+use ppc_control::{ControllerComponent, EndCause, Measurement, Stage, UpdateStatus, Verdict};
 use ppc_sim::{Config, RunStatus, ViolationRecord};
 use serde::Serialize;
 
@@ -136,8 +136,12 @@ pub enum ControllerEnd {
     Completed,
     /// A normalised error reached its funnel.
     FunnelViolated,
-    /// The law produced a non-finite value or failed.
+    /// A measurement or an intermediate value became non-finite (the loop diverged).
     Diverged,
+    /// A user's law failed (its own error, or a NaN or infinite command).
+    ControllerFailed,
+    /// The newest measurement was older than the controller's `max_state_delay`.
+    LinkLost,
     /// No fresh state within the state timeout.
     StateTimeout,
     /// The robot reported its safe state.
@@ -149,15 +153,17 @@ pub enum ControllerEnd {
 }
 
 impl ControllerEnd {
-    /// The `status` of `metrics.json`: `completed`, `funnel_violated`, `diverged`, `link_lost`
-    /// (the link failed: state timeout, the robot's safe state or early stop) or
-    /// `interrupted`.
+    /// The `status` of `metrics.json`: `completed`, `funnel_violated`, `diverged`,
+    /// `controller_failed`, `link_lost` (the link failed: a stale measurement, the state
+    /// timeout, the robot's safe state or early stop) or `interrupted`.
     pub fn status(self) -> RunStatus {
         match self {
             ControllerEnd::Completed => RunStatus::Completed,
             ControllerEnd::FunnelViolated => RunStatus::FunnelViolated,
             ControllerEnd::Diverged => RunStatus::Diverged,
-            ControllerEnd::StateTimeout
+            ControllerEnd::ControllerFailed => RunStatus::ControllerFailed,
+            ControllerEnd::LinkLost
+            | ControllerEnd::StateTimeout
             | ControllerEnd::RobotSafe
             | ControllerEnd::RobotStopped => RunStatus::LinkLost,
             ControllerEnd::Interrupted => RunStatus::Interrupted,
@@ -748,7 +754,8 @@ impl Core {
         let reason = match end {
             ControllerEnd::Completed => StopReason::Finished,
             ControllerEnd::FunnelViolated => StopReason::FunnelLeft,
-            ControllerEnd::Diverged => StopReason::InternalError,
+            ControllerEnd::Diverged | ControllerEnd::ControllerFailed => StopReason::InternalError,
+            ControllerEnd::LinkLost => StopReason::Watchdog,
             ControllerEnd::StateTimeout => StopReason::Watchdog,
             ControllerEnd::RobotSafe => StopReason::SafeState,
             ControllerEnd::RobotStopped => StopReason::Finished,
@@ -846,14 +853,10 @@ impl Core {
         let status = self.component.update(t, &m);
         let c1 = now_ns();
         self.report.compute.add(c1.saturating_sub(c0) as i64);
-        match status {
-            UpdateStatus::StampInFuture { .. }
-            | UpdateStatus::StampBackwards { .. }
-            | UpdateStatus::TimeNotIncreasing { .. } => {
-                self.report.skipped_stamp += 1;
-                return Step::Continue;
-            }
-            _ => {}
+        // The one status policy: out-of-order or early measurements are skipped (counted).
+        if status.verdict() == Verdict::Skipped {
+            self.report.skipped_stamp += 1;
+            return Step::Continue;
         }
         self.last_t = Some(t);
         self.report.updates += 1;
@@ -939,17 +942,35 @@ impl Core {
                 )
             }
             other => {
+                let what = other.describe("--state-timeout");
+                let (end, message) = match other.verdict() {
+                    Verdict::Ends(EndCause::ControllerFailed) => {
+                        let law = self.component.law().name();
+                        let why = self
+                            .component
+                            .failure()
+                            .map_or(String::new(), |w| format!(": {w}"));
+                        (
+                            ControllerEnd::ControllerFailed,
+                            format!("the law {law} failed at t = {t:.4} s: {what}{why}"),
+                        )
+                    }
+                    Verdict::Ends(EndCause::LinkLost) => (
+                        ControllerEnd::LinkLost,
+                        format!("link lost at t = {t:.4} s: {what}"),
+                    ),
+                    _ => (
+                        ControllerEnd::Diverged,
+                        format!("controller failure at t = {t:.4} s: {what}"),
+                    ),
+                };
                 self.event(
                     EventKind::Diverged,
                     0.0,
                     i64::from(other.record().code),
-                    format_args!("controller failure: {other:?}"),
+                    format_args!("{message}"),
                 );
-                self.end(
-                    sock,
-                    ControllerEnd::Diverged,
-                    Some(format!("controller failure at t = {t:.4} s: {other:?}")),
-                )
+                self.end(sock, end, Some(message))
             }
         }
     }

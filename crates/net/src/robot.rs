@@ -1380,6 +1380,7 @@ impl Core {
                 qd_ref: &self.qd_ref,
                 bound: &self.bound,
                 u: u_in_force,
+                u_applied: u_in_force,
                 f: self.robot.applied(),
                 d: self.robot.disturbance(),
                 d_hat: self.robot.estimate(),

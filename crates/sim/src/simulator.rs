@@ -265,6 +265,8 @@ pub struct TickView<'a> {
     pub bound: &'a [f64],
     /// Controller output `u(t)` (held between control instants).
     pub u: &'a [f64],
+    /// The command the robot applies, `u(t - tau_u(t))` (the robot side's input).
+    pub u_applied: &'a [f64],
     /// Applied torque `F(t) = u(t - tau_u) - d_hat(t)`, saturated by `robot.torque_limit`.
     pub f: &'a [f64],
     /// True disturbance `d(t)`.
@@ -526,6 +528,7 @@ impl Simulator {
             qd_ref: &self.b.qd_ref,
             bound: &self.b.bound,
             u: self.controller.command(),
+            u_applied: &self.b.u_applied,
             f: self.robot.applied(),
             d: self.robot.disturbance(),
             d_hat: self.robot.estimate(),
