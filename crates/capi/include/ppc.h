@@ -19,7 +19,57 @@
 #define PPC_MAX_DOF 4096
 
 /*
- Status codes of `PpcStatusRecord::code`. 0 to 14 are the components' codes
+ What a loop does with a status (ppc's one policy, `ppc_control::status::verdict`).
+ */
+enum PpcVerdict
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+    /*
+     A new command was written: send or apply it.
+     */
+    PPC_VERDICT_APPLIED = 0,
+    /*
+     A new command was written from a clamped error: apply it, warn.
+     */
+    PPC_VERDICT_FLAGGED = 1,
+    /*
+     An out-of-order or early measurement: hold the command, go on (count it).
+     */
+    PPC_VERDICT_SKIPPED = 2,
+    /*
+     The run ends: a normalised error left its funnel.
+     */
+    PPC_VERDICT_END_FUNNEL_LEFT = 3,
+    /*
+     The run ends: the newest measurement is too old.
+     */
+    PPC_VERDICT_END_LINK_LOST = 4,
+    /*
+     The run ends: a value became non-finite.
+     */
+    PPC_VERDICT_END_DIVERGED = 5,
+    /*
+     The run ends: a user's law failed or wrote NaN.
+     */
+    PPC_VERDICT_END_CONTROLLER_FAILED = 6,
+    /*
+     The run ends: the caller broke the contract (lengths, not active, period, unknown
+     code).
+     */
+    PPC_VERDICT_END_CALLER_ERROR = 7,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum PpcVerdict PpcVerdict;
+#else
+typedef uint32_t PpcVerdict;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+/*
+ Status codes of `PpcStatusRecord::code`. 0 to 16 are the components' codes
  (`ppc_control::status::code`, the same numbers, never renumbered); 100 and up are the C
  API's own.
 
@@ -40,6 +90,8 @@
  | 12 | `NON_FINITE_RESULT` | the joint, or -1 | 0 |
  | 13 | `NON_FINITE_TORQUE` | the joint | the applied torque's value (observer) |
  | 14 | `PERIOD_MISMATCH` | -1 | `t - t_last` (observer) |
+ | 15 | `NON_FINITE_COMMAND` | the joint | the law's NaN or infinite output (a user law; the command is held) |
+ | 16 | `LAW_FAILED` | -1 | the law's own error code (a user law: a plugin's return value) |
  | 100 | `NULL_POINTER` | -1 | the 1-based position of the NULL or misaligned argument |
  | 101 | `INVALID_ARGUMENT` | -1 | the message's length (constructors): a string not UTF-8, an unknown enum value |
  | 102 | `INVALID_CONFIG` | -1 | the message's length: the scenario or the parameters do not validate |
@@ -110,6 +162,14 @@ enum PpcStatus
      The observer was updated after a time other than its period.
      */
     PPC_STATUS_PERIOD_MISMATCH = 14,
+    /*
+     A user law's output is NaN or infinite; the command is held.
+     */
+    PPC_STATUS_NON_FINITE_COMMAND = 15,
+    /*
+     A user law failed for a reason of its own; the command is held.
+     */
+    PPC_STATUS_LAW_FAILED = 16,
     /*
      A required pointer is NULL or misaligned.
      */
@@ -439,6 +499,12 @@ extern "C" {
  a static NUL-terminated string, never to be freed.
  */
 const char *ppc_status_name(uint32_t code);
+
+/*
+ What a loop does with the status `code` (the one policy of every front end: the
+ simulator, `ppc controller`, Python, C): apply, warn, skip, or end the run and why.
+ */
+PpcVerdict ppc_status_verdict(uint32_t code);
 
 /*
  The version of the library (the crate's, e.g. `"0.1.0"`): a static NUL-terminated string.

@@ -100,7 +100,7 @@ pub use observer::*;
 /// The version of this C ABI: bumped on any incompatible change of a function or a struct.
 pub const PPC_ABI_VERSION: u32 = 1;
 
-/// Status codes of `PpcStatusRecord::code`. 0 to 14 are the components' codes
+/// Status codes of `PpcStatusRecord::code`. 0 to 16 are the components' codes
 /// (`ppc_control::status::code`, the same numbers, never renumbered); 100 and up are the C
 /// API's own.
 ///
@@ -121,6 +121,8 @@ pub const PPC_ABI_VERSION: u32 = 1;
 /// | 12 | `NON_FINITE_RESULT` | the joint, or -1 | 0 |
 /// | 13 | `NON_FINITE_TORQUE` | the joint | the applied torque's value (observer) |
 /// | 14 | `PERIOD_MISMATCH` | -1 | `t - t_last` (observer) |
+/// | 15 | `NON_FINITE_COMMAND` | the joint | the law's NaN or infinite output (a user law; the command is held) |
+/// | 16 | `LAW_FAILED` | -1 | the law's own error code (a user law: a plugin's return value) |
 /// | 100 | `NULL_POINTER` | -1 | the 1-based position of the NULL or misaligned argument |
 /// | 101 | `INVALID_ARGUMENT` | -1 | the message's length (constructors): a string not UTF-8, an unknown enum value |
 /// | 102 | `INVALID_CONFIG` | -1 | the message's length: the scenario or the parameters do not validate |
@@ -158,6 +160,10 @@ pub enum PpcStatus {
     NonFiniteTorque = 13,
     /// The observer was updated after a time other than its period.
     PeriodMismatch = 14,
+    /// A user law's output is NaN or infinite; the command is held.
+    NonFiniteCommand = 15,
+    /// A user law failed for a reason of its own; the command is held.
+    LawFailed = 16,
     /// A required pointer is NULL or misaligned.
     NullPointer = 100,
     /// A string is not UTF-8, or an enum field has an unknown value.
@@ -220,6 +226,51 @@ pub extern "C" fn ppc_status_name(code: u32) -> *const c_char {
     guard(|| status_name(code)).unwrap_or(c"UNKNOWN").as_ptr()
 }
 
+/// What a loop does with a status (ppc's one policy, `ppc_control::status::verdict`).
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PpcVerdict {
+    /// A new command was written: send or apply it.
+    Applied = 0,
+    /// A new command was written from a clamped error: apply it, warn.
+    Flagged = 1,
+    /// An out-of-order or early measurement: hold the command, go on (count it).
+    Skipped = 2,
+    /// The run ends: a normalised error left its funnel.
+    EndFunnelLeft = 3,
+    /// The run ends: the newest measurement is too old.
+    EndLinkLost = 4,
+    /// The run ends: a value became non-finite.
+    EndDiverged = 5,
+    /// The run ends: a user's law failed or wrote NaN.
+    EndControllerFailed = 6,
+    /// The run ends: the caller broke the contract (lengths, not active, period, unknown
+    /// code).
+    EndCallerError = 7,
+}
+
+/// What a loop does with the status `code` (the one policy of every front end: the
+/// simulator, `ppc controller`, Python, C): apply, warn, skip, or end the run and why.
+#[unsafe(no_mangle)]
+pub extern "C" fn ppc_status_verdict(code: u32) -> PpcVerdict {
+    guard(|| verdict_of(code)).unwrap_or(PpcVerdict::EndCallerError)
+}
+
+/// [`ppc_status_verdict`] in Rust.
+pub fn verdict_of(c: u32) -> PpcVerdict {
+    use ppc_control::{EndCause as E, Verdict as V};
+    match ppc_control::status::verdict(c) {
+        V::Applied => PpcVerdict::Applied,
+        V::Flagged => PpcVerdict::Flagged,
+        V::Skipped => PpcVerdict::Skipped,
+        V::Ends(E::FunnelLeft) => PpcVerdict::EndFunnelLeft,
+        V::Ends(E::LinkLost) => PpcVerdict::EndLinkLost,
+        V::Ends(E::Diverged) => PpcVerdict::EndDiverged,
+        V::Ends(E::ControllerFailed) => PpcVerdict::EndControllerFailed,
+        V::Ends(E::CallerError) => PpcVerdict::EndCallerError,
+    }
+}
+
 /// `ppc_status_name` as a `CStr`.
 pub fn status_name(c: u32) -> &'static CStr {
     match c {
@@ -238,6 +289,8 @@ pub fn status_name(c: u32) -> &'static CStr {
         code::NON_FINITE_RESULT => c"NON_FINITE_RESULT",
         code::NON_FINITE_TORQUE => c"NON_FINITE_TORQUE",
         code::PERIOD_MISMATCH => c"PERIOD_MISMATCH",
+        code::NON_FINITE_COMMAND => c"NON_FINITE_COMMAND",
+        code::LAW_FAILED => c"LAW_FAILED",
         100 => c"NULL_POINTER",
         101 => c"INVALID_ARGUMENT",
         102 => c"INVALID_CONFIG",
@@ -529,13 +582,28 @@ mod tests {
 
     #[test]
     fn names_match_the_components_codes() {
-        for c in 0..=14 {
+        for c in 0..=code::LAST {
             assert_eq!(status_name(c).to_str().unwrap(), code::name(c), "code {c}");
         }
         assert_eq!(status_name(100).to_str(), Ok("NULL_POINTER"));
         assert_eq!(status_name(103).to_str(), Ok("PANIC"));
-        assert_eq!(status_name(15).to_str(), Ok("UNKNOWN"));
-        assert_eq!(code::name(15), "UNKNOWN");
+        assert_eq!(status_name(code::LAST + 1).to_str(), Ok("UNKNOWN"));
+        assert_eq!(code::name(code::LAST + 1), "UNKNOWN");
+    }
+
+    #[test]
+    fn the_verdicts_are_the_components_policy() {
+        assert_eq!(verdict_of(code::OK), PpcVerdict::Applied);
+        assert_eq!(verdict_of(code::CLAMPED), PpcVerdict::Flagged);
+        assert_eq!(verdict_of(code::STAMP_BACKWARDS), PpcVerdict::Skipped);
+        assert_eq!(verdict_of(code::FUNNEL_LEFT), PpcVerdict::EndFunnelLeft);
+        assert_eq!(verdict_of(code::STAMP_TOO_OLD), PpcVerdict::EndLinkLost);
+        assert_eq!(verdict_of(code::NON_FINITE_RESULT), PpcVerdict::EndDiverged);
+        assert_eq!(
+            verdict_of(code::LAW_FAILED),
+            PpcVerdict::EndControllerFailed
+        );
+        assert_eq!(verdict_of(100), PpcVerdict::EndCallerError);
     }
 
     #[test]
@@ -557,6 +625,8 @@ mod tests {
             (S::NonFiniteResult, code::NON_FINITE_RESULT),
             (S::NonFiniteTorque, code::NON_FINITE_TORQUE),
             (S::PeriodMismatch, code::PERIOD_MISMATCH),
+            (S::NonFiniteCommand, code::NON_FINITE_COMMAND),
+            (S::LawFailed, code::LAW_FAILED),
         ];
         for (s, c) in pairs {
             assert_eq!(s as u32, c, "{s:?}");

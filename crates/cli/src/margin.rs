@@ -96,6 +96,7 @@ pub(crate) fn margin(args: &Args) -> Result<(), Failure> {
         lo: args.lo,
         hi: args.hi,
         tol: args.tol.clone(),
+        law: None,
     };
     let search = MarginSearch::new(&request).map_err(tune_failure)?;
     let first_key = search.keys().specs()[0].key.clone();

@@ -44,7 +44,7 @@ use crate::funnel::Funnel;
 use crate::law::{CommandHistory, LawFactory, LawSetup};
 use crate::ppc::{MAX_HISTORY_SAMPLES, Ppc, PpcConfig, check_timing};
 use crate::reference::{REFERENCE_PATHS, Sinusoids};
-use crate::status::{StatusRecord, StepStatus, Violation, code};
+use crate::status::{StatusRecord, StepStatus, Verdict, Violation, code};
 use crate::{ControlInput, Diagnostics};
 
 /// The control law of a [`ControllerComponent`].
@@ -222,60 +222,11 @@ pub enum UpdateStatus {
     },
 }
 
-/// What every front end (the simulator, `ppc controller`, the C ABI, Python) does with an
-/// update's status: one policy.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Verdict {
-    /// A new command was written: send or apply it.
-    Applied,
-    /// A new command was written from a clamped normalised error: apply it, flag the run
-    /// (a warning, [`UpdateStatus::Clamped`]).
-    Flagged,
-    /// The measurement was refused as out of order or early (a stamp backwards or in the
-    /// future, a time not increasing: what a real link's reordering and clock jitter give);
-    /// the command is held, the run goes on, the front end counts it.
-    Skipped,
-    /// The run ends: the command is held and the robot must be stopped.
-    Ends(EndCause),
-}
-
-/// Why a run ends on an update's status ([`Verdict::Ends`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum EndCause {
-    /// A normalised error reached `+-1` under the stop policy.
-    FunnelLeft,
-    /// The newest measurement is older than the controller's `max_state_delay`.
-    LinkLost,
-    /// A measurement, an intermediate value or the output history failed: the loop is no
-    /// longer meaningful.
-    Diverged,
-    /// A user's law failed (its own error, or a NaN or infinite command).
-    ControllerFailed,
-    /// The caller broke the contract (wrong lengths, an inactive component): a bug.
-    CallerError,
-}
-
 impl UpdateStatus {
-    /// The policy for this status (see [`Verdict`]).
+    /// The policy for this status (see [`Verdict`]; the same table by code, for C and
+    /// Python: [`crate::status::verdict`]).
     pub fn verdict(&self) -> Verdict {
-        use UpdateStatus as S;
-        match self {
-            S::Ok => Verdict::Applied,
-            S::Clamped(_) => Verdict::Flagged,
-            S::StampBackwards { .. } | S::StampInFuture { .. } | S::TimeNotIncreasing { .. } => {
-                Verdict::Skipped
-            }
-            S::FunnelLeft(_) => Verdict::Ends(EndCause::FunnelLeft),
-            S::StampTooOld { .. } => Verdict::Ends(EndCause::LinkLost),
-            S::NonFiniteMeasurement { .. }
-            | S::NonFiniteTime { .. }
-            | S::History(_)
-            | S::NonFiniteResult => Verdict::Ends(EndCause::Diverged),
-            S::NonFiniteCommand { .. } | S::LawFailed { .. } => {
-                Verdict::Ends(EndCause::ControllerFailed)
-            }
-            S::WrongLength { .. } | S::NotActive => Verdict::Ends(EndCause::CallerError),
-        }
+        crate::status::verdict(self.record().code)
     }
 
     /// A sentence for people (no internal type names): what happened, with its numbers.

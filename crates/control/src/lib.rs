@@ -72,8 +72,8 @@ pub mod status;
 
 pub use baselines::{ModelBased, ModelBasedLaw};
 pub use component::{
-    ControllerComponent, ControllerComponentConfig, EndCause, LawConfig, Measurement,
-    ReferenceSample, UpdateStatus, UserLaw, Verdict,
+    ControllerComponent, ControllerComponentConfig, LawConfig, Measurement, ReferenceSample,
+    UpdateStatus, UserLaw,
 };
 pub use config_error::{ConfigError, ConfigErrors, FIELD_PATHS};
 pub use controller::Controller;
@@ -87,7 +87,7 @@ pub use observer::{
 };
 pub use ppc::{MAX_HISTORY_SAMPLES, OnViolation, Ppc, PpcConfig, TimeBase, VelocityLaw};
 pub use reference::Sinusoids;
-pub use status::{Stage, StatusRecord, StepStatus, Violation};
+pub use status::{EndCause, Stage, StatusRecord, StepStatus, Verdict, Violation};
 
 /// `dst.copy_from_slice(src)` (same lengths required) without a `memcpy` call for the short
 /// slices of a robot's joints: a copy of a run-time length becomes a library call that costs

@@ -125,6 +125,92 @@ impl StatusRecord {
     }
 }
 
+/// What every front end (the simulator, `ppc controller`, the C ABI, Python) does with a
+/// status of the controller component: one policy, one table ([`verdict`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// A new command was written: send or apply it.
+    Applied,
+    /// A new command was written from a clamped normalised error: apply it, flag the run
+    /// (a warning).
+    Flagged,
+    /// The measurement was refused as out of order or early (a stamp backwards or in the
+    /// future, a time not increasing: what a real link's reordering and clock jitter give);
+    /// the command is held, the run goes on, the front end counts it.
+    Skipped,
+    /// The run ends: the command is held and the robot must be stopped.
+    Ends(EndCause),
+}
+
+/// Why a run ends on a status ([`Verdict::Ends`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EndCause {
+    /// A normalised error reached `+-1` under the stop policy.
+    FunnelLeft,
+    /// The newest measurement is older than the controller's `max_state_delay`.
+    LinkLost,
+    /// A measurement, an intermediate value, the output history or the observer failed: the
+    /// loop is no longer meaningful.
+    Diverged,
+    /// A user's law failed (its own error, or a NaN or infinite command).
+    ControllerFailed,
+    /// The caller broke the contract (wrong lengths, an inactive component, an observer
+    /// updated off its period, an unknown code): a bug of the caller.
+    CallerError,
+}
+
+impl Verdict {
+    /// `"applied"`, `"flagged"`, `"skipped"`, or the end's `"funnel_left"`, `"link_lost"`,
+    /// `"diverged"`, `"controller_failed"`, `"caller_error"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Verdict::Applied => "applied",
+            Verdict::Flagged => "flagged",
+            Verdict::Skipped => "skipped",
+            Verdict::Ends(EndCause::FunnelLeft) => "funnel_left",
+            Verdict::Ends(EndCause::LinkLost) => "link_lost",
+            Verdict::Ends(EndCause::Diverged) => "diverged",
+            Verdict::Ends(EndCause::ControllerFailed) => "controller_failed",
+            Verdict::Ends(EndCause::CallerError) => "caller_error",
+        }
+    }
+
+    /// Whether the run ends.
+    pub fn ends_run(self) -> bool {
+        matches!(self, Verdict::Ends(_))
+    }
+}
+
+/// The one status policy, by code (controller and observer codes alike):
+///
+/// | codes | verdict |
+/// |---|---|
+/// | `OK` | applied |
+/// | `CLAMPED` | flagged |
+/// | `STAMP_BACKWARDS`, `STAMP_IN_FUTURE`, `TIME_NOT_INCREASING` | skipped |
+/// | `FUNNEL_LEFT` | ends: funnel left |
+/// | `STAMP_TOO_OLD` | ends: link lost |
+/// | `NON_FINITE_MEASUREMENT`, `NON_FINITE_TIME`, `HISTORY`, `NON_FINITE_RESULT`, `NON_FINITE_TORQUE` | ends: diverged |
+/// | `NON_FINITE_COMMAND`, `LAW_FAILED` | ends: controller failed |
+/// | `WRONG_LENGTH`, `NOT_ACTIVE`, `PERIOD_MISMATCH`, any other | ends: caller error |
+pub fn verdict(c: u32) -> Verdict {
+    use code::*;
+    match c {
+        OK => Verdict::Applied,
+        CLAMPED => Verdict::Flagged,
+        STAMP_BACKWARDS | STAMP_IN_FUTURE | TIME_NOT_INCREASING => Verdict::Skipped,
+        FUNNEL_LEFT => Verdict::Ends(EndCause::FunnelLeft),
+        STAMP_TOO_OLD => Verdict::Ends(EndCause::LinkLost),
+        NON_FINITE_MEASUREMENT
+        | NON_FINITE_TIME
+        | HISTORY
+        | NON_FINITE_RESULT
+        | NON_FINITE_TORQUE => Verdict::Ends(EndCause::Diverged),
+        NON_FINITE_COMMAND | LAW_FAILED => Verdict::Ends(EndCause::ControllerFailed),
+        _ => Verdict::Ends(EndCause::CallerError),
+    }
+}
+
 /// The stable status codes of [`StatusRecord::code`] (never renumbered; new codes are added
 /// at the end). `C` = the controller component, `O` = the observer component.
 ///

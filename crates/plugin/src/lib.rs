@@ -634,3 +634,16 @@ impl ControlLaw for PluginLaw {
             .then(|| std::str::from_utf8(&self.error[..self.error_len]).unwrap_or(""))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_tables_are_the_headers_layout_on_64_bit_linux() {
+        // The sizes a C compiler gives the header's structs (checked with gcc on x86_64).
+        assert_eq!(std::mem::size_of::<super::PpcLawVTable>(), 72);
+        assert_eq!(std::mem::size_of::<super::PpcLawSetup>(), 72);
+        assert_eq!(std::mem::size_of::<super::PpcLawInput>(), 64);
+        assert_eq!(std::mem::size_of::<super::PpcHost>(), 40);
+        assert!(super::HEADER.contains("#define PPC_LAW_ABI_VERSION 1u"));
+    }
+}

@@ -77,6 +77,21 @@ impl Status {
         self.record.is_ok()
     }
 
+    /// What a loop does with this status, ppc's one policy (`ppc_control::status::verdict`):
+    /// `"applied"`, `"flagged"` (clamped: applied, warn), `"skipped"` (an out-of-order or
+    /// early measurement: hold the command, go on), or why the run ends: `"funnel_left"`,
+    /// `"link_lost"`, `"diverged"`, `"controller_failed"`, `"caller_error"`.
+    #[getter]
+    fn verdict(&self) -> &'static str {
+        ppc_control::status::verdict(self.record.code).as_str()
+    }
+
+    /// Whether the run must end (hold the command, stop the robot).
+    #[getter]
+    fn ends_run(&self) -> bool {
+        ppc_control::status::verdict(self.record.code).ends_run()
+    }
+
     fn __repr__(&self) -> String {
         let opt = |s: Option<String>| s.unwrap_or_else(|| "None".into());
         format!(

@@ -146,6 +146,7 @@ pub fn compute(
                 lo: Some(0.0),
                 hi: None,
                 tol: None,
+                law: None,
             };
             let search = MarginSearch::new(&request).map_err(|e| match e {
                 ppc_tune::TuneError::Input(m) => {

@@ -50,6 +50,9 @@ pub struct MarginRequest {
     pub hi: Option<f64>,
     /// `--tol`: `1%` (relative) or a number (absolute, in the key's unit).
     pub tol: Option<String>,
+    /// A user's law in place of the scenario's controller at every point
+    /// (`Config::with_law`), if any.
+    pub law: Option<ppc_control::LawFactory>,
 }
 
 /// What one evaluated point ran into.
@@ -177,6 +180,7 @@ pub fn reason(e: &ppc_sim::ScenarioError) -> String {
 #[derive(Debug, Clone)]
 pub struct MarginSearch {
     source: Source,
+    law: Option<ppc_control::LawFactory>,
     base: Config,
     keys: Keys,
     options: SearchOptions,
@@ -213,11 +217,20 @@ pub fn parse_tol(text: &str, floor: f64) -> Result<Tolerance, TuneError> {
     }
 }
 
+/// `cfg` with the user's law in place of its controller, if there is one.
+fn with_law(cfg: Config, law: Option<&ppc_control::LawFactory>) -> Result<Config, String> {
+    match law {
+        Some(f) => cfg.with_law(f.clone()).map_err(|e| e.to_string()),
+        None => Ok(cfg),
+    }
+}
+
 impl MarginSearch {
     /// Checks everything before anything runs: the scenario, the keys, `lo` and `hi`, the
     /// tolerance, and that the scenario validates at `lo` and still uses the keys there.
     pub fn new(req: &MarginRequest) -> Result<MarginSearch, TuneError> {
-        let base = Config::load(&req.source)?;
+        let base =
+            with_law(Config::load(&req.source)?, req.law.as_ref()).map_err(TuneError::Input)?;
         let specs = parse_over(&req.over)?;
         let keys = Keys::resolve(&req.source, &base, specs)?;
         let mut notes = Vec::new();
@@ -297,6 +310,7 @@ impl MarginSearch {
         };
         let search = MarginSearch {
             source: req.source.clone(),
+            law: req.law.clone(),
             base,
             keys,
             options,
@@ -352,7 +366,9 @@ impl MarginSearch {
     pub fn config_at(&self, value: f64) -> (Vec<String>, Result<Config, String>) {
         let set = self.keys.overrides(value);
         let src = self.source.clone().with_overrides(&set);
-        let cfg = Config::load(&src).map_err(|e| reason(&e));
+        let cfg = Config::load(&src)
+            .map_err(|e| reason(&e))
+            .and_then(|c| with_law(c, self.law.as_ref()));
         (set, cfg)
     }
 

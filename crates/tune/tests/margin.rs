@@ -41,6 +41,7 @@ fn a_real_margin_agrees_with_a_brute_force_scan() {
         lo: Some(0.0),
         hi: Some(0.06),
         tol: None,
+        law: None,
     };
     let search = MarginSearch::new(&request).unwrap();
     let r = search.run(&exec(2)).unwrap();
@@ -101,6 +102,7 @@ fn the_answer_does_not_depend_on_the_threads() {
         lo: None,
         hi: None,
         tol: Some("2%".into()),
+        law: None,
     };
     let search = MarginSearch::new(&request).unwrap();
     let one = search.run(&exec(1)).unwrap();
@@ -132,6 +134,7 @@ fn the_control_period_is_searched_on_the_grid_of_dt() {
         lo: Some(1.5e-4),
         hi: Some(0.0405),
         tol: None,
+        law: None,
     };
     let r = MarginSearch::new(&request).unwrap().run(&exec(0)).unwrap();
     assert!(
@@ -167,6 +170,7 @@ fn points_that_do_not_validate_are_reported_with_their_reason() {
         lo: None,
         hi: None,
         tol: None,
+        law: None,
     };
     let r = MarginSearch::new(&request).unwrap().run(&exec(0)).unwrap();
     let invalid: Vec<_> = r
@@ -198,6 +202,7 @@ fn bad_keys_and_ranges_are_input_errors() {
         lo,
         hi,
         tol: None,
+        law: None,
     };
     let err = |r: MarginRequest| match MarginSearch::new(&r) {
         Err(ppc_tune::TuneError::Input(m)) => m,

@@ -1,12 +1,12 @@
 //! Runs the funnel controller of Hackl et al. (2013) and the paper's proposed PPC on the
 //! paper's arm without delay and under Delays 1-4 (`scenarios/paper/delay{0..4}.toml`), each run written as
 //! `ppc run` writes it (trajectory, metrics, scenario, plots) under `--out` (default
-//! `runs/funnel-law`), and prints the comparison as a Markdown table. With `--net` it also
+//! `runs/funnel-law`; `--set` overrides a key of every scenario, as `ppc run --set`), and prints the comparison as a Markdown table. With `--net` it also
 //! runs Delay 1 with the funnel law over UDP on 127.0.0.1 (robot, delay proxy and controller
 //! in three threads, in real time) and prints that run's status and RMSE.
 //!
 //! ```text
-//! cargo run --release -p funnel-law -- [--out DIR] [--t-end SECONDS] [--net]
+//! cargo run --release -p funnel-law -- [--out DIR] [--set KEY=VALUE]... [--net]
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -21,31 +21,25 @@ use ppc_sim::{Config, RunMetrics, Source};
 
 struct Args {
     out: PathBuf,
-    t_end: Option<f64>,
+    set: Vec<String>,
     net: bool,
 }
 
 fn args() -> Result<Args, String> {
     let mut a = Args {
         out: PathBuf::from("runs/funnel-law"),
-        t_end: None,
+        set: Vec::new(),
         net: false,
     };
     let mut it = std::env::args().skip(1);
     while let Some(arg) = it.next() {
         match arg.as_str() {
             "--out" => a.out = it.next().ok_or("--out needs a directory")?.into(),
-            "--t-end" => {
-                let v = it.next().ok_or("--t-end needs seconds")?;
-                a.t_end = Some(
-                    v.parse()
-                        .map_err(|_| format!("--t-end {v}: not a number"))?,
-                );
-            }
+            "--set" => a.set.push(it.next().ok_or("--set needs KEY=VALUE")?),
             "--net" => a.net = true,
             other => {
                 return Err(format!(
-                    "unknown argument {other} (use --out DIR, --t-end SECONDS, --net)"
+                    "unknown argument {other} (use --out DIR, --set KEY=VALUE, --net)"
                 ));
             }
         }
@@ -54,28 +48,31 @@ fn args() -> Result<Args, String> {
 }
 
 /// The paper's scenario `delay<k>.toml` (run from the repository or the example's folder).
-fn scenario(k: u32, t_end: Option<f64>) -> Result<Config, String> {
+fn scenario(k: u32, set: &[String]) -> Result<Config, String> {
     let name = format!("scenarios/paper/delay{k}.toml");
     let path = [Path::new("."), Path::new("../..")]
         .iter()
         .map(|d| d.join(&name))
         .find(|p| p.is_file())
         .ok_or(format!("{name} not found: run from the repository's root"))?;
-    let mut set = Vec::new();
-    if let Some(t) = t_end {
-        set.push(format!("sim.t_end={t}"));
-    }
     let src = Source::from_file(&path)
         .map_err(|e| e.to_string())?
-        .with_overrides(&set);
+        .with_overrides(set);
     Config::load(&src).map_err(|e| e.to_string())
 }
 
 fn row(delay: u32, law: &str, m: &RunMetrics) -> String {
     let j = &m.joints;
+    let status = match &m.violation {
+        Some(v) => format!(
+            "{} at t = {:.4} s (joint {}, {} stage)",
+            m.status, v.t, v.joint, v.stage
+        ),
+        None => m.status.to_string(),
+    };
     format!(
-        "| Delay {delay} | {law} | {} | {:.6} | {:.6} | {:.3} | {:.3} |",
-        m.status, j[0].rmse, j[1].rmse, j[0].max_error_over_bound, j[1].max_error_over_bound
+        "| Delay {delay} | {law} | {status} | {:.6} | {:.6} | {:.3} | {:.3} |",
+        j[0].rmse, j[1].rmse, j[0].max_error_over_bound, j[1].max_error_over_bound
     )
 }
 
@@ -94,7 +91,7 @@ fn run() -> Result<(), String> {
     );
     println!("|---|---|---|---|---|---|---|");
     for k in 0..=4 {
-        let ppc = scenario(k, a.t_end)?;
+        let ppc = scenario(k, &a.set)?;
         let funnel = ppc
             .with_law(factory(gains))
             .map_err(|e| format!("the funnel law: {e}"))?;
@@ -113,7 +110,7 @@ fn run() -> Result<(), String> {
         }
     }
     if a.net {
-        let cfg = scenario(1, a.t_end)?
+        let cfg = scenario(1, &a.set)?
             .with_law(factory(gains))
             .map_err(|e| e.to_string())?;
         let m = over_udp(&cfg, &a.out)?;

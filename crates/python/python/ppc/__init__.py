@@ -88,7 +88,9 @@ class Code(enum.IntEnum):
     time; ``STAMP_BACKWARDS`` ``stamp - previous stamp``; ``STAMP_IN_FUTURE`` ``stamp - t``;
     ``STAMP_TOO_OLD`` ``tau_s``; ``TIME_NOT_INCREASING`` ``t - previous t``;
     ``WRONG_LENGTH`` the length; ``HISTORY`` the time asked of the output history;
-    ``NON_FINITE_TORQUE`` the torque; ``PERIOD_MISMATCH`` ``t - t_last``.
+    ``NON_FINITE_TORQUE`` the torque; ``PERIOD_MISMATCH`` ``t - t_last``;
+    ``NON_FINITE_COMMAND`` the user law's NaN or infinite output; ``LAW_FAILED`` the user
+    law's own error code.
     """
 
     OK = 0
@@ -106,6 +108,8 @@ class Code(enum.IntEnum):
     NON_FINITE_RESULT = 12
     NON_FINITE_TORQUE = 13
     PERIOD_MISMATCH = 14
+    NON_FINITE_COMMAND = 15
+    LAW_FAILED = 16
 
 
 class RunResult:
