@@ -175,7 +175,9 @@ pub enum PpcLaw {
 pub enum PpcOnViolation {
     /// Return `FUNNEL_LEFT` and hold the previous command.
     Stop = 0,
-    /// Clamp the error to +-(1 - 1e-9), compute the command, return `CLAMPED`.
+    /// Hold the error at +-0.94 (`ppc_control::DEFAULT_CLAMP_AT`; a scenario's
+    /// `controller.clamp_at` through `ppc_controller_from_scenario`), compute the command,
+    /// return `CLAMPED`.
     Clamp = 1,
 }
 

@@ -107,7 +107,7 @@ pub const PPC_ABI_VERSION: u32 = 1;
 /// | code | name | `joint` | `value` |
 /// |---|---|---|---|
 /// | 0 | `OK` | -1 | 0 |
-/// | 1 | `CLAMPED` | the joint | the unclamped normalised error (`stage` 1 position, 2 velocity) |
+/// | 1 | `CLAMPED` | the joint | the unclamped normalised error, beyond `clamp_at` (`stage` 1 position, 2 velocity) |
 /// | 2 | `FUNNEL_LEFT` | the joint | the normalised error, `>= 1` in magnitude (`stage` 1 or 2) |
 /// | 3 | `NON_FINITE_MEASUREMENT` | the joint | the value of `q` or `qd` |
 /// | 4 | `NON_FINITE_TIME` | -1 | the value of `t` or of the stamp |

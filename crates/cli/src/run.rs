@@ -251,33 +251,70 @@ fn print_summary(
     println!("wrote   {files} files to {}", out.display());
 }
 
-/// The summary's `status` line (with the violation: time, joint, stage, value; `stopped`
-/// says what followed a funnel exit) and the run's message.
+/// The summary's `status` line (the run's `summary`: how it ended, which ticks the metrics
+/// cover), the controller's violation (time, joint, stage, value; `stopped` says what followed
+/// a funnel exit without the clamp) and the run's message.
 pub(crate) fn print_status(m: &ppc_sim::RunMetrics, stopped: &str) {
-    let ended = match &m.violation {
-        Some(v) if m.clamped => format!(
-            "{}: funnel reached at t = {} s (joint {}, {} stage, value {:.6}); continued with clamped errors",
-            m.status, v.t, v.joint, v.stage, v.value
-        ),
-        Some(v) => format!(
-            "{}: the controller's normalised error reached +-1 at t = {} s (joint {}, {} stage, value {:.6}); {stopped}",
-            m.status, v.t, v.joint, v.stage, v.value
-        ),
-        None => m.status.to_string(),
-    };
-    println!("status  {ended}");
+    println!("status  {}", m.summary);
+    if let Some(v) = &m.violation {
+        println!(
+            "        the controller's normalised error reached +-1 at t = {} s (joint {}, {} stage, value {}); {}",
+            v.t,
+            v.joint,
+            v.stage,
+            number(v.value, 6),
+            if m.clamped {
+                "continued with clamped errors"
+            } else {
+                stopped
+            }
+        );
+    }
     if let Some(msg) = &m.message {
         println!("        {msg}");
     }
 }
 
-/// The summary's table of the joints' metrics.
+/// A metric as printed: fixed point with `digits` decimals, or in exponent form from 1e6 on,
+/// so that a diverged run's value is a short number, never a line of digits.
+pub(crate) fn number(x: f64, digits: usize) -> String {
+    if x.is_finite() && x.abs() >= 1e6 {
+        format!("{x:.3e}")
+    } else {
+        format!("{x:.digits$}")
+    }
+}
+
+/// The summary's tables of the joints' metrics: with a violation before the run's last tick,
+/// first the metrics up to it, then the whole run's, each under its label.
 pub(crate) fn print_joints(m: &ppc_sim::RunMetrics) {
-    println!("joint   rmse [rad]   max|e| [rad]  max|e|/lambda  observer rmse [N m]  max|F| [N m]");
-    for (i, j) in m.joints.iter().enumerate() {
+    match m.before_the_end() {
+        Some(u) => {
+            println!("up to the violation at t = {} s ({}):", u.t, u.what());
+            print_joint_table(&u.joints);
+            let whole = if m.status == ppc_sim::RunStatus::Diverged {
+                format!(
+                    "the whole run, t = 0 to {} s, the divergence included (not a measure of tracking):",
+                    m.t_stop
+                )
+            } else {
+                format!("the whole run, t = 0 to {} s:", m.t_stop)
+            };
+            println!("{whole}");
+            print_joint_table(&m.joints);
+        }
+        None => print_joint_table(&m.joints),
+    }
+}
+
+fn print_joint_table(joints: &[ppc_sim::JointMetrics]) {
+    println!(
+        "joint   rmse [rad]   max|e| [rad]  max|e|/lambda  observer rmse [N m]  max|F| [N m]  max|u| [N m]"
+    );
+    for (i, j) in joints.iter().enumerate() {
         let obs = j
             .observer_rmse
-            .map(|x| format!("{x:.6}"))
+            .map(|x| number(x, 6))
             .unwrap_or_else(|| "-".into());
         let mark = if j.bound_exceeded_at.is_some() {
             " (true error left the funnel)"
@@ -285,13 +322,14 @@ pub(crate) fn print_joints(m: &ppc_sim::RunMetrics) {
             ""
         };
         println!(
-            "{:<7} {:<12.6} {:<13.6} {:<14.4} {:<20} {:.4}{mark}",
+            "{:<7} {:<12} {:<13} {:<14} {:<20} {:<13} {}{mark}",
             i + 1,
-            j.rmse,
-            j.max_abs_error,
-            j.max_error_over_bound,
+            number(j.rmse, 6),
+            number(j.max_abs_error, 6),
+            number(j.max_error_over_bound, 4),
             obs,
-            j.max_abs_torque
+            number(j.max_abs_torque, 4),
+            number(j.max_abs_command, 4),
         );
     }
 }

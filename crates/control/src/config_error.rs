@@ -21,6 +21,7 @@ use std::fmt;
 /// | `velocity_funnel.start` / `.end` / `.rate` | `lambda_i2`, same rules |
 /// | `sign` | `s = +-1` |
 /// | `input_delay_bound` | `taubar_u`, finite >= 0 |
+/// | `clamp_at` | the clamp policy's largest `|z|`, `|sigma|`, in `(0, 1)` |
 /// | `kp`, `kd` | model-based gains (length = the model's joints, finite > 0) |
 /// | `reference.amplitude` / `.phase` / `.offset` | the reference's sinusoids (length, finite) |
 /// | `reference.frequency_hz` | finite >= 0, with `2 pi f`, `a 2 pi f`, `a (2 pi f)^2` finite |
@@ -51,6 +52,7 @@ pub const FIELD_PATHS: &[&str] = &[
     "velocity_funnel.rate",
     "sign",
     "input_delay_bound",
+    "clamp_at",
     "kp",
     "kd",
     "reference.amplitude",

@@ -83,7 +83,9 @@ pub use observer::{
     ChenGain, ChenObserver, Observer, ObserverComponent, ObserverComponentConfig, ObserverLaw,
     ObserverStatus, ObserverUpdateStatus, StaGains, SuperTwistingObserver,
 };
-pub use ppc::{MAX_HISTORY_SAMPLES, OnViolation, Ppc, PpcConfig, TimeBase, VelocityLaw};
+pub use ppc::{
+    DEFAULT_CLAMP_AT, MAX_HISTORY_SAMPLES, OnViolation, Ppc, PpcConfig, TimeBase, VelocityLaw,
+};
 pub use reference::Sinusoids;
 pub use status::{Stage, StatusRecord, StepStatus, Violation};
 

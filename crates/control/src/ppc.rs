@@ -51,12 +51,29 @@ pub enum OnViolation {
     /// Return [`StepStatus::FunnelLeft`] and leave the output unwritten.
     #[default]
     Stop,
-    /// Clamp the error to `+-(1 - 1e-9)`, compute the output, return [`StepStatus::Clamped`].
+    /// Hold every normalised error at `|eta| <= c` ([`PpcConfig::clamp_at`]): an error beyond
+    /// `c` is replaced by `+-c`, the output is computed from it and the step returns
+    /// [`StepStatus::Clamped`] (also between `c` and 1, where the funnel is not left yet).
     Clamp,
 }
 
-/// Clamp margin for [`OnViolation::Clamp`].
-pub const CLAMP_MARGIN: f64 = 1e-9;
+/// The default of [`PpcConfig::clamp_at`], `c = 0.94`.
+///
+/// With `|sigma| <= c` the law's local gain `du_i/d(velocity error)` is largest at the edge:
+///
+/// ```text
+/// K_i(c) = 4 k_i2 (1 + c T(c)) / (lambda_i2,min^2 (1 - c^2)^2)      (scaled law, eq. 13)
+/// ```
+///
+/// and a loop sampled every `h` can only follow gains with `h lambda_max(M^-1 K(c)) <= 2`
+/// (the discrete velocity loop `e_{k+1} = (I - h M^-1 K) e_k` is stable; a delay only lowers
+/// that limit). At the paper's gains (`k_i2 = 25, 10`, `lambda_i2,min = 2`), its arm at
+/// `q = 0` and its step `h = 1e-4 s` the largest such `c` is 0.9410 (0.9410 to 0.9427 over
+/// `q_2`); 0.94 is that value rounded down. The command is then at most
+/// `2 k_i2 T(c) / (lambda_i2,min (1 - c^2))` = 747 and 299 N m, and the gain factor
+/// `r = 2 / (1 - c^2)` at most 17.2 (8.6 times its value at `sigma = 0`). The test
+/// `the_default_clamp_is_the_largest_gain_a_10_khz_loop_follows` recomputes it.
+pub const DEFAULT_CLAMP_AT: f64 = 0.94;
 
 /// Parameters of the PPC law ([`Ppc`]). Vectors have one entry per joint. The history the law
 /// keeps is sized separately, from the timing contract ([`Ppc::new`]).
@@ -84,6 +101,18 @@ pub struct PpcConfig {
     pub integral: bool,
     /// Behaviour at the funnel boundary.
     pub on_violation: OnViolation,
+    /// The largest `|z_i|`, `|sigma_i|` the law admits under [`OnViolation::Clamp`], `c` in
+    /// `(0, 1)` (unused by [`OnViolation::Stop`]). It bounds the law's output and virtual
+    /// velocity whatever the error:
+    ///
+    /// ```text
+    /// |mu_i| <= k_i1 T(c)
+    /// |u_i|  <= 2 k_i2 T(c) / (lambda_i2,min (1 - c^2))     (scaled law; plain: k_i2 T(c))
+    /// ```
+    ///
+    /// with `lambda_i2,min` the smallest value of `lambda_i2` (its `end`, as `start >= end`).
+    /// Default [`DEFAULT_CLAMP_AT`].
+    pub clamp_at: f64,
 }
 
 impl PpcConfig {
@@ -108,6 +137,7 @@ impl PpcConfig {
             velocity_law: VelocityLaw::Scaled,
             integral: true,
             on_violation: OnViolation::Stop,
+            clamp_at: DEFAULT_CLAMP_AT,
         }
     }
 
@@ -125,7 +155,7 @@ impl PpcConfig {
     }
 
     /// Checks every parameter (paths `k_position`, `k_velocity`, `position_funnel*`,
-    /// `velocity_funnel*`, `sign`, `input_delay_bound`); returns the joint count
+    /// `velocity_funnel*`, `sign`, `input_delay_bound`, `clamp_at`); returns the joint count
     /// (`k_position`'s length).
     fn check(&self, errors: &mut ConfigErrors) -> usize {
         let n = self.k_position.len();
@@ -174,6 +204,16 @@ impl PpcConfig {
             self.input_delay_bound,
             "the known bound taubar_u of the input delay in seconds, e.g. 0.015",
         );
+        // Checked under either policy: a value carried along must be usable when switched on.
+        if !(self.clamp_at > 0.0 && self.clamp_at < 1.0) {
+            errors.push(
+                "clamp_at",
+                None,
+                self.clamp_at,
+                "must lie strictly between 0 and 1 (the largest |z|, |sigma| the clamp admits)",
+                "use e.g. clamp_at = 0.94 (the default): |u_i| <= 2 k_i2 T(c) / (lambda_i2,min (1 - c^2))",
+            );
+        }
         n
     }
 }
@@ -426,7 +466,7 @@ impl Ppc {
             }
             d.position_bound[i] = l1;
             d.z[i] = z;
-            let z = match admit(z, i, Stage::Position, cfg.on_violation, &mut clamped) {
+            let z = match admit(z, i, Stage::Position, cfg, &mut clamped) {
                 Ok(z) => z,
                 Err(v) => return StepStatus::FunnelLeft(v),
             };
@@ -442,7 +482,7 @@ impl Ppc {
             d.mu[i] = mu;
             d.velocity_error[i] = ev;
             d.sigma[i] = sigma;
-            let sigma = match admit(sigma, i, Stage::Velocity, cfg.on_violation, &mut clamped) {
+            let sigma = match admit(sigma, i, Stage::Velocity, cfg, &mut clamped) {
                 Ok(x) => x,
                 Err(v) => return StepStatus::FunnelLeft(v),
             };
@@ -472,29 +512,34 @@ impl Ppc {
     }
 }
 
-/// Admits a normalised error into `(-1, 1)` or reports the violation; under the clamp policy
-/// records the first violation and returns the clamped value.
+/// Admits a normalised error: under [`OnViolation::Stop`] into `(-1, 1)`, else reports the
+/// violation; under [`OnViolation::Clamp`] into `[-c, c]` (`c` = [`PpcConfig::clamp_at`]),
+/// returning `+-c` beyond and recording the step's clamp: its first, unless a later one in
+/// the same step left the funnel (`|eta| >= 1`) and the first did not.
 #[inline]
 fn admit(
     eta: f64,
     joint: usize,
     stage: Stage,
-    policy: OnViolation,
+    cfg: &PpcConfig,
     clamped: &mut Option<Violation>,
 ) -> Result<f64, Violation> {
-    if eta.abs() < 1.0 {
-        return Ok(eta);
-    }
+    let a = eta.abs();
     let v = Violation {
         joint,
         stage,
         value: eta,
     };
-    match policy {
+    match cfg.on_violation {
+        OnViolation::Stop if a < 1.0 => Ok(eta),
         OnViolation::Stop => Err(v),
+        OnViolation::Clamp if a <= cfg.clamp_at => Ok(eta),
         OnViolation::Clamp => {
-            clamped.get_or_insert(v);
-            Ok(eta.clamp(-(1.0 - CLAMP_MARGIN), 1.0 - CLAMP_MARGIN))
+            match clamped {
+                Some(first) if first.left_funnel() || !v.left_funnel() => {}
+                _ => *clamped = Some(v),
+            }
+            Ok(eta.clamp(-cfg.clamp_at, cfg.clamp_at))
         }
     }
 }

@@ -21,15 +21,24 @@ impl Stage {
     }
 }
 
-/// A normalised error that reached `+-1`, where the transform `T` is undefined.
+/// A normalised error that reached `+-1`, where the transform `T` is undefined, or (in a
+/// [`StepStatus::Clamped`]) that passed the clamp policy's `clamp_at`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Violation {
     /// Joint index, 0-based.
     pub joint: usize,
     /// Stage of the normalised error.
     pub stage: Stage,
-    /// The normalised error (`|value| >= 1`).
+    /// The normalised error, unclamped (`|value| >= 1` when the funnel was left).
     pub value: f64,
+}
+
+impl Violation {
+    /// Whether the error left the funnel, `|value| >= 1` (a clamp between `clamp_at` and 1
+    /// did not).
+    pub fn left_funnel(&self) -> bool {
+        self.value.abs() >= 1.0
+    }
 }
 
 /// Outcome of one controller step.
@@ -37,8 +46,10 @@ pub struct Violation {
 pub enum StepStatus {
     /// The output was computed.
     Ok,
-    /// A normalised error reached `+-1` and was clamped to `+-(1 - 1e-9)` (policy
-    /// [`crate::OnViolation::Clamp`]); the output was computed from the clamped value.
+    /// A normalised error passed `clamp_at` (policy [`crate::OnViolation::Clamp`]) and was
+    /// held at `+-clamp_at`; the output was computed from the clamped value. The violation
+    /// is the step's first clamped error, or its first that left the funnel
+    /// ([`Violation::left_funnel`]) if one did.
     Clamped(Violation),
     /// A normalised error reached `+-1` (policy [`crate::OnViolation::Stop`]); the output was
     /// not written and the previous one stays held.
@@ -125,7 +136,7 @@ impl StatusRecord {
 /// | code | name | by | joint | value |
 /// |---|---|---|---|---|
 /// | 0 | `OK` | C, O | -1 | 0 |
-/// | 1 | `CLAMPED` | C | the joint | the unclamped normalised error (stage 1 or 2) |
+/// | 1 | `CLAMPED` | C | the joint | the unclamped normalised error, `> clamp_at` in magnitude (stage 1 or 2) |
 /// | 2 | `FUNNEL_LEFT` | C | the joint | the normalised error, `>= 1` in magnitude (stage 1 or 2) |
 /// | 3 | `NON_FINITE_MEASUREMENT` | C, O | the joint | the value of `q` or `qd` |
 /// | 4 | `NON_FINITE_TIME` | C, O | -1 | the value of `t` or of the stamp |
@@ -142,7 +153,7 @@ impl StatusRecord {
 pub mod code {
     /// The update was done.
     pub const OK: u32 = 0;
-    /// A normalised error reached `+-1` and was clamped; the command was computed.
+    /// A normalised error passed `clamp_at` and was clamped; the command was computed.
     pub const CLAMPED: u32 = 1;
     /// A normalised error reached `+-1`; the command was not updated.
     pub const FUNNEL_LEFT: u32 = 2;

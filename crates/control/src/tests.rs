@@ -280,7 +280,132 @@ fn clamp_policy_computes_a_finite_output_and_flags_it() {
         })
     ));
     assert!(u.iter().all(|x| x.is_finite()));
-    assert!((ppc.diagnostics().z[0] - (1.0 - ppc::CLAMP_MARGIN)).abs() < 1e-15);
+    assert_eq!(ppc.diagnostics().z[0], DEFAULT_CLAMP_AT);
+}
+
+#[test]
+fn the_clamp_holds_errors_at_clamp_at_and_bounds_the_command_by_its_formula() {
+    // z_1 = 3 / lambda_11(0) = 1.5 (outside), sigma pushed far outside by qd: each held at c.
+    // The command is then the law at sigma = c exactly: -2 k2 T(c) / (lambda_2 (1 - c^2)),
+    // the bound of PpcConfig::clamp_at (lambda_2 = 4 at t = 0), and mu = -k1 T(c).
+    for c in [0.5, DEFAULT_CLAMP_AT, 0.999] {
+        let mut cfg = paper_config(0.0);
+        cfg.on_violation = OnViolation::Clamp;
+        cfg.clamp_at = c;
+        let mut ppc = Ppc::new(cfg, 0.0, 1e-3).unwrap();
+        let mut u = [0.0; 2];
+        let st = ppc.step(
+            &input(0.0, 0.0, &[3.0, 0.0], &[50.0, -50.0], &[0.0; 2]),
+            &mut u,
+        );
+        let StepStatus::Clamped(v) = st else {
+            panic!("{st:?}")
+        };
+        assert_eq!((v.joint, v.stage, v.value), (0, Stage::Position, 1.5));
+        assert!(v.left_funnel());
+        let d = ppc.diagnostics();
+        let t = ((1.0 + c) / (1.0 - c)).ln();
+        assert_eq!(d.z[0], c);
+        assert!((d.mu[0] - -2.0 * t).abs() < 1e-12 * t);
+        assert_eq!((d.sigma[0], d.sigma[1]), (c, -c));
+        for (i, k2) in [25.0, 10.0].into_iter().enumerate() {
+            let bound = 2.0 * k2 * t / (4.0 * (1.0 - c * c));
+            assert!(
+                (u[i].abs() - bound).abs() <= 1e-12 * bound,
+                "{i}: {} {bound}",
+                u[i]
+            );
+        }
+    }
+}
+
+#[test]
+fn a_clamp_below_one_is_not_a_funnel_exit_and_a_later_exit_is_the_one_reported() {
+    let mut cfg = paper_config(0.0);
+    cfg.on_violation = OnViolation::Clamp;
+    cfg.clamp_at = 0.5;
+    let mut ppc = Ppc::new(cfg, 0.0, 1e-3).unwrap();
+    let mut u = [0.0; 2];
+    // z_1 = 0.6 / 2 = 0.3 (inside), sigma_1 = 2.8 / 4 = 0.7 (clamped, inside the funnel).
+    let st = ppc.step(
+        &input(
+            0.0,
+            0.0,
+            &[0.6, 0.0],
+            &[2.8 - 2.0 * (1.3f64 / 0.7).ln(), 0.0],
+            &[0.0; 2],
+        ),
+        &mut u,
+    );
+    let StepStatus::Clamped(v) = st else {
+        panic!("{st:?}")
+    };
+    assert_eq!((v.joint, v.stage), (0, Stage::Velocity));
+    assert!((v.value - 0.7).abs() < 1e-12 && !v.left_funnel());
+    // The same, and joint 2's z = 2.4 / 2 = 1.2 leaves the funnel: that one is reported.
+    let st = ppc.step(
+        &input(0.001, 0.001, &[0.6, 2.4], &[0.0, 0.0], &[0.0; 2]),
+        &mut u,
+    );
+    let StepStatus::Clamped(v) = st else {
+        panic!("{st:?}")
+    };
+    assert_eq!((v.joint, v.stage), (1, Stage::Position));
+    assert!(v.left_funnel());
+    // Under the stop policy 0.7 is inside: no status but Ok.
+    let mut ppc = Ppc::new(paper_config(0.0), 0.0, 1e-3).unwrap();
+    let st = ppc.step(
+        &input(
+            0.0,
+            0.0,
+            &[0.6, 0.0],
+            &[2.8 - 2.0 * (1.3f64 / 0.7).ln(), 0.0],
+            &[0.0; 2],
+        ),
+        &mut u,
+    );
+    assert_eq!(st, StepStatus::Ok);
+}
+
+#[test]
+fn the_default_clamp_is_the_largest_gain_a_10_khz_loop_follows() {
+    // The criterion of DEFAULT_CLAMP_AT: the scaled law's local gain at the edge,
+    // K_i(c) = 4 k_i2 (1 + c T(c)) / (lambda_i2,min^2 (1 - c^2)^2), keeps the sampled velocity
+    // loop e_{k+1} = (I - h M^-1 K) e_k stable: h lambda_max(M^-1 K) <= 2, at the paper's
+    // gains, its arm at q = 0 and h = 1e-4 s. Bisection for the largest such c.
+    let model = Model::two_link(TwoLinkParams::PAPER).unwrap();
+    let mut data = model.new_data();
+    // M^-1 (row-major) column by column: M^-1 e_j.
+    let mut inv = [0.0; 4];
+    for j in 0..2 {
+        let mut e = [0.0; 2];
+        e[j] = 1.0;
+        let mut col = [0.0; 2];
+        model.mass_solve(&mut data, &[0.0, 0.0], &e, &mut col);
+        inv[j] = col[0];
+        inv[2 + j] = col[1];
+    }
+    let h = 1e-4;
+    let lambda_max = |c: f64| {
+        let t = ((1.0 + c) / (1.0 - c)).ln();
+        let k = [25.0, 10.0].map(|k2| 4.0 * k2 * (1.0 + c * t) / (4.0 * (1.0 - c * c).powi(2)));
+        // M^-1 diag(k): its eigenvalues are real (similar to a symmetric matrix).
+        let a = [inv[0] * k[0], inv[1] * k[1], inv[2] * k[0], inv[3] * k[1]];
+        let (tr, dt) = (a[0] + a[3], a[0] * a[3] - a[1] * a[2]);
+        (tr + (tr * tr - 4.0 * dt).sqrt()) / 2.0
+    };
+    let (mut lo, mut hi) = (0.0, 1.0 - 1e-12);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if h * lambda_max(mid) <= 2.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    assert!((0.9405..0.9415).contains(&lo), "c* = {lo}");
+    // The default is c* rounded down to two digits.
+    assert_eq!(DEFAULT_CLAMP_AT, (lo * 100.0).floor() / 100.0);
 }
 
 #[test]
@@ -308,13 +433,14 @@ fn bad_parameters_are_refused_naming_every_field() {
     let e = Ppc::new(c, 0.0, 1e-4).unwrap_err();
     assert_eq!((e.0[0].path, e.0[0].value), ("position_funnel", 1.0));
     // Every problem at once: a negative taubar_u, a position funnel ending at 0, a NaN
-    // velocity-funnel rate, a velocity funnel starting below its end, a sign of 0.5, a NaN
-    // max_state_delay and a zero min_period.
+    // velocity-funnel rate, a velocity funnel starting below its end, a sign of 0.5, a clamp
+    // at 1 (no bound on the command), a NaN max_state_delay and a zero min_period.
     let mut c = paper_config(-0.1);
     c.position_funnel[0].end = 0.0;
     c.velocity_funnel[1].rate = f64::NAN;
     c.velocity_funnel[0].start = 1.0; // below end = 2
     c.sign = 0.5;
+    c.clamp_at = 1.0;
     let e = Ppc::new(c, f64::NAN, 0.0).unwrap_err();
     for (path, joint) in [
         ("input_delay_bound", None),
@@ -322,12 +448,26 @@ fn bad_parameters_are_refused_naming_every_field() {
         ("velocity_funnel.rate", Some(1)),
         ("velocity_funnel.start", Some(0)),
         ("sign", None),
+        ("clamp_at", None),
         ("max_state_delay", None),
         ("min_period", None),
     ] {
         assert!(e.has(path, joint), "{path} {joint:?} missing in\n{e}");
     }
-    assert_eq!(e.errors().len(), 7, "{e}");
+    assert_eq!(e.errors().len(), 8, "{e}");
+    // clamp_at lies strictly inside (0, 1), whatever the policy.
+    for bad in [0.0, -0.5, 1.0, 1.5, f64::NAN, f64::INFINITY] {
+        let mut c = paper_config(0.015);
+        c.clamp_at = bad;
+        let e = Ppc::new(c, 0.0, 1e-4).unwrap_err();
+        assert_eq!(e.errors().len(), 1, "{bad}: {e}");
+        assert!(e.has("clamp_at", None), "{bad}: {e}");
+    }
+    for good in [1e-6, 0.5, 1.0 - f64::EPSILON] {
+        let mut c = paper_config(0.015);
+        c.clamp_at = good;
+        assert!(Ppc::new(c, 0.0, 1e-4).is_ok(), "{good}");
+    }
     assert!(e.errors().iter().all(|x| FIELD_PATHS.contains(&x.path)));
     // A history that would need more than 2^22 instants is refused at construction.
     let e = Ppc::new(paper_config(0.015), 10.0, 1e-7).unwrap_err();

@@ -518,6 +518,17 @@ fn configuration_reports_every_problem_with_a_documented_path() {
         },
         vec![("position_funnel.end", Some(0))],
     ));
+    // A clamp at 1 would not bound the command (checked under either policy).
+    let mut law = paper_law();
+    law.on_violation = OnViolation::Clamp;
+    law.clamp_at = 1.0;
+    cases.push((
+        ControllerComponentConfig {
+            law: LawConfig::Ppc(law),
+            ..base()
+        },
+        vec![("clamp_at", None)],
+    ));
     // Model-based: gains and the timing, which the component checks for every law.
     cases.push((
         ControllerComponentConfig {

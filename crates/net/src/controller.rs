@@ -864,12 +864,15 @@ impl Core {
             UpdateStatus::Ok | UpdateStatus::Clamped(_) => {
                 if let UpdateStatus::Clamped(v) = status {
                     self.report.clamped = true;
-                    self.report.violation.get_or_insert(ViolationRecord {
-                        t,
-                        joint: v.joint,
-                        stage: v.stage,
-                        value: v.value,
-                    });
+                    // A clamp between clamp_at and 1 is not a funnel exit.
+                    if v.left_funnel() {
+                        self.report.violation.get_or_insert(ViolationRecord {
+                            t,
+                            joint: v.joint,
+                            stage: v.stage,
+                            value: v.value,
+                        });
+                    }
                 }
                 let sent = now_ns();
                 let seq = self.seq_out + 1;

@@ -1440,6 +1440,7 @@ impl Core {
                 observer_active: self.observer.is_observer(),
                 dt: self.dt,
                 saturated: self.torque_limit.as_ref().map(|_| &self.saturated[..]),
+                violated: false,
             };
             self.report.metrics.observe(&view);
             self.report.controlled_ticks += 1;

@@ -133,7 +133,8 @@ pub use config::{Config, NoiseConfig, OBSERVER_PERIOD_TOLERANCE};
 pub use error::{Problem, ScenarioError};
 pub use load::Source;
 pub use metrics::{
-    DirectionJson, InputDelayJson, JointMetrics, LinkJson, MetricsProbe, RunMetrics,
+    DirectionJson, FirstViolation, InputDelayJson, JointMetrics, LinkJson, MetricsProbe,
+    RunMetrics, UntilViolationJson, ViolationBy,
 };
 pub use output::{
     RunIntoError, RunResult, StreamedRun, run_into, simulate, trajectory_csv, write_run,

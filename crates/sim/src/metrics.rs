@@ -51,9 +51,9 @@ pub struct JointMetrics {
     pub saturated_time: Option<f64>,
 }
 
-/// The online fold behind [`JointMetrics`].
+/// The sums and extrema of one span of ticks, per joint.
 #[derive(Debug, Clone)]
-pub struct MetricsProbe {
+struct Fold {
     count: u64,
     sum_sq: Vec<f64>,
     sum_sq_obs: Vec<f64>,
@@ -64,16 +64,12 @@ pub struct MetricsProbe {
     max_f: Vec<f64>,
     max_u: Vec<f64>,
     saturated: Vec<u64>,
-    limited: bool,
-    dt: f64,
-    observer: bool,
 }
 
-impl MetricsProbe {
-    /// An empty fold for `n` joints.
-    pub fn new(n: usize) -> MetricsProbe {
+impl Fold {
+    fn new(n: usize) -> Fold {
         let z = vec![0.0; n];
-        MetricsProbe {
+        Fold {
             count: 0,
             sum_sq: z.clone(),
             sum_sq_obs: z.clone(),
@@ -84,14 +80,28 @@ impl MetricsProbe {
             max_f: z.clone(),
             max_u: z,
             saturated: vec![0; n],
-            limited: false,
-            dt: 0.0,
-            observer: false,
         }
     }
 
-    /// The metrics of the ticks seen so far.
-    pub fn joints(&self) -> Vec<JointMetrics> {
+    /// `self = other`, allocation-free (same joint count).
+    fn copy_from(&mut self, other: &Fold) {
+        self.count = other.count;
+        for (a, b) in [
+            (&mut self.sum_sq, &other.sum_sq),
+            (&mut self.sum_sq_obs, &other.sum_sq_obs),
+            (&mut self.max_abs, &other.max_abs),
+            (&mut self.max_ratio, &other.max_ratio),
+            (&mut self.last_abs, &other.last_abs),
+            (&mut self.max_f, &other.max_f),
+            (&mut self.max_u, &other.max_u),
+        ] {
+            a.copy_from_slice(b);
+        }
+        self.exceeded.copy_from_slice(&other.exceeded);
+        self.saturated.copy_from_slice(&other.saturated);
+    }
+
+    fn joints(&self, observer: bool, limited: bool, dt: f64) -> Vec<JointMetrics> {
         let m = self.count.max(1) as f64;
         (0..self.sum_sq.len())
             .map(|i| JointMetrics {
@@ -100,48 +110,144 @@ impl MetricsProbe {
                 max_error_over_bound: self.max_ratio[i],
                 bound_exceeded_at: self.exceeded[i],
                 final_abs_error: self.last_abs[i],
-                observer_rmse: self.observer.then(|| (self.sum_sq_obs[i] / m).sqrt()),
+                observer_rmse: observer.then(|| (self.sum_sq_obs[i] / m).sqrt()),
                 max_abs_torque: self.max_f[i],
                 max_abs_command: self.max_u[i],
-                saturated_time: self.limited.then(|| self.saturated[i] as f64 * self.dt),
+                saturated_time: limited.then(|| self.saturated[i] as f64 * dt),
             })
             .collect()
+    }
+}
+
+/// What the first violation of a run was (the tick [`MetricsProbe`] cut its second fold at).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ViolationBy {
+    /// The controller's normalised error reached `+-1` ([`TickView::violated`]).
+    Controller,
+    /// The true error of joint `.0` (0-based) reached `lambda_i1`.
+    TrueError(usize),
+}
+
+impl ViolationBy {
+    /// `"controller"` or `"true_error"`, as in `metrics.json`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ViolationBy::Controller => "controller",
+            ViolationBy::TrueError(_) => "true_error",
+        }
+    }
+}
+
+/// The first violation a [`MetricsProbe`] saw: its tick's time and what it was.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FirstViolation {
+    /// The tick's time \[s\].
+    pub t: f64,
+    /// What it was.
+    pub by: ViolationBy,
+}
+
+/// The online fold behind [`JointMetrics`], over the whole run and, separately, over the
+/// ticks up to the first violation (the first tick at which the controller's normalised error
+/// had reached +-1 or the true error `lambda_i1`, that tick included): at that tick the whole
+/// run's sums are copied into a second fold allocated beforehand, so that a tick allocates
+/// nothing.
+#[derive(Debug, Clone)]
+pub struct MetricsProbe {
+    whole: Fold,
+    until: Fold,
+    first: Option<FirstViolation>,
+    saw_controller: bool,
+    limited: bool,
+    dt: f64,
+    observer: bool,
+}
+
+impl MetricsProbe {
+    /// An empty fold for `n` joints.
+    pub fn new(n: usize) -> MetricsProbe {
+        MetricsProbe {
+            whole: Fold::new(n),
+            until: Fold::new(n),
+            first: None,
+            saw_controller: false,
+            limited: false,
+            dt: 0.0,
+            observer: false,
+        }
+    }
+
+    /// The metrics of the ticks seen so far.
+    pub fn joints(&self) -> Vec<JointMetrics> {
+        self.whole.joints(self.observer, self.limited, self.dt)
+    }
+
+    /// The first violation seen, if any.
+    pub fn first_violation(&self) -> Option<FirstViolation> {
+        self.first
+    }
+
+    /// The metrics of the ticks up to the first violation (that tick included), and their
+    /// count, if one was seen.
+    pub fn joints_until_violation(&self) -> Option<(u64, Vec<JointMetrics>)> {
+        self.first.map(|_| {
+            (
+                self.until.count,
+                self.until.joints(self.observer, self.limited, self.dt),
+            )
+        })
     }
 
     /// Ticks folded.
     pub fn count(&self) -> u64 {
-        self.count
+        self.whole.count
     }
 }
 
 impl Probe for MetricsProbe {
     fn observe(&mut self, v: &TickView<'_>) {
-        self.count += 1;
+        let w = &mut self.whole;
+        w.count += 1;
         self.observer = v.observer_active;
         self.dt = v.dt;
         // A tick that integrates (not the last) applies its torque for dt.
         if let Some(sat) = v.saturated {
             self.limited = true;
             if !v.last {
-                for (c, &s) in self.saturated.iter_mut().zip(sat) {
+                for (c, &s) in w.saturated.iter_mut().zip(sat) {
                     *c += u64::from(s);
                 }
             }
         }
-        for i in 0..self.sum_sq.len() {
+        let mut exited = None;
+        for i in 0..w.sum_sq.len() {
             let e = (v.q[i] - v.q_ref[i]).abs();
-            self.sum_sq[i] += e * e;
-            self.max_abs[i] = self.max_abs[i].max(e);
+            w.sum_sq[i] += e * e;
+            w.max_abs[i] = w.max_abs[i].max(e);
             let ratio = e / v.bound[i];
-            self.max_ratio[i] = self.max_ratio[i].max(ratio);
-            if ratio >= 1.0 && self.exceeded[i].is_none() {
-                self.exceeded[i] = Some(v.t);
+            w.max_ratio[i] = w.max_ratio[i].max(ratio);
+            if ratio >= 1.0 && w.exceeded[i].is_none() {
+                w.exceeded[i] = Some(v.t);
+                exited.get_or_insert(i);
             }
-            self.last_abs[i] = e;
+            w.last_abs[i] = e;
             let eo = v.d_hat[i] - v.d[i];
-            self.sum_sq_obs[i] += eo * eo;
-            self.max_f[i] = self.max_f[i].max(v.f[i].abs());
-            self.max_u[i] = self.max_u[i].max(v.u[i].abs());
+            w.sum_sq_obs[i] += eo * eo;
+            w.max_f[i] = w.max_f[i].max(v.f[i].abs());
+            w.max_u[i] = w.max_u[i].max(v.u[i].abs());
+        }
+        self.saw_controller |= v.violated;
+        if self.first.is_none() {
+            // The controller's violation first when both come at one tick.
+            let by = match (v.violated, exited) {
+                (true, _) => Some(ViolationBy::Controller),
+                (false, Some(i)) => Some(ViolationBy::TrueError(i)),
+                (false, None) => None,
+            };
+            if let Some(by) = by {
+                self.until.copy_from(&self.whole);
+                self.first = Some(FirstViolation { t: v.t, by });
+            }
         }
     }
 }
@@ -179,14 +285,57 @@ pub struct RunMetrics {
     pub clamped: bool,
     /// Why a diverged run diverged.
     pub message: Option<String>,
-    /// One object per joint, in order.
+    /// One line for people: how the run ended and which ticks each set of metrics covers
+    /// (e.g. `diverged at t = 0.6474 s; metrics up to the violation at t = 0.6312 s (...)`).
+    pub summary: String,
+    /// One object per joint, in order: over the whole run (every tick, `t = 0` to `t_stop`;
+    /// for a diverged run up to its last finite tick, the divergence included).
     pub joints: Vec<JointMetrics>,
+    /// The same metrics over the ticks up to the first violation (null without one).
+    pub until_violation: Option<UntilViolationJson>,
     /// The input delay as applied, against the bound the controller knows.
     pub input_delay: InputDelayJson,
     /// The packetised directions' packets and ages (absent when both are continuous; `ppc net`
     /// writes the real link's measured section under this key instead).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub link: Option<LinkJson>,
+}
+
+/// `until_violation` in `metrics.json`: the metrics of the ticks from `t = 0` to the first
+/// violation, that tick included. The first violation is the first tick at which the
+/// controller's normalised error had reached +-1 (`violation`) or the true error of a joint
+/// reached `lambda_i1` (its `bound_exceeded_at`), the controller's when both came at one tick.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct UntilViolationJson {
+    /// The time of that tick \[s\].
+    pub t: f64,
+    /// `"controller"` or `"true_error"`.
+    pub by: &'static str,
+    /// The joint, 1-based.
+    pub joint: usize,
+    /// `"position"` or `"velocity"` (the controller's stage; `"position"` for the true error).
+    pub stage: &'static str,
+    /// Ticks folded.
+    pub ticks: u64,
+    /// One object per joint, as `joints`.
+    pub joints: Vec<JointMetrics>,
+}
+
+impl UntilViolationJson {
+    /// What the violation was, in words: `the true error of joint 2 reached lambda_21`, `the
+    /// controller's normalised error of joint 2, position stage, reached +-1`.
+    pub fn what(&self) -> String {
+        match self.by {
+            "true_error" => format!(
+                "the true error of joint {} reached lambda_{}1",
+                self.joint, self.joint
+            ),
+            _ => format!(
+                "the controller's normalised error of joint {}, {} stage, reached +-1",
+                self.joint, self.stage
+            ),
+        }
+    }
 }
 
 /// `input_delay` in `metrics.json`: the paper's Assumption 1 (`tau_u <= taubar_u`), measured.
@@ -264,21 +413,26 @@ impl InputDelayJson {
 impl RunMetrics {
     /// Assembles the metrics of a finished run.
     pub fn new(scenario: &str, t_end: f64, outcome: &Outcome, probe: &MetricsProbe) -> RunMetrics {
-        RunMetrics {
+        let violation = outcome.violation.map(|v| ViolationJson {
+            t: v.t,
+            joint: v.joint + 1,
+            stage: v.stage.as_str(),
+            value: v.value,
+        });
+        let until_violation = until_violation(violation.as_ref(), probe);
+        let joints = probe.joints();
+        let mut m = RunMetrics {
             scenario: scenario.to_string(),
             status: outcome.status,
             t_end,
             t_stop: outcome.t_stop,
             steps: outcome.steps,
-            violation: outcome.violation.map(|v| ViolationJson {
-                t: v.t,
-                joint: v.joint + 1,
-                stage: v.stage.as_str(),
-                value: v.value,
-            }),
+            violation,
             clamped: outcome.clamped,
             message: outcome.message.clone(),
-            joints: probe.joints(),
+            summary: String::new(),
+            joints,
+            until_violation,
             input_delay: InputDelayJson::from_report(&outcome.delays),
             link: (outcome.delays.state.is_some() || outcome.delays.input.is_some()).then(|| {
                 LinkJson {
@@ -294,6 +448,88 @@ impl RunMetrics {
                         .map(DirectionJson::from_report),
                 }
             }),
-        }
+        };
+        m.summary = m.describe();
+        m
     }
+
+    /// The metrics up to the first violation when they differ from the whole run's (the
+    /// violation came before the run's last tick, `t_stop`).
+    pub fn before_the_end(&self) -> Option<&UntilViolationJson> {
+        self.until_violation.as_ref().filter(|u| u.t < self.t_stop)
+    }
+
+    /// The `summary` line: how the run ended, then which ticks the metrics cover.
+    fn describe(&self) -> String {
+        let ended = match (&self.status, &self.violation) {
+            (RunStatus::FunnelViolated, Some(v)) if self.clamped => format!(
+                "funnel_violated at t = {} s (joint {}, {} stage), clamped, went on to t = {} s",
+                v.t, v.joint, v.stage, self.t_stop
+            ),
+            (RunStatus::FunnelViolated, Some(v)) => format!(
+                "funnel_violated at t = {} s (joint {}, {} stage), stopped there",
+                v.t, v.joint, v.stage
+            ),
+            (RunStatus::Completed, _) if self.clamped => {
+                format!("completed at t = {} s, the clamp engaged", self.t_stop)
+            }
+            (status, _) => format!("{status} at t = {} s", self.t_stop),
+        };
+        let last = self.until_violation.is_some() && self.before_the_end().is_none();
+        let scope = match &self.until_violation {
+            None if self.status == RunStatus::Diverged => {
+                "metrics over the whole run to its last finite tick (no violation before it)"
+                    .to_string()
+            }
+            None if self.violation.is_some() => "metrics over the whole run (the fold did not see the controller's violation: no metrics up to it)".to_string(),
+            None => "metrics over the whole run".to_string(),
+            Some(u) if last => format!(
+                "metrics up to the violation at t = {} s ({}), the run's last tick",
+                u.t,
+                u.what()
+            ),
+            Some(u) => format!(
+                "metrics up to the violation at t = {} s ({}) in until_violation; over the whole run in joints{}",
+                u.t,
+                u.what(),
+                if self.status == RunStatus::Diverged {
+                    " (the divergence included)"
+                } else {
+                    ""
+                }
+            ),
+        };
+        format!("{ended}; {scope}")
+    }
+}
+
+/// The probe's metrics up to its first violation, with what it was. A fold that never saw the
+/// controller's violation (`ppc robot`'s, whose controller runs elsewhere) gives none when
+/// that violation came before the first one it saw.
+fn until_violation(
+    violation: Option<&ViolationJson>,
+    probe: &MetricsProbe,
+) -> Option<UntilViolationJson> {
+    let first = probe.first_violation()?;
+    if let Some(v) = violation
+        && !probe.saw_controller
+        && v.t < first.t
+    {
+        return None;
+    }
+    let (ticks, joints) = probe.joints_until_violation()?;
+    let (joint, stage) = match (first.by, violation) {
+        (ViolationBy::TrueError(i), _) => (i + 1, "position"),
+        (ViolationBy::Controller, Some(v)) => (v.joint, v.stage),
+        // The view said violated but the outcome has no violation: not from the simulator.
+        (ViolationBy::Controller, None) => (0, "-"),
+    };
+    Some(UntilViolationJson {
+        t: first.t,
+        by: first.by.as_str(),
+        joint,
+        stage,
+        ticks,
+        joints,
+    })
 }

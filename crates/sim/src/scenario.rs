@@ -473,6 +473,12 @@ pub struct ControllerSpec {
     /// `"stop"` the run when a normalised error reaches +-1, or `"clamp"` it and continue.
     #[serde(default)]
     pub on_violation: OnViolationSpec,
+    /// (`ppc`, `bechlioulis`, with `on_violation = "clamp"`) The largest `|z|`, `|sigma|` the
+    /// law admits, in `(0, 1)`: it bounds the command by `2 k_i2 T(c) / (lambda_i2,min (1 -
+    /// c^2))`. Default `ppc_control::DEFAULT_CLAMP_AT` (0.94); ignored, and dropped from the
+    /// resolved scenario, under `"stop"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clamp_at: Option<f64>,
 }
 
 /// Bechlioulis's variants (SPEC 5.1).
@@ -586,6 +592,7 @@ impl Default for ControllerSpec {
             kp: None,
             kd: None,
             on_violation: OnViolationSpec::default(),
+            clamp_at: None,
         }
     }
 }
@@ -634,7 +641,8 @@ pub enum OnViolationSpec {
     /// Stop the run and report the violation.
     #[default]
     Stop,
-    /// Clamp to `+-(1 - 1e-9)`, flag the run and continue.
+    /// Hold `|z|`, `|sigma|` at `clamp_at` (the command stays bounded), flag the run and
+    /// continue.
     Clamp,
 }
 

@@ -250,6 +250,9 @@ pub struct TickView<'a> {
     pub dt: f64,
     /// With `robot.torque_limit`: per joint, whether the drive saturated `F` at this tick.
     pub saturated: Option<&'a [bool]>,
+    /// Whether the controller's normalised error has reached `+-1` at this tick or before
+    /// (the run's `violation` is set; `false` where the controller runs elsewhere).
+    pub violated: bool,
 }
 
 /// Something that watches a run: the recorder, online metrics. Probes only read.
@@ -527,6 +530,7 @@ impl Simulator {
             observer_active: self.observer.is_observer(),
             dt: self.dt,
             saturated: self.torque_limit.as_ref().map(|_| &self.b.saturated[..]),
+            violated: self.violation.is_some(),
         }
     }
 
@@ -720,12 +724,15 @@ impl Simulator {
                 UpdateStatus::Ok => {}
                 UpdateStatus::Clamped(v) => {
                     self.clamped = true;
-                    self.violation.get_or_insert(ViolationRecord {
-                        t,
-                        joint: v.joint,
-                        stage: v.stage,
-                        value: v.value,
-                    });
+                    // A clamp between clamp_at and 1 is not a funnel exit.
+                    if v.left_funnel() {
+                        self.violation.get_or_insert(ViolationRecord {
+                            t,
+                            joint: v.joint,
+                            stage: v.stage,
+                            value: v.value,
+                        });
+                    }
                 }
                 UpdateStatus::FunnelLeft(v) => {
                     self.violation = Some(ViolationRecord {

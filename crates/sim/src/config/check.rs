@@ -145,7 +145,7 @@ impl<'s> Validator<'s> {
 pub fn component_key(path: &str) -> String {
     match path {
         "sign" | "kp" | "kd" | "k_position" | "k_velocity" | "position_funnel"
-        | "velocity_funnel" => format!("controller.{path}"),
+        | "velocity_funnel" | "clamp_at" => format!("controller.{path}"),
         p if p.starts_with("position_funnel.") || p.starts_with("velocity_funnel.") => {
             format!("controller.{p}")
         }
@@ -260,6 +260,7 @@ mod tests {
             "reference.frequency_hz"
         );
         assert_eq!(component_key("observer.alpha3"), "observer.alpha3");
+        assert_eq!(component_key("clamp_at"), "controller.clamp_at");
     }
 
     #[test]

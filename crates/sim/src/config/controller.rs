@@ -4,7 +4,8 @@
 //! [`super::component_key`] maps back to these keys.
 
 use ppc_control::{
-    Funnel, LawConfig, ModelBasedLaw, OnViolation, PpcConfig, TimeBase, VelocityLaw,
+    DEFAULT_CLAMP_AT, Funnel, LawConfig, ModelBasedLaw, OnViolation, PpcConfig, TimeBase,
+    VelocityLaw,
 };
 use ppc_dynamics::Model;
 
@@ -49,6 +50,8 @@ impl Validator<'_> {
                 OnViolationSpec::Stop => OnViolation::Stop,
                 OnViolationSpec::Clamp => OnViolation::Clamp,
             },
+            // Its range is the law's to check (path `clamp_at`), under either policy.
+            clamp_at: c.clamp_at.unwrap_or(DEFAULT_CLAMP_AT),
         };
         let law = match c.kind {
             ControllerKind::Ppc => Some(LawConfig::Ppc(ppc)),

@@ -474,10 +474,12 @@ fn resolve_controller(cs: &mut ControllerSpec, controller: &LawConfig) {
         LawConfig::ModelBased { kp, kd, .. } => {
             cs.kp = Some(kp.clone());
             cs.kd = Some(kd.clone());
+            cs.clamp_at = None;
         }
-        LawConfig::Ppc(_) => {
+        LawConfig::Ppc(p) => {
             cs.kp = None;
             cs.kd = None;
+            cs.clamp_at = (p.on_violation == ppc_control::OnViolation::Clamp).then_some(p.clamp_at);
         }
     }
 }
