@@ -155,6 +155,76 @@ fn a_funnel_exit_is_a_result_with_exit_code_0() {
 }
 
 #[test]
+fn a_diverged_runs_summary_says_which_numbers_measure_what() {
+    // The clamp with the old margin 1 - 1e-9 diverges at t = 0.6474 s after the true error of
+    // joint 2 reached its funnel at 0.6312 s (crates/sim/tests/clamp.rs).
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("d");
+    let o = ppc(
+        &[
+            "run",
+            &paper("delay1-step"),
+            "--set",
+            "controller.clamp_at=0.999999999",
+            "--no-plots",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        tmp.path(),
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let stdout = text(&o.stdout);
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    let (t_stop, u) = (m["t_stop"].as_f64().unwrap(), &m["until_violation"]);
+    let t_cut = u["t"].as_f64().unwrap();
+    assert_eq!(m["status"], "diverged");
+    assert_eq!(
+        (u["by"].as_str(), u["joint"].as_u64()),
+        (Some("true_error"), Some(2))
+    );
+    let status =
+        format!("status  diverged at t = {t_stop} s; metrics up to the violation at t = {t_cut} s");
+    assert!(stdout.contains(&status), "{stdout}");
+    assert_eq!(
+        m["summary"].as_str(),
+        stdout
+            .lines()
+            .find(|l| l.starts_with("status"))
+            .map(|l| &l[8..])
+    );
+    // Both tables, labelled; every number of 1e6 or more is in the whole run's table, under
+    // its label, and printed short.
+    let until = stdout
+        .find(&format!("up to the violation at t = {t_cut} s"))
+        .unwrap();
+    let whole = stdout
+        .find("the divergence included (not a measure of tracking)")
+        .unwrap();
+    assert!(until < whole, "{stdout}");
+    let mut at = 0;
+    for word in stdout.split_inclusive(char::is_whitespace) {
+        let token = word.trim().trim_end_matches([',', ';', ')']);
+        if let Ok(x) = token.parse::<f64>() {
+            assert!(token.len() <= 14, "a long number {token:?} in\n{stdout}");
+            if x.abs() >= 1e6 {
+                assert!(
+                    at > whole,
+                    "{token} before the whole run's label:\n{stdout}"
+                );
+            }
+        }
+        at += word.len();
+    }
+    // Up to the violation the numbers are a tracking run's.
+    for j in u["joints"].as_array().unwrap() {
+        assert!(
+            j["rmse"].as_f64().unwrap() < 1.0 && j["max_abs_command"].as_f64().unwrap() < 100.0
+        );
+    }
+}
+
+#[test]
 fn check_prints_the_resolved_scenario() {
     let tmp = tempfile::tempdir().unwrap();
     let o = ppc(

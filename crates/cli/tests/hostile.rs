@@ -192,6 +192,20 @@ fn class3_finite_input_that_would_become_nan() {
             &["controller.k_velocity[1]", "finite"],
         ),
         (
+            "a clamp at 1 (no bound on the command)",
+            "[controller]\non_violation = \"clamp\"\nclamp_at = 1.0\n",
+            &[
+                "controller.clamp_at = 1",
+                "strictly between 0 and 1",
+                "use e.g. clamp_at = 0.94",
+            ],
+        ),
+        (
+            "nan clamp",
+            "[controller]\non_violation = \"clamp\"\nclamp_at = nan\n",
+            &["controller.clamp_at = NaN", "strictly between 0 and 1"],
+        ),
+        (
             "nan noise",
             "[noise]\nposition_std = nan\n",
             &["noise.position_std", "finite"],

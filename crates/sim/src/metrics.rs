@@ -12,6 +12,12 @@
 //!                          (null without a limit)
 //! ```
 //!
+//! Each over two spans: the whole run (`joints`: every tick, for a diverged run up to its last
+//! finite one) and the ticks up to the first violation, that tick included (`until_violation`:
+//! the first tick at which the controller's normalised error had reached +-1, or the true
+//! error of a joint its `lambda_i1`), so that a run that left its funnel or diverged still
+//! has numbers that measure its tracking. `summary` says in words which is which.
+//!
 //! From the simulator's [`crate::DelayReport`] (every tick, `k = 0` to the last):
 //!
 //! ```text

@@ -62,9 +62,9 @@ fn without_the_integral_term_delay_1_leaves_the_funnel() {
 
 #[test]
 fn clamp_policy_continues_past_the_violation_and_flags_the_run() {
-    // Clamping at +-(1 - 1e-9) keeps the law defined, but the scaled law's 1 / (1 - sigma^2)
-    // is then ~5e8: the run goes on past the violation and ends as "diverged" rather than
-    // producing NaN. The outcome is reported, never a panic.
+    // Clamping keeps the law defined: the run goes on past the violation and ends as
+    // "funnel_violated" (or, with a clamp_at close to 1, "diverged") rather than producing
+    // NaN. The outcome is reported, never a panic (tests/clamp.rs: the bound on the command).
     let run = simulate(&common::load(
         "delay1",
         &[

@@ -2,7 +2,8 @@
 //! tick with the recorder and the metrics probe passed to it, the last tick included) of 5 s
 //! (50k ticks) of the paper's arm for every controller and observer kind, sampled and noisy
 //! runs, and runs with packetised delays (random and trace links, both directions) and torque
-//! limits, under the counting allocator of `ppc-testkit`. (The components' own updates are
+//! limits, and a clamped run past its first violation, under the counting allocator of
+//! `ppc-testkit`. (The components' own updates are
 //! proven allocation-free, faults included, in `ppc-control`'s tests.)
 
 mod common;
@@ -117,4 +118,18 @@ fn packetised_runs_with_torque_limits_do_not_allocate() {
         assert_eq!(n, 0, "{sets:?}: the run allocated");
         assert_eq!(count, ticks);
     }
+}
+
+#[test]
+fn a_clamped_run_past_its_first_violation_does_not_allocate() {
+    // The step disturbance drives joint 2 to its funnel at t = 0.63 s: the metrics probe
+    // copies its sums into the preallocated fold of "up to the violation" at that tick, and
+    // the clamped law goes on to the end.
+    let cfg = common::load("delay1-step", &["sim.t_end=2"]);
+    let (n, outcome, count) = common::run_allocations(&cfg);
+    assert_eq!(outcome.status, ppc_sim::RunStatus::FunnelViolated);
+    assert!(outcome.clamped && outcome.t_stop == 2.0);
+    assert!(outcome.violation.is_some_and(|v| v.t < 1.0));
+    assert_eq!(n, 0, "the run allocated");
+    assert_eq!(count, 20_001);
 }

@@ -52,7 +52,10 @@
 //! `run`, one column per
 //! axis key, `seed`, `status`, `violation_t`, `violation_joint`, `violation_stage`, then per
 //! joint `i`: `rmse_i`, `max_abs_error_i`, `max_error_over_bound_i`, `bound_exceeded_at_i`,
-//! `final_abs_error_i`, `observer_rmse_i`, `max_abs_torque_i`. A run that left the funnel,
+//! `final_abs_error_i`, `observer_rmse_i`, `max_abs_torque_i`, `max_abs_command_i` (over the
+//! whole run), then `until_violation_t`, `until_violation_by` and per joint the
+//! [`UNTIL_COLUMNS`] as `<name>_until_violation_i` (up to the first violation, as
+//! `metrics.json`'s `until_violation`; empty without one). A run that left the funnel,
 //! diverged or failed to build is a row with that status; a cancelled sweep's file holds the
 //! finished runs, in index order. `sweep.toml` ([`Sweep::resolved_toml`]) is the sweep as
 //! resolved, rerunnable. [`Sweep::run`] writes both (and each run's files with `save_runs`).
@@ -112,7 +115,7 @@ pub use error::{InvalidRun, RunCount, SweepError};
 pub use exec::{CANCEL_CHECK_TICKS, ExecOptions, Trajectory, execute, execute_map, run_one};
 pub use output::{
     Counts, ERROR_STATUS, JOINT_COLUMNS, RESULTS_FILE, RUNS_DIR, Report, RunOptions, RunRecord,
-    SWEEP_FILE, check_out_dir,
+    SWEEP_FILE, UNTIL_COLUMNS, check_out_dir,
 };
 pub use plan::{
     Axis, MAX_RUNS, MAX_RUNS_FORCED, MAX_SWEEP_BYTES, Run, Sweep, count_runs, derive_seed, expand,

@@ -32,6 +32,18 @@ pub const JOINT_COLUMNS: [&str; 8] = [
     "max_abs_command",
 ];
 
+/// Per-joint columns of `results.csv` over the ticks up to the run's first violation
+/// (`metrics.json`'s `until_violation`), each named `<name>_until_violation_<joint>`; empty for
+/// a run without a violation.
+pub const UNTIL_COLUMNS: [&str; 6] = [
+    "rmse",
+    "max_abs_error",
+    "max_error_over_bound",
+    "observer_rmse",
+    "max_abs_torque",
+    "max_abs_command",
+];
+
 /// The status written for a run whose simulator could not be built (or that panicked).
 pub const ERROR_STATUS: &str = "error";
 
@@ -197,7 +209,9 @@ impl Sweep {
     /// The columns of `results.csv`: `run`, one per axis key, `seed`, `status`,
     /// `violation_t`, `violation_joint`, `violation_stage`, `message` (why a run diverged or
     /// could not be built; empty otherwise), then [`JOINT_COLUMNS`] for each joint `i` as
-    /// `<name>_<i>`.
+    /// `<name>_<i>` (over the whole run), then `until_violation_t`, `until_violation_by` and
+    /// [`UNTIL_COLUMNS`] for each joint as `<name>_until_violation_<i>` (up to the first
+    /// violation; empty without one).
     pub fn columns(&self) -> Vec<String> {
         let mut c = vec!["run".to_string()];
         c.extend(self.axes.iter().map(|a| a.key.clone()));
@@ -213,6 +227,15 @@ impl Sweep {
         }
         for i in 1..=self.dof() {
             c.extend(JOINT_COLUMNS.iter().map(|n| format!("{n}_{i}")));
+        }
+        c.push("until_violation_t".into());
+        c.push("until_violation_by".into());
+        for i in 1..=self.dof() {
+            c.extend(
+                UNTIL_COLUMNS
+                    .iter()
+                    .map(|n| format!("{n}_until_violation_{i}")),
+            );
         }
         c
     }
@@ -282,12 +305,35 @@ impl Sweep {
                         None => row.extend((0..JOINT_COLUMNS.len()).map(|_| String::new())),
                     }
                 }
+                match &m.until_violation {
+                    Some(u) => {
+                        row.push(num(u.t));
+                        row.push(u.by.to_string());
+                        for i in 0..n {
+                            match u.joints.get(i) {
+                                Some(j) => row.extend([
+                                    num(j.rmse),
+                                    num(j.max_abs_error),
+                                    num(j.max_error_over_bound),
+                                    opt(j.observer_rmse),
+                                    num(j.max_abs_torque),
+                                    num(j.max_abs_command),
+                                ]),
+                                None => row.extend((0..UNTIL_COLUMNS.len()).map(|_| String::new())),
+                            }
+                        }
+                    }
+                    None => row.extend((0..2 + n * UNTIL_COLUMNS.len()).map(|_| String::new())),
+                }
             }
             Err(message) => {
                 row.push(ERROR_STATUS.to_string());
                 row.extend((0..3).map(|_| String::new()));
                 row.push(message.clone());
-                row.extend((0..n * JOINT_COLUMNS.len()).map(|_| String::new()));
+                row.extend(
+                    (0..n * JOINT_COLUMNS.len() + 2 + n * UNTIL_COLUMNS.len())
+                        .map(|_| String::new()),
+                );
             }
         }
         csv_line(&row)
