@@ -40,6 +40,24 @@ def test_run_builtin_short_scenario():
     assert r.scenario["sim"]["t_end"] == 0.5 and r.out is None
 
 
+def test_a_diverged_run_has_its_metrics_up_to_the_violation_and_says_so():
+    # the clamp with the old margin 1 - 1e-9 diverges after joint 2's error reached its funnel
+    r = ppc.run(PAPER / "delay1-step.toml", {"controller.clamp_at": 0.999999999})
+    m, u = r.metrics, r.metrics["until_violation"]
+    assert r.status == "diverged" and u["by"] == "true_error" and u["joint"] == 2
+    assert u["t"] == m["joints"][1]["bound_exceeded_at"] < m["violation"]["t"] < m["t_stop"]
+    assert r.summary == m["summary"]
+    assert r.summary.startswith(f"diverged at t = {m['t_stop']} s; metrics up to the violation at t = {u['t']} s")
+    assert "summary=" in repr(r)
+    for before, whole in zip(u["joints"], m["joints"]):
+        assert before["rmse"] < 1.0 and before["max_abs_command"] < 100.0
+        assert whole["rmse"] is None or whole["rmse"] > 1e6
+    # a run inside its funnel has none
+    inside = ppc.run(set=SHORT)
+    assert inside.metrics["until_violation"] is None
+    assert inside.summary == "completed at t = 0.5 s; metrics over the whole run"
+
+
 def test_run_out_writes_the_files_of_ppc_run_byte_for_byte(cli, tmp_path, paper_delay1):
     ours = ppc.run(paper_delay1, SHORT, out=tmp_path / "py")
     assert ours.out == (tmp_path / "py").resolve()

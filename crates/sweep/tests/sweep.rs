@@ -159,7 +159,10 @@ values = [[25.0, 10.0], [30.0, 10.0]]
         csv,
         "run,controller.k_velocity,seed,status,violation_t,violation_joint,violation_stage,message,\
 rmse_1,max_abs_error_1,max_error_over_bound_1,bound_exceeded_at_1,final_abs_error_1,observer_rmse_1,max_abs_torque_1,max_abs_command_1,\
-rmse_2,max_abs_error_2,max_error_over_bound_2,bound_exceeded_at_2,final_abs_error_2,observer_rmse_2,max_abs_torque_2,max_abs_command_2\n"
+rmse_2,max_abs_error_2,max_error_over_bound_2,bound_exceeded_at_2,final_abs_error_2,observer_rmse_2,max_abs_torque_2,max_abs_command_2,\
+until_violation_t,until_violation_by,\
+rmse_until_violation_1,max_abs_error_until_violation_1,max_error_over_bound_until_violation_1,observer_rmse_until_violation_1,max_abs_torque_until_violation_1,max_abs_command_until_violation_1,\
+rmse_until_violation_2,max_abs_error_until_violation_2,max_error_over_bound_until_violation_2,observer_rmse_until_violation_2,max_abs_torque_until_violation_2,max_abs_command_until_violation_2\n"
     );
 }
 
@@ -327,6 +330,18 @@ values = [[2.0, 0.25], [20.0, 2.5]]
     assert!(["position", "velocity"].contains(&r[2][col("violation_stage")].as_str()));
     // Its metrics still cover the ticks up to the stop.
     assert!(r[2][col("rmse_1")].parse::<f64>().unwrap() > 0.0);
+    // The metrics up to its first violation: that run's (it stopped there), none for the
+    // run that stayed inside.
+    assert_eq!(r[2][col("until_violation_t")], r[2][col("violation_t")]);
+    assert_eq!(r[2][col("until_violation_by")], "controller");
+    for name in ["rmse", "max_error_over_bound", "max_abs_command"] {
+        for j in [1, 2] {
+            let (a, b) = (format!("{name}_{j}"), format!("{name}_until_violation_{j}"));
+            assert_eq!(r[2][col(&a)], r[2][col(&b)], "{b}");
+            assert_eq!(r[1][col(&b)], "", "{b}");
+        }
+    }
+    assert_eq!(r[1][col("until_violation_by")], "");
 }
 
 #[test]

@@ -81,35 +81,14 @@ pub fn classify(m: &RunMetrics) -> Outcome {
             }),
         };
     }
-    // The earliest true-error exceedance.
-    let true_exit = m
-        .joints
-        .iter()
-        .enumerate()
-        .filter_map(|(i, j)| j.bound_exceeded_at.map(|t| (t, i + 1)))
-        .min_by(|a, b| a.0.total_cmp(&b.0));
-    let controller = m.violation.as_ref();
-    let exit = match (controller, true_exit) {
-        (Some(v), Some((t, joint))) if t < v.t => Some(Exit {
-            t,
-            joint: Some(joint),
-            stage: "position".to_string(),
-            by: "true_error",
-        }),
-        (Some(v), _) => Some(Exit {
-            t: v.t,
-            joint: Some(v.joint),
-            stage: v.stage.to_string(),
-            by: "controller",
-        }),
-        (None, Some((t, joint))) => Some(Exit {
-            t,
-            joint: Some(joint),
-            stage: "position".to_string(),
-            by: "true_error",
-        }),
-        (None, None) => None,
-    };
+    // The first violation, as the metrics fold found it: the earliest true-error exceedance
+    // or the controller's violation, the controller's on the same tick.
+    let exit = m.until_violation.as_ref().map(|u| Exit {
+        t: u.t,
+        joint: Some(u.joint),
+        stage: u.stage.to_string(),
+        by: u.by,
+    });
     let inside = m.status == ppc_sim::RunStatus::Completed && !m.clamped && exit.is_none();
     Outcome {
         kind: if inside {
@@ -147,12 +126,23 @@ mod tests {
 
     #[test]
     fn a_true_error_exit_counts_even_when_the_run_completes() {
-        let src = Source::builtin().with_overrides(&["sim.t_end=0.5".into()]);
-        let mut m = simulate(&Config::load(&src).unwrap()).unwrap().metrics;
-        m.joints[1].bound_exceeded_at = Some(0.25);
+        // Delay 1 with the input delay at 11.13 ms, its bound tied (the README's first failing
+        // margin point): the true error of joint 2 leaves its funnel at t = 9.9719 s, 8 ms
+        // before the controller's delayed view of it; the run ends between the two.
+        let src = Source::builtin().with_overrides(&[
+            "delay.input.offset=0.01113".into(),
+            "delay.input.bound=0.01113".into(),
+            "sim.t_end=9.975".into(),
+        ]);
+        let m = simulate(&Config::load(&src).unwrap()).unwrap().metrics;
+        assert_eq!(
+            (m.status, &m.violation),
+            (ppc_sim::RunStatus::Completed, &None)
+        );
         let o = classify(&m);
         assert_eq!(o.kind, OutcomeKind::LeftFunnel);
-        assert_eq!(o.exit.as_ref().unwrap().by, "true_error");
-        assert_eq!(o.exit_time(), Some(0.25));
+        let e = o.exit.as_ref().unwrap();
+        assert_eq!((e.by, e.joint), ("true_error", Some(2)));
+        assert_eq!(o.exit_time(), m.joints[1].bound_exceeded_at);
     }
 }

@@ -113,7 +113,10 @@ class RunResult:
 
     Attributes:
         metrics: ``metrics.json`` as a dict (``status``, ``t_end``, ``t_stop``, ``steps``,
-            ``violation``, ``clamped``, ``message``, ``joints``: one dict per joint).
+            ``violation``, ``clamped``, ``message``, ``summary``, ``joints``: one dict per
+            joint, over the whole run; ``until_violation``: ``None``, or the same metrics up
+            to the run's first violation with its ``t``, ``by``, ``joint``, ``stage``,
+            ``ticks``).
         trajectory: ``trajectory.csv`` as a dict of float64 arrays, keyed by its column
             names (:func:`column_names`), in column order.
         columns: the column names.
@@ -142,6 +145,15 @@ class RunResult:
         """``"completed"``, ``"funnel_violated"`` or ``"diverged"``."""
         return str(self.metrics["status"])
 
+    @property
+    def summary(self) -> str:
+        """How the run ended and which ticks each set of metrics covers, as ``ppc run``
+        prints it (``"diverged at t = 0.6474 s; metrics up to the violation at t = 0.6312 s
+        (...)"``): a run that left its funnel or diverged has its metrics up to the first
+        violation in ``metrics["until_violation"]``, the whole run's in ``metrics["joints"]``.
+        """
+        return str(self.metrics["summary"])
+
     def to_pandas(self) -> "Any":
         """The trajectory as a ``pandas.DataFrame`` (columns in ``trajectory.csv``'s order).
 
@@ -161,7 +173,8 @@ class RunResult:
         rows = len(next(iter(self.trajectory.values()))) if self.trajectory else 0
         return (
             f"RunResult(scenario={self.metrics.get('scenario')!r}, status={self.status!r}, "
-            f"rows={rows}, out={str(self.out) if self.out else None!r})"
+            f"rows={rows}, out={str(self.out) if self.out else None!r}, "
+            f"summary={self.metrics.get('summary')!r})"
         )
 
 
