@@ -26,7 +26,7 @@
  | code | name | `joint` | `value` |
  |---|---|---|---|
  | 0 | `OK` | -1 | 0 |
- | 1 | `CLAMPED` | the joint | the unclamped normalised error (`stage` 1 position, 2 velocity) |
+ | 1 | `CLAMPED` | the joint | the unclamped normalised error, beyond `clamp_at` (`stage` 1 position, 2 velocity) |
  | 2 | `FUNNEL_LEFT` | the joint | the normalised error, `>= 1` in magnitude (`stage` 1 or 2) |
  | 3 | `NON_FINITE_MEASUREMENT` | the joint | the value of `q` or `qd` |
  | 4 | `NON_FINITE_TIME` | -1 | the value of `t` or of the stamp |
@@ -180,7 +180,9 @@ enum PpcOnViolation
      */
     PPC_ON_VIOLATION_STOP = 0,
     /*
-     Clamp the error to +-(1 - 1e-9), compute the command, return `CLAMPED`.
+     Hold the error at +-0.94 (`ppc_control::DEFAULT_CLAMP_AT`; a scenario's
+     `controller.clamp_at` through `ppc_controller_from_scenario`), compute the command,
+     return `CLAMPED`.
      */
     PPC_ON_VIOLATION_CLAMP = 1,
 };
