@@ -120,7 +120,7 @@ fn a_diverging_clamped_run_reports_metrics_up_to_the_violation_and_over_the_whol
             "{a:?}"
         );
         assert!(
-            !(w.rmse < 1e6),
+            w.rmse.is_nan() || w.rmse >= 1e6,
             "the whole run includes the divergence: {w:?}"
         );
     }
@@ -157,7 +157,11 @@ fn a_diverging_clamped_run_reports_metrics_up_to_the_violation_and_over_the_whol
             .unwrap()
             .contains("over the whole run in joints (the divergence included)")
     );
-    let _ = cfg;
+    // The bound holds here too, but at 1 - 1e-9 it is 1.1e11 N m: no bound a drive knows.
+    assert_eq!(cfg.ppc().unwrap().clamp_at, 0.999999999);
+    let b = command_bound(&cfg);
+    let u = m.joints[1].max_abs_command;
+    assert!(u > 1e9 && u <= b[1] && b[1] > 1e11, "{u} {b:?}");
 }
 
 #[test]
