@@ -15,6 +15,10 @@ pub const FILES: &[(&str, &str)] = &[
         include_str!("../../../scenarios/paper/delay0.toml"),
     ),
     (
+        "delay1-step.toml",
+        include_str!("../../../scenarios/paper/delay1-step.toml"),
+    ),
+    (
         "delay1.toml",
         include_str!("../../../scenarios/paper/delay1.toml"),
     ),

@@ -143,6 +143,13 @@ fn a_diverging_clamped_run_reports_metrics_up_to_the_violation_and_over_the_whol
     .unwrap();
     assert_eq!(cut.metrics.joints, u.joints);
     assert_eq!(u.ticks, cut.metrics.steps + 1);
+    // Before the controller's own violation this clamp never acted: up to the first
+    // violation the run is the stopped one (the README says so).
+    let (_, stopped) = step(&["controller.on_violation=stop"]);
+    assert_eq!(
+        stopped.metrics.until_violation.as_ref().unwrap().joints,
+        u.joints
+    );
     // metrics.json: both sets, labelled, every number finite or null.
     let json: serde_json::Value = serde_json::to_value(m).unwrap();
     assert_eq!(json["until_violation"]["by"], "true_error");
