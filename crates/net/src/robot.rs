@@ -1388,6 +1388,7 @@ impl Core {
                 observer_active: self.robot.observer().is_observer(),
                 dt: self.dt,
                 saturated: self.robot.saturated(),
+                violated: false,
             };
             self.report.metrics.observe(&view);
             self.report.controlled_ticks += 1;

@@ -281,6 +281,9 @@ pub struct TickView<'a> {
     pub dt: f64,
     /// With `robot.torque_limit`: per joint, whether the drive saturated `F` at this tick.
     pub saturated: Option<&'a [bool]>,
+    /// Whether the controller's normalised error has reached `+-1` at this tick or before
+    /// (the run's `violation` is set; `false` where the controller runs elsewhere).
+    pub violated: bool,
 }
 
 /// Something that watches a run: the recorder, online metrics. Probes only read.
@@ -536,6 +539,7 @@ impl Simulator {
             observer_active: self.robot.observer().is_observer(),
             dt: self.dt,
             saturated: self.robot.saturated(),
+            violated: self.violation.is_some(),
         }
     }
 
@@ -799,7 +803,10 @@ impl Simulator {
             (Verdict::Applied | Verdict::Skipped, _) => None,
             (Verdict::Flagged, UpdateStatus::Clamped(v)) => {
                 self.clamped = true;
-                self.violation.get_or_insert(record(v));
+                // A clamp between clamp_at and 1 is not a funnel exit.
+                if v.left_funnel() {
+                    self.violation.get_or_insert(record(v));
+                }
                 None
             }
             (Verdict::Ends(EndCause::FunnelLeft), UpdateStatus::FunnelLeft(v)) => {
