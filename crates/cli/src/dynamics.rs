@@ -1,5 +1,8 @@
-//! `ppc dynamics ROBOT --q Q --qd QD [--tau TAU] [--g G]`: a robot model's `M`, `C`, `G`,
-//! `C qd + G` and, with `--tau`, the forward dynamics at one state, as JSON on stdout.
+//! `ppc dynamics ROBOT --q Q --qd QD [--tau TAU] [--g G] [--tip LINK] [--lock JOINT=VALUE]...`:
+//! a robot model's `M`, `C`, `G`, `C qd + G` and, with `--tau`, the forward dynamics at one
+//! state, as JSON on stdout. The robot loads through the scenario's `[robot]` rules
+//! (`ppc_init::RobotArg`: `--tip`, `--lock` and `--g` are `robot.tip`, `robot.lock` and
+//! `robot.g`, parsed and checked by the same code).
 //!
 //! A tool for users to inspect their model, and a contract for tests: the output is
 //!
@@ -14,9 +17,7 @@
 //! are not finite numbers, or a state at which a result overflows: the message names the
 //! argument).
 
-use std::path::Path;
-
-use ppc_dynamics::{Model, builtin_names};
+use ppc_init::RobotArg;
 use serde_json::json;
 
 use crate::Failure;
@@ -45,21 +46,12 @@ pub(crate) struct Args {
         allow_hyphen_values = true
     )]
     g: f64,
-}
-
-/// Loads `robot`: a built-in name first, else a URDF file.
-pub(crate) fn load_robot(robot: &str) -> Result<Model, Failure> {
-    if builtin_names().contains(&robot) {
-        return Model::builtin(robot).map_err(Failure::internal);
-    }
-    let path = Path::new(robot);
-    if !path.exists() {
-        return Err(Failure::input(format!(
-            "unknown robot `{robot}`: not a built-in robot and no such file; give a URDF file or one of: {}",
-            builtin_names().join(", ")
-        )));
-    }
-    Model::from_urdf_file(path).map_err(|e| Failure::input(format!("robot `{robot}`: {e}")))
+    /// The link the chain ends at, for a branching tree (the scenario's robot.tip).
+    #[arg(long, value_name = "LINK")]
+    tip: Option<String>,
+    /// Lock a joint at a value, rad or m (the scenario's robot.lock); repeat for more joints.
+    #[arg(long, value_name = "JOINT=VALUE", allow_hyphen_values = true)]
+    lock: Vec<String>,
 }
 
 /// Parses a comma-separated list of `n` finite numbers given as `--{flag}`.
@@ -108,13 +100,13 @@ pub(crate) fn dynamics(args: &Args) -> Result<(), Failure> {
             args.g
         )));
     }
-    let model = load_robot(&args.robot)?;
-    let gravity = if model.two_link_params().is_some() {
-        [0.0, -args.g, 0.0]
-    } else {
-        [0.0, 0.0, -args.g]
+    let robot = RobotArg {
+        robot: args.robot.clone(),
+        tip: args.tip.clone(),
+        lock: args.lock.clone(),
+        g: Some(args.g),
     };
-    let model = model.with_gravity(gravity).map_err(Failure::internal)?;
+    let model = robot.load().map_err(Failure::input)?.model;
     let n = model.dof();
     let q = parse_list("q", &args.q, n)?;
     let qd = parse_list("qd", &args.qd, n)?;
@@ -147,6 +139,9 @@ pub(crate) fn dynamics(args: &Args) -> Result<(), Failure> {
     let mut out = json!({
         "robot": model.name(),
         "n": n,
+        "joints": model.joints().iter().map(|j| j.name.clone()).collect::<Vec<_>>(),
+        "tip": model.tip_link(),
+        "locked": model.locked_joints().iter().map(|(k, v)| json!([k, v])).collect::<Vec<_>>(),
         "gravity": model.gravity_vector(),
         "q": q,
         "qd": qd,

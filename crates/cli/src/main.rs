@@ -12,6 +12,7 @@ use ppc_sim::ScenarioError;
 
 mod controller;
 mod dynamics;
+mod init;
 mod link;
 mod margin;
 mod net;
@@ -72,6 +73,9 @@ enum Command {
     },
     /// Run a parameter sweep (a sweep file over a base scenario) and write results.csv.
     Sweep(sweep::Args),
+    /// Write a complete, commented scenario for a robot (a URDF or a built-in), every per-joint
+    /// value derived from its model, and run it once (--tune: improve its gains).
+    Init(init::Args),
     /// Print a robot's M, C, G, C qd + G (and, with --tau, qdd) at one state, as JSON.
     Dynamics(dynamics::Args),
     /// Regenerate every figure and table of the paper, ours beside the paper's, and a report.
@@ -138,6 +142,7 @@ fn main() -> ExitCode {
         Command::Plot { run_dir } => run::plot(&run_dir),
         Command::Sweep(args) => sweep::sweep(&args),
         Command::Dynamics(args) => dynamics::dynamics(&args),
+        Command::Init(args) => init::init(&args),
         Command::Reproduce(args) => reproduce::reproduce(&args),
         Command::Link(args) => link::link(&args),
         Command::Robot(args) => robot::robot(&args),

@@ -256,3 +256,48 @@ fn the_output_is_a_contract() {
         assert!((cqd + g[i] - nle[i]).abs() < 1e-12, "row {i}");
     }
 }
+
+/// `--tip` and `--lock` cut the real Franka file as the scenario keys do: the output equals
+/// Pinocchio's reduced model (the fixture `panda_hand_open`: tip `panda_hand`, the fingers
+/// locked 3 cm open), and bad values get the scenario's errors in the flags' words.
+#[test]
+fn tip_and_lock_load_the_real_franka_as_in_a_scenario() {
+    let urdf = repo().join("crates/dynamics/tests/fixtures/real/panda.urdf");
+    let urdf = urdf.to_str().unwrap();
+    let path = repo().join("crates/dynamics/tests/fixtures/real/panda_hand_open.json");
+    let fx: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    for k in 0..2 {
+        let s = &fx["states"][k];
+        let (q, qd, tau) = (list(&s["q"]), list(&s["qd"]), list(&s["tau_in"]));
+        let out = dynamics(&[
+            urdf,
+            "--tip",
+            "panda_hand",
+            "--lock",
+            "panda_finger_joint1=0.03",
+            &format!("--q={q}"),
+            &format!("--qd={qd}"),
+            &format!("--tau={tau}"),
+        ]);
+        assert_eq!(out["n"], 7);
+        assert_eq!(out["tip"], "panda_hand");
+        close(&format!("state {k} M"), &out["M"], &s["M"], 1e-9);
+        close(&format!("state {k} nle"), &out["nle"], &s["nle"], 1e-9);
+        close(&format!("state {k} qdd"), &out["qdd"], &s["qdd_aba"], 1e-9);
+    }
+    // Without --tip the tree branches: the scenario's error, naming the flag and the tips.
+    let zeros = "0,0,0,0,0,0,0";
+    let e = bad(&[urdf, "--q", zeros, "--qd", zeros]);
+    assert!(e.contains("--tip") && e.contains("panda_hand"), "{e}");
+    let e = bad(&[urdf, "--tip", "panda_hnd", "--q", zeros, "--qd", zeros]);
+    assert!(e.contains("--tip") && e.contains("panda_hnd"), "{e}");
+    let e = bad(&[urdf, "--tip", "panda_hand", "--lock", "panda_finger_joint1=open", "--q", zeros, "--qd", zeros]);
+    assert!(e.contains("--lock") && e.contains("number"), "{e}");
+    let e = bad(&[urdf, "--tip", "panda_hand", "--lock", "panda_finger_joint1", "--q", zeros, "--qd", zeros]);
+    assert!(e.contains("--lock") && e.contains("JOINT=VALUE"), "{e}");
+    let e = bad(&[urdf, "--tip", "panda_hand", "--lock", "no_such_joint=0", "--q", zeros, "--qd", zeros]);
+    assert!(e.contains("--lock") && e.contains("no_such_joint"), "{e}");
+    // A value outside the joint's limits: the loader's rule.
+    let e = bad(&[urdf, "--tip", "panda_hand", "--lock", "panda_finger_joint1=0.5", "--q", zeros, "--qd", zeros]);
+    assert!(e.contains("--lock"), "{e}");
+}

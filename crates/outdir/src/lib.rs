@@ -41,6 +41,7 @@
 
 mod error;
 mod failpoint;
+mod file;
 mod fsops;
 mod marker;
 mod name;
@@ -56,6 +57,7 @@ pub use failpoint::{
     COMMIT_BEFORE_PUBLISH, COMMIT_FALLBACK_BETWEEN, FAILPOINT_ENV, FAILPOINTS,
     RECOVER_AFTER_RESTORE, failpoint,
 };
+pub use file::{FileCommitted, FileState, MAX_OURS_BYTES, check_file, publish_file};
 pub use fsops::{available_bytes, write_atomic, write_atomic_with};
 pub use marker::{Kind, MARKER_FILE, Marker, TOOL, read_marker, require_output};
 pub use name::{NAME_MAX, NameError, NameRule, portable_name};

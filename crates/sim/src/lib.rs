@@ -129,7 +129,7 @@ pub mod scenario;
 pub mod signals;
 pub mod simulator;
 
-pub use config::{Config, NoiseConfig, OBSERVER_PERIOD_TOLERANCE};
+pub use config::{Config, NoiseConfig, OBSERVER_PERIOD_TOLERANCE, robot_model};
 pub use error::{Problem, ScenarioError};
 pub use load::Source;
 pub use metrics::{

@@ -349,6 +349,13 @@ pub struct DelaySpec {
     /// run), so the run never ends for that reason.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_age: Option<f64>,
+    /// (`delay.state`, every kind) The extra age \[s\] the controller accepts above the largest
+    /// `tau_s` of the model (the constant, the sine's peak, the link's largest age or
+    /// `max_age`): its `max_state_delay` is that plus `tolerance`. A real link jitters: with a
+    /// `constant` delay and no tolerance, a measurement older than the constant by 0.01 ms is
+    /// refused (`STAMP_TOO_OLD`). Omitted: 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tolerance: Option<f64>,
     /// (`random`) `ppc_link::LinkParams::delay`: base propagation delay \[s\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub delay: Option<f64>,

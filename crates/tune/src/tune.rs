@@ -138,6 +138,20 @@ impl CaseFile {
         CaseFile::parse(&text, &path.display().to_string())
     }
 
+    /// One case, the scenario itself, and no held-out case (`ppc tune` without `--cases`).
+    pub fn scenario_only() -> CaseFile {
+        CaseFile {
+            horizon: None,
+            weight: None,
+            rates: None,
+            case: vec![CaseSpec {
+                name: "scenario".into(),
+                set: Vec::new(),
+            }],
+            holdout: Vec::new(),
+        }
+    }
+
     /// Parses case-file text; `name` names it in errors.
     pub fn parse(text: &str, name: &str) -> Result<CaseFile, TuneError> {
         toml::from_str(text).map_err(|e| {
@@ -339,6 +353,19 @@ impl Tuner {
     /// Checks everything before anything runs: the scenario (a PPC law), the case file, every
     /// case's overrides at the starting gains, the budget, the horizon and the weight.
     pub fn new(req: &TuneRequest) -> Result<Tuner, TuneError> {
+        match &req.cases {
+            Some(p) => Tuner::with_cases(req, CaseFile::load(p)?, Some(p.display().to_string())),
+            None => Tuner::with_cases(req, CaseFile::scenario_only(), None),
+        }
+    }
+
+    /// [`Tuner::new`] with the cases given in memory (`req.cases` is not read); `name` names
+    /// them in messages and in `tune.json` (`None`: "the scenario").
+    pub fn with_cases(
+        req: &TuneRequest,
+        file: CaseFile,
+        case_file: Option<String>,
+    ) -> Result<Tuner, TuneError> {
         let base = Config::load(&req.source)?;
         if base.ppc().is_none() {
             return Err(TuneError::Input(format!(
@@ -348,22 +375,6 @@ impl Tuner {
             )));
         }
         let n = base.dof();
-        let (file, case_file) = match &req.cases {
-            Some(p) => (CaseFile::load(p)?, Some(p.display().to_string())),
-            None => (
-                CaseFile {
-                    horizon: None,
-                    weight: None,
-                    rates: None,
-                    case: vec![CaseSpec {
-                        name: "scenario".into(),
-                        set: Vec::new(),
-                    }],
-                    holdout: Vec::new(),
-                },
-                None,
-            ),
-        };
         let where_ = case_file.clone().unwrap_or_else(|| "the scenario".into());
         if file.case.is_empty() {
             return Err(TuneError::Input(format!(

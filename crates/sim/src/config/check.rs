@@ -95,7 +95,9 @@ impl<'s> Validator<'s> {
                         list(x)
                     ),
                 )
-                .fix(format!("give {key} with {n} values"))
+                .fix(format!(
+                    "give {key} with {n} values, or let `ppc init ROBOT` write a complete scenario for this robot (every per-joint value derived from its model)"
+                ))
             };
             self.push(p);
         }

@@ -27,7 +27,7 @@ pub(crate) struct Delays {
     /// `taubar_u`.
     pub bound: f64,
     /// The controller's `max_state_delay`: `max tau_s` over `[0, t_end]` (continuous), the
-    /// watchdog `max_age` or the dry run's largest age (packets).
+    /// watchdog `max_age` or the dry run's largest age (packets), plus `delay.state.tolerance`.
     pub max_state: f64,
     /// The delay the measurement history must cover (0 when the state is packetised).
     pub state_line: f64,
@@ -137,7 +137,10 @@ impl Validator<'_> {
     ) -> Option<Delays> {
         let before = self.count();
         let tau_s = self.delay_table("delay.state", &d.state, grid, cx, Direction::State);
+        self.kind_changed_by_set("delay.state", d.state.kind, before);
+        let between = self.count();
         let tau_u = self.delay_table("delay.input", &d.input, grid, cx, Direction::Input);
+        self.kind_changed_by_set("delay.input", d.input.kind, between);
         if let Some(b) = d.state.bound {
             self.push(Problem::new("delay.state.bound", fmt(b), "is not a key: tau_s is known to the controller, only the input delay has a bound")
                 .fix("remove it; put the input-delay bound in delay.input.bound"));
@@ -150,6 +153,23 @@ impl Validator<'_> {
                     "is a key of delay.state only: the controller's watchdog on the age of its measurement; the robot holds the newest command whatever its age",
                 )
                 .fix("remove it; tau_u is measured against delay.input.bound (metrics.json: input_delay)"),
+            );
+        }
+        if let Some(x) = d.input.tolerance {
+            self.push(
+                Problem::new(
+                    "delay.input.tolerance",
+                    fmt(x),
+                    "is a key of delay.state only: the extra age of a measurement the controller accepts",
+                )
+                .fix("remove it; the robot holds the newest command whatever its age"),
+            );
+        }
+        let tolerance = d.state.tolerance.unwrap_or(0.0);
+        if !(tolerance.is_finite() && tolerance >= 0.0) {
+            self.push(
+                Problem::new("delay.state.tolerance", fmt(tolerance), "must be a finite number >= 0 [s]")
+                    .fix("e.g. tolerance = 0.002 for a link whose measurements arrive up to 2 ms later than the model's delay"),
             );
         }
         let bound = match (d.input.bound, d.input.kind) {
@@ -168,7 +188,7 @@ impl Validator<'_> {
         let max_state = match &tau_s {
             DelayModel::Continuous(t) => t.max_over(0.0, grid.t_end),
             DelayModel::Packets(p) => p.age_limit(),
-        };
+        } + if tolerance.is_finite() { tolerance.max(0.0) } else { 0.0 };
         let max_input = tau_u.max_over_run(grid.t_end);
         // Assumption 1's bound is a rule of the continuous models only: packets may exceed
         // it (measured in metrics.json's input_delay).
@@ -220,6 +240,29 @@ impl Validator<'_> {
             initial_stamp,
             traces: [trace_s, trace_u],
         })
+    }
+
+    /// When `--set` changed a table's `kind` and the file keeps keys of the old kind, the fix
+    /// of each "only used with" problem since `since` says to replace the whole table.
+    fn kind_changed_by_set(&mut self, key: &str, kind: DelayKind, since: usize) {
+        let kind_key = format!("{key}.kind");
+        if self.source.locate(&kind_key).as_deref() != Some("set by --set") {
+            return;
+        }
+        let source = self.source;
+        for p in &mut self.problems[since..] {
+            let misplaced = p.message.contains("only used with kind")
+                || p.message.contains("is not used with kind");
+            let from_file = source
+                .locate(&p.key)
+                .is_some_and(|l| l.starts_with("line"));
+            if misplaced && from_file && p.key.starts_with(&format!("{key}.")) {
+                p.fix = Some(format!(
+                    "--set {kind_key} changed the kind, but the file keeps this key of the old one: replace the whole table instead, --set '{key}={{ kind = \"{}\", ... }}' (the file's other {key} keys then go with it)",
+                    kind_name(kind)
+                ));
+            }
+        }
     }
 
     /// One table: the keys its kind does not use are refused, then the model is checked.

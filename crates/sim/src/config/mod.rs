@@ -459,6 +459,24 @@ impl Config {
     }
 }
 
+/// The robot of a scenario alone: its `[robot]` table (`kind`, `urdf`, `tip`, `lock`, `g`,
+/// `mass_scale`) validated and loaded with the scenario's rules and messages, the other
+/// tables not read. `ppc dynamics --tip --lock` and `ppc init` load a robot through it, so
+/// a robot loads there exactly as in a scenario file.
+pub fn robot_model(source: &Source) -> Result<Model, ScenarioError> {
+    let scenario = source.parse()?;
+    let mut v = Validator::new(source);
+    let models = v.models(
+        &scenario.robot,
+        &NominalSpec::default(),
+        source.base_dir(),
+    );
+    match models.robot {
+        Some(robot) if v.problems.is_empty() => Ok(robot),
+        _ => Err(finish(v.problems, source)),
+    }
+}
+
 /// Resolves the kind-specific controller keys: fills those the kind uses, drops the others
 /// (a file written for one kind can be rerun as another with `--set`).
 fn resolve_controller(cs: &mut ControllerSpec, controller: &LawConfig) {
