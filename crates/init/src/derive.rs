@@ -192,13 +192,19 @@ fn rooms(model: &Model) -> Result<(Vec<Room>, Vec<String>), InitError> {
     Ok((out, no_velocity))
 }
 
-/// `M(q)` as a matrix, and whether it is positive definite.
+/// The least inertia a joint must move, `M_ii` \[kg m^2 or kg\]: below it the joint moves no
+/// mass (a model's relative positive-definiteness test passes a chain whose every inertia is
+/// 1e-35).
+pub const MIN_INERTIA: f64 = 1e-9;
+
+/// `M(q)` as a matrix, if it is positive definite and every joint moves [`MIN_INERTIA`].
 fn mass(model: &Model, data: &mut ppc_dynamics::Data, q: &[f64]) -> Option<DMatrix<f64>> {
     let n = model.dof();
     if !model.is_mass_matrix_positive_definite(data, q) {
         return None;
     }
-    Some(DMatrix::from_row_slice(n, n, &data.mass))
+    let m = DMatrix::from_row_slice(n, n, &data.mass);
+    (0..n).all(|i| m[(i, i)] >= MIN_INERTIA).then_some(m)
 }
 
 /// Iterations of [`shaved_damping`].
@@ -330,7 +336,7 @@ fn centres(model: &Model, rooms: &[Room], fastest: f64) -> Result<Vec<Candidate>
     if all.is_empty() {
         return Err(
         InitError::Unsafe(format!(
-            "the mass matrix of `{}` is not positive definite at any of {POSE_CANDIDATES} poses inside its limits: a joint moves no mass (a zero-mass chain); give its links <inertial> masses and inertias",
+            "the mass matrix of `{}` is not positive definite, or some joint's inertia M_ii is below {MIN_INERTIA} kg m^2, at every one of {POSE_CANDIDATES} poses inside its limits: a joint moves no mass (a zero-mass chain); give its links <inertial> masses and inertias",
             model.name()
         )));
     }
@@ -376,7 +382,7 @@ fn bounds(model: &Model, c: &[f64], a: &[f64]) -> Result<Bounds, InitError> {
         let (q, qd, qdd) = sample(c, a, k);
         let Some(m) = mass(model, &mut data, &q) else {
             return Err(InitError::Unsafe(format!(
-                "the mass matrix of `{}` is not positive definite along the reference (at q = {q:?}): a joint moves no mass",
+                "the mass matrix of `{}` is not positive definite, or a joint's inertia is below {MIN_INERTIA}, along the reference (at q = {q:?}): a joint moves no mass",
                 model.name()
             )));
         };
