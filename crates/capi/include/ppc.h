@@ -44,6 +44,7 @@
  | 101 | `INVALID_ARGUMENT` | -1 | the message's length (constructors): a string not UTF-8, an unknown enum value |
  | 102 | `INVALID_CONFIG` | -1 | the message's length: the scenario or the parameters do not validate |
  | 103 | `PANIC` | -1 | the message's length, or 0: a bug; the handle is poisoned |
+ | 104 | `NO_REFERENCE` | -1 | 0: `ppc_controller_reference` before the first update that reached the law (since activation or reset); nothing written |
  */
 enum PpcStatus
 #if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
@@ -126,6 +127,11 @@ enum PpcStatus
      A bug: a panic was caught at the boundary; the handle is poisoned.
      */
     PPC_STATUS_PANIC = 103,
+    /*
+     No reference has been evaluated yet: `ppc_controller_reference` before the first
+     update that reached the law (since activation or reset); nothing was written.
+     */
+    PPC_STATUS_NO_REFERENCE = 104,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -441,6 +447,14 @@ extern "C" {
 const char *ppc_status_name(uint32_t code);
 
 /*
+ What to do about a status, in one sentence naming the key or call to change (an empty
+ string for the statuses without one): `STAMP_TOO_OLD` names `delay.state.tolerance`,
+ `HISTORY` the update period against `min_period` (`ppc_control::status::code::hint`),
+ `NO_REFERENCE` the first update. A static string; never NULL.
+ */
+const char *ppc_status_hint(uint32_t code);
+
+/*
  The version of the library (the crate's, e.g. `"0.1.0"`): a static NUL-terminated string.
  */
 const char *ppc_version(void);
@@ -560,7 +574,9 @@ struct PpcStatusRecord ppc_controller_command(const struct PpcController *contro
 /*
  Copies the reference `x_d` (rad) that the last update used (evaluated at the law's
  reference time: the stamp for the proposed law, `t` for Bechlioulis's) into `out`
- (`n_out` values: the joint count); `*t_ref` (if not NULL) gets that time (s).
+ (`n_out` values: the joint count); `*t_ref` (if not NULL) gets that time (s). Before the
+ first update that reached the law (since activation or reset) there is none: the status
+ is `NO_REFERENCE` and nothing is written.
 
  # Safety
 

@@ -515,7 +515,9 @@ pub unsafe extern "C" fn ppc_controller_command(
 
 /// Copies the reference `x_d` (rad) that the last update used (evaluated at the law's
 /// reference time: the stamp for the proposed law, `t` for Bechlioulis's) into `out`
-/// (`n_out` values: the joint count); `*t_ref` (if not NULL) gets that time (s).
+/// (`n_out` values: the joint count); `*t_ref` (if not NULL) gets that time (s). Before the
+/// first update that reached the law (since activation or reset) there is none: the status
+/// is `NO_REFERENCE` and nothing is written.
 ///
 /// # Safety
 ///
@@ -533,6 +535,9 @@ pub unsafe extern "C" fn ppc_controller_reference(
             let r = h.component.reference_sample();
             if n_out != r.q.len() {
                 return wrong_length(n_out);
+            }
+            if h.component.last_update().is_none() {
+                return PpcStatusRecord::api(PpcStatus::NoReference, 0.0);
             }
             // SAFETY: `out` holds `n_out` writable values (the caller's contract).
             match slice_mut(out, n_out, 2) {

@@ -125,6 +125,7 @@ pub const PPC_ABI_VERSION: u32 = 1;
 /// | 101 | `INVALID_ARGUMENT` | -1 | the message's length (constructors): a string not UTF-8, an unknown enum value |
 /// | 102 | `INVALID_CONFIG` | -1 | the message's length: the scenario or the parameters do not validate |
 /// | 103 | `PANIC` | -1 | the message's length, or 0: a bug; the handle is poisoned |
+/// | 104 | `NO_REFERENCE` | -1 | 0: `ppc_controller_reference` before the first update that reached the law (since activation or reset); nothing written |
 #[repr(u32)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PpcStatus {
@@ -166,6 +167,9 @@ pub enum PpcStatus {
     InvalidConfig = 102,
     /// A bug: a panic was caught at the boundary; the handle is poisoned.
     Panic = 103,
+    /// No reference has been evaluated yet: `ppc_controller_reference` before the first
+    /// update that reached the law (since activation or reset); nothing was written.
+    NoReference = 104,
 }
 
 /// The outcome of a call: the layout of `ppc_control::StatusRecord` (`#[repr(C)]`).
@@ -220,6 +224,24 @@ pub extern "C" fn ppc_status_name(code: u32) -> *const c_char {
     guard(|| status_name(code)).unwrap_or(c"UNKNOWN").as_ptr()
 }
 
+/// What to do about a status, in one sentence naming the key or call to change (an empty
+/// string for the statuses without one): `STAMP_TOO_OLD` names `delay.state.tolerance`,
+/// `HISTORY` the update period against `min_period` (`ppc_control::status::code::hint`),
+/// `NO_REFERENCE` the first update. A static string; never NULL.
+#[unsafe(no_mangle)]
+pub extern "C" fn ppc_status_hint(code: u32) -> *const c_char {
+    guard(|| status_hint(code)).unwrap_or(c"").as_ptr()
+}
+
+/// `ppc_status_hint` as a `CStr`.
+pub fn status_hint(c: u32) -> &'static CStr {
+    match c {
+        104 => c"no reference has been evaluated yet: call ppc_controller_reference after the first ppc_controller_update that returned OK (or CLAMPED, FUNNEL_LEFT) since activation or reset",
+        102 => c"the scenario or the parameters do not validate: the message in the caller's buffer names each key and its fix",
+        c => code::hint(c),
+    }
+}
+
 /// `ppc_status_name` as a `CStr`.
 pub fn status_name(c: u32) -> &'static CStr {
     match c {
@@ -242,6 +264,7 @@ pub fn status_name(c: u32) -> &'static CStr {
         101 => c"INVALID_ARGUMENT",
         102 => c"INVALID_CONFIG",
         103 => c"PANIC",
+        104 => c"NO_REFERENCE",
         _ => c"UNKNOWN",
     }
 }
@@ -534,6 +557,11 @@ mod tests {
         }
         assert_eq!(status_name(100).to_str(), Ok("NULL_POINTER"));
         assert_eq!(status_name(103).to_str(), Ok("PANIC"));
+        assert_eq!(status_name(104).to_str(), Ok("NO_REFERENCE"));
+        // The hints name the key to change.
+        assert!(status_hint(code::STAMP_TOO_OLD).to_str().unwrap().contains("delay.state.tolerance"));
+        assert!(status_hint(code::HISTORY).to_str().unwrap().contains("min_period"));
+        assert_eq!(status_hint(code::OK).to_str(), Ok(""));
         assert_eq!(status_name(15).to_str(), Ok("UNKNOWN"));
         assert_eq!(code::name(15), "UNKNOWN");
     }

@@ -37,6 +37,7 @@ fn code(s: PpcStatusRecord) -> PpcStatus {
         PpcStatus::InvalidArgument,
         PpcStatus::InvalidConfig,
         PpcStatus::Panic,
+        PpcStatus::NoReference,
     ];
     *all.iter()
         .find(|c| **c as u32 == s.code)
@@ -643,4 +644,41 @@ fn invalid_observer_parameters_name_the_field() {
         p.chen_lower_triangular = 1;
     });
     assert_eq!(c, PpcStatus::Ok, "{m}");
+}
+
+/// Before the first update that reached the law, `ppc_controller_reference` says there is
+/// no reference yet (nothing written), and again after a reset; the status's hint says
+/// what to do. `STAMP_TOO_OLD`'s hint names the key to raise.
+#[test]
+fn the_reference_before_the_first_update_is_no_reference() {
+    let c = from_scenario(DELAY1, &[]).unwrap();
+    let mut r = [7.0; 2];
+    let mut t_ref = 7.0;
+    // SAFETY: a live handle; 2 writable values and a writable time.
+    let s = unsafe { ppc_controller_reference(c, r.as_mut_ptr(), 2, &mut t_ref) };
+    assert_eq!(code(s), PpcStatus::NoReference);
+    assert_eq!((r, t_ref), ([7.0; 2], 7.0), "nothing written");
+    // SAFETY: the hint is a static NUL-terminated string.
+    let hint = unsafe { std::ffi::CStr::from_ptr(ppc_status_hint(s.code)) };
+    assert!(hint.to_str().unwrap().contains("ppc_controller_update"), "{hint:?}");
+    // SAFETY: a live handle.
+    unsafe { ppc_controller_activate(c) };
+    let s = update(c, 0.0, -0.008, &[0.0; 2], &[0.0; 2]);
+    assert_eq!(code(s), PpcStatus::Ok);
+    // SAFETY: as above.
+    let s = unsafe { ppc_controller_reference(c, r.as_mut_ptr(), 2, &mut t_ref) };
+    assert_eq!(code(s), PpcStatus::Ok);
+    assert_eq!(t_ref, -0.008);
+    // A measurement older than max_state_delay: STAMP_TOO_OLD, whose hint names the key.
+    let s = update(c, 0.1, 0.1 - 0.00801, &[0.0; 2], &[0.0; 2]);
+    assert_eq!(code(s), PpcStatus::StampTooOld);
+    // SAFETY: a static string.
+    let hint = unsafe { std::ffi::CStr::from_ptr(ppc_status_hint(s.code)) };
+    assert!(hint.to_str().unwrap().contains("delay.state.tolerance"), "{hint:?}");
+    // SAFETY: a live handle.
+    unsafe { ppc_controller_reset(c) };
+    // SAFETY: as above.
+    let s = unsafe { ppc_controller_reference(c, r.as_mut_ptr(), 2, &mut t_ref) };
+    assert_eq!(code(s), PpcStatus::NoReference);
+    destroy(c);
 }

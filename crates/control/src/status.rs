@@ -117,6 +117,25 @@ impl StatusRecord {
     pub fn name(&self) -> &'static str {
         code::name(self.code)
     }
+
+    /// The status for a person: its name, its value, and what to do ([`code::hint`]), e.g.
+    /// `STAMP_TOO_OLD (value 0.00801): the measurement is older ... raise
+    /// delay.state.tolerance ...`. Allocates: not for the real-time path.
+    pub fn message(&self) -> String {
+        let mut s = self.name().to_string();
+        if self.joint >= 0 {
+            s.push_str(&format!(" (joint {})", self.joint + 1));
+        }
+        if self.value != 0.0 {
+            s.push_str(&format!(" (value {})", self.value));
+        }
+        let hint = code::hint(self.code).to_str().unwrap_or("");
+        if !hint.is_empty() {
+            s.push_str(": ");
+            s.push_str(hint);
+        }
+        s
+    }
 }
 
 /// The stable status codes of [`StatusRecord::code`] (never renumbered; new codes are added
@@ -170,6 +189,21 @@ pub mod code {
     pub const NON_FINITE_TORQUE: u32 = 13;
     /// The observer was updated after a time other than its period.
     pub const PERIOD_MISMATCH: u32 = 14;
+
+    /// What to do about a status a user can fix by configuration, in one sentence naming
+    /// the key to change (empty for the others): shown by every front end where a status
+    /// becomes a message (`ppc controller`, Python's `Status.message`, the C API's
+    /// `ppc_status_hint`). A C string, so that the C API returns it as it is.
+    pub fn hint(code: u32) -> &'static core::ffi::CStr {
+        match code {
+            STAMP_TOO_OLD => c"the measurement is older than the controller accepts (its max_state_delay): a real link jitters; raise delay.state.tolerance in the scenario (the extra age accepted over the delay model), or max_state_delay for a controller built from parameters",
+            HISTORY => c"updates came faster than min_period, the shortest interval the output history was sized for (a scenario's sim.control_period): update at most once per min_period, or configure min_period as the shortest interval between updates",
+            STAMP_IN_FUTURE => c"the stamp is later than t: the two clocks disagree; measure t and the stamp on one clock, or raise the stamp tolerance",
+            PERIOD_MISMATCH => c"the observer was updated after another interval than its period: update it every period (the scenario's sim.dt, or sim.control_period with sim.sampled_observer)",
+            NOT_ACTIVE => c"the component is not active: call activate first",
+            _ => c"",
+        }
+    }
 
     /// The name of a code (`"OK"`, ...), `"UNKNOWN"` for an unknown number.
     pub fn name(code: u32) -> &'static str {

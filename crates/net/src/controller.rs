@@ -939,16 +939,17 @@ impl Core {
                 )
             }
             other => {
+                let text = other.record().message();
                 self.event(
                     EventKind::Diverged,
                     0.0,
                     i64::from(other.record().code),
-                    format_args!("controller failure: {other:?}"),
+                    format_args!("controller failure: {text}"),
                 );
                 self.end(
                     sock,
                     ControllerEnd::Diverged,
-                    Some(format!("controller failure at t = {t:.4} s: {other:?}")),
+                    Some(format!("controller failure at t = {t:.4} s: {text}")),
                 )
             }
         }
