@@ -77,6 +77,18 @@ impl Status {
         self.record.is_ok()
     }
 
+    /// The status for a person: the name, the value and what to do about it (e.g. for
+    /// `STAMP_TOO_OLD` the key to raise, `delay.state.tolerance`; for `HISTORY` that the
+    /// updates came faster than `min_period`), as `ppc_control::StatusRecord::message`.
+    #[getter]
+    fn message(&self) -> String {
+        self.record.message()
+    }
+
+    fn __str__(&self) -> String {
+        self.record.message()
+    }
+
     fn __repr__(&self) -> String {
         let opt = |s: Option<String>| s.unwrap_or_else(|| "None".into());
         format!(
@@ -119,7 +131,8 @@ fn funnels(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<Funnel>
 }
 
 /// The reference `q_d,i(t) = offset_i + amplitude_i sin(2 pi frequency_hz_i t + phase_i)`
-/// from a dict of per-joint sequences (`phase`, `offset` default to zeros).
+/// from a dict of per-joint sequences; an omitted key takes the scenario file's default
+/// (`ppc_sim::scenario::paper_reference`, for two joints; an error naming the key otherwise).
 fn sinusoids(obj: &Bound<'_, PyAny>, n: usize) -> PyResult<Sinusoids> {
     let d = obj.cast::<PyDict>().map_err(|_| {
         pyo3::exceptions::PyTypeError::new_err(
@@ -134,20 +147,22 @@ fn sinusoids(obj: &Bound<'_, PyAny>, n: usize) -> PyResult<Sinusoids> {
             )));
         }
     }
-    let get = |key: &str, required: bool| -> PyResult<Vec<f64>> {
+    // An omitted key takes the scenario file's default (the paper's two-joint reference).
+    let paper = ppc_sim::scenario::paper_reference();
+    let get = |key: &str, default: &[f64]| -> PyResult<Vec<f64>> {
         match d.get_item(key)? {
             Some(v) => vec_arg(&v, &format!("reference[{key:?}]"), n),
-            None if required => Err(PyValueError::new_err(format!(
-                "reference: `{key}` is required (one value per joint)"
+            None if default.len() == n => Ok(default.to_vec()),
+            None => Err(PyValueError::new_err(format!(
+                "reference[{key:?}] is not given, and its default {default:?} (a scenario file's) is the paper's value for its two-joint arm; the controller has {n} joints: give one value per joint"
             ))),
-            None => Ok(vec![0.0; n]),
         }
     };
     Ok(Sinusoids::new(
-        get("amplitude", true)?,
-        get("frequency_hz", true)?,
-        get("phase", false)?,
-        get("offset", false)?,
+        get("amplitude", &paper.amplitude)?,
+        get("frequency_hz", &paper.frequency_hz)?,
+        get("phase", &paper.phase)?,
+        get("offset", &paper.offset)?,
     ))
 }
 
@@ -230,7 +245,16 @@ impl Controller {
         stamp_tolerance: f64,
         activate: bool,
     ) -> PyResult<Controller> {
-        let n = k_position.len()?;
+        let n = k_position.len().map_err(|_| {
+            pyo3::exceptions::PyTypeError::new_err(format!(
+                "k_position: expected one gain per joint (a list or a float64 array), got a {}",
+                k_position
+                    .get_type()
+                    .name()
+                    .map(|t| t.to_string())
+                    .unwrap_or_else(|_| "value".into())
+            ))
+        })?;
         let law = PpcConfig::proposed(
             vec_arg(k_position, "k_position", n)?,
             vec_arg(k_velocity, "k_velocity", n)?,

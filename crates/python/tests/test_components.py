@@ -211,3 +211,47 @@ def test_observer_from_a_model_and_its_statuses():
     assert a.update(51e-4, np.zeros(2), np.zeros(2), np.zeros(2)).name == "NOT_ACTIVE"
     a.reset()
     assert not a.active and a.last_time is None and np.array_equal(a.estimate, np.zeros(2))
+
+
+def test_plain_parameters_default_to_the_scenario_files_reference():
+    # Without `reference` keys, Controller.ppc takes a scenario file's defaults (the paper's
+    # reference, phases 0 and pi/2): the same controller as the scenario with the same gains.
+    bare = dict(PAPER_PPC, reference={})
+    c = ppc.Controller.ppc(**bare)
+    s = ppc.Controller(PAPER / "delay1.toml")
+    assert np.array_equal(c.reference(0.7), s.reference(0.7))
+    assert np.allclose(c.reference(0.0), [0.0, math.pi / 12], atol=1e-15)
+    # Three joints: the defaults are the paper's two-joint values, an error naming the key.
+    three = dict(PAPER_PPC, k_position=[1.0] * 3, k_velocity=[1.0] * 3, reference={})
+    with pytest.raises(ValueError, match=r'reference\["amplitude"\] is not given.*3 joints'):
+        ppc.Controller.ppc(**three)
+
+
+def test_type_errors_name_the_argument():
+    with pytest.raises(TypeError, match="k_position: expected one gain per joint"):
+        ppc.Controller.ppc(**dict(PAPER_PPC, k_position=2.0))
+    with pytest.raises(TypeError, match="velocity_funnel"):
+        ppc.Controller.ppc(**dict(PAPER_PPC, velocity_funnel="wide"))
+    with pytest.raises(TypeError, match="reference"):
+        ppc.Controller.ppc(**dict(PAPER_PPC, reference=[1, 2]))
+
+
+def test_status_messages_say_what_to_do():
+    c = ppc.Controller(PAPER / "delay1.toml")
+    z = np.zeros(2)
+    assert c.update(0.0, -0.008, z, z).ok
+    # 0.01 ms older than the constant delay: refused, and the message names the key to raise.
+    s = c.update(0.01, 0.01 - 0.00801, z, z)
+    assert s.name == "STAMP_TOO_OLD"
+    assert "delay.state.tolerance" in s.message and str(s) == s.message
+    # With the tolerance, the same measurement is accepted.
+    t = ppc.Controller(PAPER / "delay1.toml", {"delay.state.tolerance": 0.002})
+    assert t.max_state_delay == pytest.approx(0.010)
+    assert t.update(0.0, -0.008, z, z).ok and t.update(0.01, 0.01 - 0.00801, z, z).ok
+    # Updates faster than min_period (2 ms here) overrun the output history: HISTORY, whose
+    # message says so and names the fix.
+    h = ppc.Controller(PAPER / "delay1.toml", {"sim.control_period": 0.002})
+    statuses = [h.update(k * 1e-4, k * 1e-4 - 0.008, z, z) for k in range(400)]
+    history = [s for s in statuses if s.name == "HISTORY"]
+    assert history, [s.name for s in statuses][:20]
+    assert "faster than min_period" in history[0].message and "sim.control_period" in history[0].message

@@ -33,7 +33,7 @@ pub struct Scenario {
     #[serde(default)]
     pub initial: InitialSpec,
     /// The desired trajectory; omitted keys take the paper's values.
-    #[serde(default = "default_reference", deserialize_with = "reference_table")]
+    #[serde(default = "paper_reference", deserialize_with = "reference_table")]
     pub reference: SinusoidSpec,
     /// The external disturbance `d(t)`; omitted keys take the paper's values.
     #[serde(
@@ -265,15 +265,17 @@ impl PartialSinusoid {
 }
 
 fn reference_table<'de, D: Deserializer<'de>>(d: D) -> Result<SinusoidSpec, D::Error> {
-    Ok(PartialSinusoid::deserialize(d)?.fill(default_reference()))
+    Ok(PartialSinusoid::deserialize(d)?.fill(paper_reference()))
 }
 
 fn disturbance_table<'de, D: Deserializer<'de>>(d: D) -> Result<SinusoidSpec, D::Error> {
     Ok(PartialSinusoid::deserialize(d)?.fill(default_disturbance()))
 }
 
-/// The paper's reference: `q_d1 = (pi/12) sin(0.2 pi t)`, `q_d2 = (pi/12) sin(0.2 pi t + pi/2)`.
-fn default_reference() -> SinusoidSpec {
+/// The paper's reference: `q_d1 = (pi/12) sin(0.2 pi t)`, `q_d2 = (pi/12) sin(0.2 pi t + pi/2)`:
+/// the default of every `[reference]` key, the one place every front end takes it from (the
+/// Python `Controller.ppc` too).
+pub fn paper_reference() -> SinusoidSpec {
     SinusoidSpec {
         amplitude: vec![PI / 12.0, PI / 12.0],
         frequency_hz: vec![0.1, 0.1],
@@ -888,7 +890,7 @@ impl Default for Scenario {
             robot: RobotSpec::default(),
             nominal: NominalSpec::default(),
             initial: InitialSpec::default(),
-            reference: default_reference(),
+            reference: paper_reference(),
             disturbance: default_disturbance(),
             delay: DelaysSpec::default(),
             controller: ControllerSpec::default(),
