@@ -559,8 +559,18 @@ mod tests {
         assert_eq!(status_name(103).to_str(), Ok("PANIC"));
         assert_eq!(status_name(104).to_str(), Ok("NO_REFERENCE"));
         // The hints name the key to change.
-        assert!(status_hint(code::STAMP_TOO_OLD).to_str().unwrap().contains("delay.state.tolerance"));
-        assert!(status_hint(code::HISTORY).to_str().unwrap().contains("min_period"));
+        assert!(
+            status_hint(code::STAMP_TOO_OLD)
+                .to_str()
+                .unwrap()
+                .contains("delay.state.tolerance")
+        );
+        assert!(
+            status_hint(code::HISTORY)
+                .to_str()
+                .unwrap()
+                .contains("min_period")
+        );
         assert_eq!(status_hint(code::OK).to_str(), Ok(""));
         assert_eq!(status_name(15).to_str(), Ok("UNKNOWN"));
         assert_eq!(code::name(15), "UNKNOWN");

@@ -660,7 +660,10 @@ fn the_reference_before_the_first_update_is_no_reference() {
     assert_eq!((r, t_ref), ([7.0; 2], 7.0), "nothing written");
     // SAFETY: the hint is a static NUL-terminated string.
     let hint = unsafe { std::ffi::CStr::from_ptr(ppc_status_hint(s.code)) };
-    assert!(hint.to_str().unwrap().contains("ppc_controller_update"), "{hint:?}");
+    assert!(
+        hint.to_str().unwrap().contains("ppc_controller_update"),
+        "{hint:?}"
+    );
     // SAFETY: a live handle.
     unsafe { ppc_controller_activate(c) };
     let s = update(c, 0.0, -0.008, &[0.0; 2], &[0.0; 2]);
@@ -674,7 +677,10 @@ fn the_reference_before_the_first_update_is_no_reference() {
     assert_eq!(code(s), PpcStatus::StampTooOld);
     // SAFETY: a static string.
     let hint = unsafe { std::ffi::CStr::from_ptr(ppc_status_hint(s.code)) };
-    assert!(hint.to_str().unwrap().contains("delay.state.tolerance"), "{hint:?}");
+    assert!(
+        hint.to_str().unwrap().contains("delay.state.tolerance"),
+        "{hint:?}"
+    );
     // SAFETY: a live handle.
     unsafe { ppc_controller_reset(c) };
     // SAFETY: as above.

@@ -73,7 +73,9 @@ fn command_line(args: &Args) -> String {
 pub(crate) fn init(args: &Args) -> Result<(), Failure> {
     let started = Instant::now();
     if args.budget.is_some() && !args.tune {
-        return Err(Failure::input("--budget is an option of --tune; add --tune, or remove --budget"));
+        return Err(Failure::input(
+            "--budget is an option of --tune; add --tune, or remove --budget",
+        ));
     }
     let robot = RobotArg {
         robot: args.robot.clone(),
@@ -86,7 +88,10 @@ pub(crate) fn init(args: &Args) -> Result<(), Failure> {
         _ => PathBuf::from("."),
     };
     let command = command_line(args);
-    let dir = args.out.as_deref().map_or_else(|| PathBuf::from("."), dir_of);
+    let dir = args
+        .out
+        .as_deref()
+        .map_or_else(|| PathBuf::from("."), dir_of);
     // The output's name needs the robot's: load it first (cheap), check the target, then run.
     let name = robot
         .load()
@@ -94,9 +99,10 @@ pub(crate) fn init(args: &Args) -> Result<(), Failure> {
         .model
         .name()
         .to_string();
-    let out = args.out.clone().unwrap_or_else(|| {
-        PathBuf::from(format!("{}-delay1.toml", ppc_init::portable(&name)))
-    });
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("{}-delay1.toml", ppc_init::portable(&name))));
     let policy = ppc_outdir::Policy { force: args.force };
     let ours = |b: &[u8]| ppc_init::text::is_unedited(b);
     ppc_outdir::check_file(&out, policy, &ours).map_err(crate::run::outdir_failure)?;
@@ -133,7 +139,11 @@ pub(crate) fn init(args: &Args) -> Result<(), Failure> {
         eprintln!("note: {note}");
     }
     if let Some(r) = &committed.replaced {
-        eprintln!("note: the previous {} was moved to {}", out.display(), r.display());
+        eprintln!(
+            "note: the previous {} was moved to {}",
+            out.display(),
+            r.display()
+        );
     }
     println!(
         "wrote   {} in {:.1} s; run it with: ppc run {}",
@@ -162,8 +172,12 @@ fn tune(
         weight: None,
         rates: false,
     };
-    let tuner = Tuner::with_cases(&request, ppc_init::tune_cases(), Some("ppc init's cases".into()))
-        .map_err(crate::margin::tune_failure)?;
+    let tuner = Tuner::with_cases(
+        &request,
+        ppc_init::tune_cases(),
+        Some("ppc init's cases".into()),
+    )
+    .map_err(crate::margin::tune_failure)?;
     let exec = ExecOptions {
         jobs: args.jobs,
         progress: None,
@@ -182,7 +196,6 @@ fn tune(
     );
     init.with_gains(&g.k_position, &g.k_velocity, &note)
         .map_err(|e| failure(e, out))
-
 }
 
 fn print_run(label: &str, run: &FirstRun) {

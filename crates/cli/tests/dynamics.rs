@@ -291,13 +291,53 @@ fn tip_and_lock_load_the_real_franka_as_in_a_scenario() {
     assert!(e.contains("--tip") && e.contains("panda_hand"), "{e}");
     let e = bad(&[urdf, "--tip", "panda_hnd", "--q", zeros, "--qd", zeros]);
     assert!(e.contains("--tip") && e.contains("panda_hnd"), "{e}");
-    let e = bad(&[urdf, "--tip", "panda_hand", "--lock", "panda_finger_joint1=open", "--q", zeros, "--qd", zeros]);
+    let e = bad(&[
+        urdf,
+        "--tip",
+        "panda_hand",
+        "--lock",
+        "panda_finger_joint1=open",
+        "--q",
+        zeros,
+        "--qd",
+        zeros,
+    ]);
     assert!(e.contains("--lock") && e.contains("number"), "{e}");
-    let e = bad(&[urdf, "--tip", "panda_hand", "--lock", "panda_finger_joint1", "--q", zeros, "--qd", zeros]);
+    let e = bad(&[
+        urdf,
+        "--tip",
+        "panda_hand",
+        "--lock",
+        "panda_finger_joint1",
+        "--q",
+        zeros,
+        "--qd",
+        zeros,
+    ]);
     assert!(e.contains("--lock") && e.contains("JOINT=VALUE"), "{e}");
-    let e = bad(&[urdf, "--tip", "panda_hand", "--lock", "no_such_joint=0", "--q", zeros, "--qd", zeros]);
+    let e = bad(&[
+        urdf,
+        "--tip",
+        "panda_hand",
+        "--lock",
+        "no_such_joint=0",
+        "--q",
+        zeros,
+        "--qd",
+        zeros,
+    ]);
     assert!(e.contains("--lock") && e.contains("no_such_joint"), "{e}");
     // A value outside the joint's limits: the loader's rule.
-    let e = bad(&[urdf, "--tip", "panda_hand", "--lock", "panda_finger_joint1=0.5", "--q", zeros, "--qd", zeros]);
+    let e = bad(&[
+        urdf,
+        "--tip",
+        "panda_hand",
+        "--lock",
+        "panda_finger_joint1=0.5",
+        "--q",
+        zeros,
+        "--qd",
+        zeros,
+    ]);
     assert!(e.contains("--lock"), "{e}");
 }

@@ -164,7 +164,11 @@ fn rooms(model: &Model) -> Result<(Vec<Room>, Vec<String>), InitError> {
                 return Err(InitError::Unsafe(format!(
                     "joint `{}` is {} but its URDF gives no position limits: a reference cannot be kept clear of limits it does not know; add <limit lower=\"...\" upper=\"...\"> to the joint, or lock it (--lock {}=VALUE)",
                     j.name,
-                    if j.kind == JointKind::Prismatic { "prismatic" } else { "revolute" },
+                    if j.kind == JointKind::Prismatic {
+                        "prismatic"
+                    } else {
+                        "revolute"
+                    },
                     j.name
                 )));
             }
@@ -325,7 +329,13 @@ fn centres(model: &Model, rooms: &[Room], fastest: f64) -> Result<Vec<Candidate>
         let q: Vec<f64> = rooms
             .iter()
             .zip(&u)
-            .map(|(r, u)| if r.hi > r.lo { r.lo + u * (r.hi - r.lo) } else { 0.5 * (r.lo + r.hi) })
+            .map(|(r, u)| {
+                if r.hi > r.lo {
+                    r.lo + u * (r.hi - r.lo)
+                } else {
+                    0.5 * (r.lo + r.hi)
+                }
+            })
             .collect();
         let a: Vec<f64> = rooms.iter().map(|r| r.amplitude).collect();
         if let Some((speed, spread)) = score(model, &mut data, &q, &a, fastest) {
@@ -334,8 +344,7 @@ fn centres(model: &Model, rooms: &[Room], fastest: f64) -> Result<Vec<Candidate>
     }
     all.sort_by(|a, b| a.2.total_cmp(&b.2).then(a.1.cmp(&b.1)));
     if all.is_empty() {
-        return Err(
-        InitError::Unsafe(format!(
+        return Err(InitError::Unsafe(format!(
             "the mass matrix of `{}` is not positive definite, or some joint's inertia M_ii is below {MIN_INERTIA} kg m^2, at every one of {POSE_CANDIDATES} poses inside its limits: a joint moves no mass (a zero-mass chain); give its links <inertial> masses and inertias",
             model.name()
         )));
@@ -466,10 +475,13 @@ pub fn derive_at(model: &Model, poses: &Poses, rank: usize) -> Result<Derivation
     // K_d = scale * w: the fastest mode over the reference at `fastest_mode`.
     let m_max: Vec<f64> = b.m_ii.iter().map(|m| m.1).collect();
     let damping = shaved_damping(&m_max, &b.minv, fastest_mode);
-    let (lo, hi) = b.minv.iter().map(|minv| modes(minv, &damping)).fold(
-        (f64::INFINITY, 0.0_f64),
-        |acc, m| (acc.0.min(m.0), acc.1.max(m.1)),
-    );
+    let (lo, hi) = b
+        .minv
+        .iter()
+        .map(|minv| modes(minv, &damping))
+        .fold((f64::INFINITY, 0.0_f64), |acc, m| {
+            (acc.0.min(m.0), acc.1.max(m.1))
+        });
     let omega = 2.0 * PI * REFERENCE_HZ;
     let react = TAU_S + TAU_U_BOUND + CONTROL_PERIOD + 1.0 / fastest_mode;
     let n = model.dof();
@@ -497,12 +509,12 @@ pub fn derive_at(model: &Model, poses: &Poses, rank: usize) -> Result<Derivation
             let rate = damping[i] / b.m_ii[i].1;
             let travel = a[i] * omega * (TAU_S + CONTROL_PERIOD);
             let end = floor.max(POSITION_END_TRAVEL * travel).max(
-                (2.0 * k_position / (POSITION_LOOP_FRACTION * rate)).min(POSITION_END_CAP * a[i].max(floor)),
+                (2.0 * k_position / (POSITION_LOOP_FRACTION * rate))
+                    .min(POSITION_END_CAP * a[i].max(floor)),
             );
             let start = (POSITION_START_RATIO * floor).max(2.0 * end);
             let induced: f64 = (0..n).map(|k| b.coupling[(i, k)] * own[k]).sum();
-            let velocity_funnel =
-                VELOCITY_FUNNEL.max(VELOCITY_FUNNEL_MARGIN * own[i].max(induced));
+            let velocity_funnel = VELOCITY_FUNNEL.max(VELOCITY_FUNNEL_MARGIN * own[i].max(induced));
             JointPlan {
                 name: j.name.clone(),
                 unit: if prismatic { "m" } else { "rad" },

@@ -181,7 +181,13 @@ pub struct Init {
 pub fn portable(name: &str) -> String {
     let s: String = name
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || "._-".contains(c) { c } else { '-' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "._-".contains(c) {
+                c
+            } else {
+                '-'
+            }
+        })
         .collect();
     let s = s.trim_start_matches(['.', '-']);
     let s = if s.is_empty() { "robot" } else { s };
@@ -193,7 +199,12 @@ impl Init {
     /// leaves the funnel tries the next poses (at most `options.trials`), keeping the first
     /// that holds it (else the best-scoring one). `dir` is the directory the file will be in
     /// (a URDF below it is named relative to it), `command` the command line (in the header).
-    pub fn new(robot: &RobotArg, dir: &Path, command: &str, options: &InitOptions) -> Result<Init, InitError> {
+    pub fn new(
+        robot: &RobotArg,
+        dir: &Path,
+        command: &str,
+        options: &InitOptions,
+    ) -> Result<Init, InitError> {
         let robot = robot.load()?;
         let poses = poses(&robot.model)?;
         let name = format!("{}-delay1", portable(robot.model.name()));
@@ -235,7 +246,11 @@ impl Init {
 
     /// The text of the kept derivation, with the trials and `notes` as comments.
     fn render(&self, notes: &[String]) -> String {
-        let mut all: Vec<String> = self.trials.iter().map(|t| format!("tried: {}", t.sentence())).collect();
+        let mut all: Vec<String> = self
+            .trials
+            .iter()
+            .map(|t| format!("tried: {}", t.sentence()))
+            .collect();
         all.extend_from_slice(notes);
         text::scenario_text(
             &self.robot,
@@ -250,8 +265,18 @@ impl Init {
 
     /// Replaces the gains (after tuning), notes where they came from, and runs the scenario
     /// again (`self.run`).
-    pub fn with_gains(&mut self, k_position: &[f64], k_velocity: &[f64], note: &str) -> Result<(), InitError> {
-        for (j, (kp, kv)) in self.derivation.joints.iter_mut().zip(k_position.iter().zip(k_velocity)) {
+    pub fn with_gains(
+        &mut self,
+        k_position: &[f64],
+        k_velocity: &[f64],
+        note: &str,
+    ) -> Result<(), InitError> {
+        for (j, (kp, kv)) in self
+            .derivation
+            .joints
+            .iter_mut()
+            .zip(k_position.iter().zip(k_velocity))
+        {
             j.k_position = *kp;
             j.k_velocity = *kv;
         }
@@ -294,7 +319,11 @@ impl FirstRun {
 }
 
 /// Validates and runs the scenario once (as `ppc run` does, without outputs).
-pub fn first_run(text: &str, dir: &Path, cancel: Option<Arc<AtomicBool>>) -> Result<FirstRun, InitError> {
+pub fn first_run(
+    text: &str,
+    dir: &Path,
+    cancel: Option<Arc<AtomicBool>>,
+) -> Result<FirstRun, InitError> {
     let cfg = Config::load(&source(text, dir))
         .map_err(|e| InitError::Internal(format!("the scenario written does not validate: {e}")))?;
     let exec = ExecOptions {

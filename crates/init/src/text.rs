@@ -55,8 +55,16 @@ pub fn num(x: f64) -> String {
         x
     };
     let s = format!("{rounded}");
-    let s = if s.len() > 12 { format!("{rounded:e}") } else { s };
-    if s.contains(['.', 'e']) { s } else { format!("{s}.0") }
+    let s = if s.len() > 12 {
+        format!("{rounded:e}")
+    } else {
+        s
+    };
+    if s.contains(['.', 'e']) {
+        s
+    } else {
+        format!("{s}.0")
+    }
 }
 
 fn list(v: impl IntoIterator<Item = f64>) -> String {
@@ -191,7 +199,10 @@ pub fn scenario_text(
     let _ = writeln!(
         out,
         "description = {}\n",
-        quoted(&format!("{} under the paper's Delay 1, written by ppc init", robot.model.name()))
+        quoted(&format!(
+            "{} under the paper's Delay 1, written by ppc init",
+            robot.model.name()
+        ))
     );
     robot_table(&mut out, robot, dir);
     let _ = writeln!(

@@ -40,7 +40,10 @@ fn a_revolute_joint_without_limits_is_refused_with_the_reason() {
     let e = init(&path).unwrap_err();
     let text = e.to_string();
     assert!(matches!(e, InitError::Unsafe(_)), "{e:?}");
-    assert!(text.contains("j1") && text.contains("no position limits") && text.contains("--lock j1="), "{text}");
+    assert!(
+        text.contains("j1") && text.contains("no position limits") && text.contains("--lock j1="),
+        "{text}"
+    );
 }
 
 #[test]
@@ -75,20 +78,32 @@ fn a_joint_without_a_velocity_limit_keeps_the_papers_speed() {
     assert!(peak <= ppc_init::derive::PAPER_REFERENCE_SPEED * (1.0 + 1e-12));
     // One pendulum joint, range [-1, 1]: the margin is 0.2, the room 1.6, A = min(0.2, 0.4,
     // paper's speed / 0.2 pi = pi/12 = 0.2618) = 0.2; the centre in [-0.6, 0.6].
-    assert!((j.amplitude - 0.2).abs() < 1e-15 && j.centre.abs() <= 0.6 + 1e-12, "{j:?}");
+    assert!(
+        (j.amplitude - 0.2).abs() < 1e-15 && j.centre.abs() <= 0.6 + 1e-12,
+        "{j:?}"
+    );
 }
 
 #[test]
 fn an_unknown_robot_and_a_bad_lock_name_the_flag() {
     let e = init("no_such_robot").unwrap_err();
-    assert!(e.to_string().contains("unknown robot `no_such_robot`"), "{e}");
+    assert!(
+        e.to_string().contains("unknown robot `no_such_robot`"),
+        "{e}"
+    );
     let arg = RobotArg {
         robot: "panda".into(),
         tip: None,
         lock: vec!["panda_joint9=0".into()],
         g: None,
     };
-    let e = Init::new(&arg, std::path::Path::new("."), "t", &InitOptions::default()).unwrap_err();
+    let e = Init::new(
+        &arg,
+        std::path::Path::new("."),
+        "t",
+        &InitOptions::default(),
+    )
+    .unwrap_err();
     assert!(e.to_string().starts_with("--lock"), "{e}");
 }
 
@@ -110,8 +125,8 @@ fn the_gain_rule_by_hand_on_one_joint() {
     let w_max = 1.5 / (0.008 + 0.015 + 0.001);
     assert!((j.m_ii.1 - 0.1).abs() < 1e-12, "{j:?}");
     assert!((j.damping - w_max * 0.1).abs() < 1e-9 * w_max, "{j:?}");
-    let offset = j.amplitude * 0.2 * std::f64::consts::PI
-        + j.torque_max * (0.008 + 0.015 + 1.0 / j.damping);
+    let offset =
+        j.amplitude * 0.2 * std::f64::consts::PI + j.torque_max * (0.008 + 0.015 + 1.0 / j.damping);
     assert!((j.offset - offset).abs() < 1e-12);
     let t = ((1.0 + 1.0 / 3.0) / (1.0 - 1.0 / 3.0_f64)).ln();
     assert!((j.k_position - offset / t).abs() < 1e-12);

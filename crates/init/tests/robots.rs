@@ -42,21 +42,39 @@ fn holds(robot: &str, tip: Option<&str>, dof: usize) {
     let init = Init::new(&arg, dir.path(), "test", &options).unwrap();
     assert_eq!(init.derivation.joints.len(), dof, "{robot}");
     let tried: Vec<String> = init.trials.iter().map(|t| t.sentence()).collect();
-    assert!(init.run.inside, "{robot}: no pose held the funnel: {tried:#?}");
+    assert!(
+        init.run.inside,
+        "{robot}: no pose held the funnel: {tried:#?}"
+    );
     assert_eq!(init.run.metrics.t_stop, T_END, "{robot}");
     for j in &init.run.metrics.joints {
-        assert!(j.max_error_over_bound < 1.0 && j.bound_exceeded_at.is_none(), "{robot}");
+        assert!(
+            j.max_error_over_bound < 1.0 && j.bound_exceeded_at.is_none(),
+            "{robot}"
+        );
     }
     // The reference stays inside the limits, clear of them by the margin.
     for j in &init.derivation.joints {
         if j.lower.is_finite() {
             let margin = ppc_init::derive::LIMIT_MARGIN * (j.upper - j.lower);
-            assert!(j.centre - j.amplitude >= j.lower + margin - 1e-12, "{robot} {}", j.name);
-            assert!(j.centre + j.amplitude <= j.upper - margin + 1e-12, "{robot} {}", j.name);
+            assert!(
+                j.centre - j.amplitude >= j.lower + margin - 1e-12,
+                "{robot} {}",
+                j.name
+            );
+            assert!(
+                j.centre + j.amplitude <= j.upper - margin + 1e-12,
+                "{robot} {}",
+                j.name
+            );
         }
         if let Some(v) = j.velocity_limit {
             let peak = j.amplitude * 2.0 * std::f64::consts::PI * ppc_init::derive::REFERENCE_HZ;
-            assert!(peak <= ppc_init::derive::VELOCITY_FRACTION * v + 1e-12, "{robot} {}", j.name);
+            assert!(
+                peak <= ppc_init::derive::VELOCITY_FRACTION * v + 1e-12,
+                "{robot} {}",
+                j.name
+            );
         }
     }
     // The text is the scenario that ran.
@@ -68,7 +86,10 @@ fn holds(robot: &str, tip: Option<&str>, dof: usize) {
     assert_eq!(again.metrics.joints.len(), dof);
     for (a, b) in again.metrics.joints.iter().zip(&init.run.metrics.joints) {
         assert_eq!(a.rmse.to_bits(), b.rmse.to_bits(), "{robot}");
-        assert_eq!(a.max_error_over_bound.to_bits(), b.max_error_over_bound.to_bits());
+        assert_eq!(
+            a.max_error_over_bound.to_bits(),
+            b.max_error_over_bound.to_bits()
+        );
     }
 }
 

@@ -62,11 +62,19 @@ fn bad(target: &Path, message: impl Into<String>) -> OutDirError {
 fn split(target: &Path) -> Result<(PathBuf, OsString), OutDirError> {
     let text = target.as_os_str().as_bytes();
     if text.is_empty() || text.ends_with(b"/") {
-        return Err(bad(target, "is not a file path; give a file name such as robot.toml"));
+        return Err(bad(
+            target,
+            "is not a file path; give a file name such as robot.toml",
+        ));
     }
     let name = match target.file_name() {
         Some(n) if n != "." && n != ".." => n.to_os_string(),
-        _ => return Err(bad(target, "is not a file path; give a file name such as robot.toml")),
+        _ => {
+            return Err(bad(
+                target,
+                "is not a file path; give a file name such as robot.toml",
+            ));
+        }
     };
     if name.len() > TARGET_NAME_MAX {
         return Err(bad(
@@ -105,7 +113,10 @@ pub fn check_file(
     };
     let kind = meta.file_type();
     if kind.is_dir() {
-        return Err(bad(target, "is a directory; give a file path (e.g. DIR/robot.toml)"));
+        return Err(bad(
+            target,
+            "is a directory; give a file path (e.g. DIR/robot.toml)",
+        ));
     }
     if !kind.is_file() && !kind.is_symlink() {
         return Err(bad(
@@ -129,7 +140,10 @@ pub fn check_file(
         target,
         format!(
             "exists and is not an unedited output of this command (a file of yours, or one you edited); choose another path, or pass --force (the file is then moved aside to `{}.replaced-N`, never deleted)",
-            target.file_name().map(|n| n.to_string_lossy()).unwrap_or_default()
+            target
+                .file_name()
+                .map(|n| n.to_string_lossy())
+                .unwrap_or_default()
         ),
     ))
 }
@@ -168,7 +182,12 @@ fn clean_stale(dir: &Path, name: &OsString) -> Vec<String> {
 }
 
 /// Writes `bytes` to a new temporary sibling of the target and fsyncs it.
-fn write_temp(dir: &Path, name: &OsString, target: &Path, bytes: &[u8]) -> std::io::Result<PathBuf> {
+fn write_temp(
+    dir: &Path,
+    name: &OsString,
+    target: &Path,
+    bytes: &[u8],
+) -> std::io::Result<PathBuf> {
     let mut tmp = OsString::from(".");
     tmp.push(name);
     tmp.push(format!(".{}.{}.tmp", std::process::id(), nonce()));

@@ -30,7 +30,8 @@ fn the_tolerance_widens_max_state_delay_for_every_kind() {
     assert_eq!(n.controller().max_state_delay, 0.003);
     // A random link: its largest age plus the tolerance.
     let r0 = load(&["delay.state={ kind = \"random\", delay = 0.008 }"]).unwrap();
-    let r1 = load(&["delay.state={ kind = \"random\", delay = 0.008, tolerance = 0.002 }"]).unwrap();
+    let r1 =
+        load(&["delay.state={ kind = \"random\", delay = 0.008, tolerance = 0.002 }"]).unwrap();
     let d = r1.controller().max_state_delay - r0.controller().max_state_delay;
     assert!((d - 0.002).abs() < 1e-15, "{d}");
 }
@@ -41,16 +42,31 @@ fn a_measurement_jittered_past_the_constant_is_refused_without_the_tolerance() {
     let late = |cfg: &Config| {
         let mut c = ppc_control::ControllerComponent::configure(cfg.controller().clone()).unwrap();
         c.activate();
-        let at = |t: f64, stamp: f64| Measurement { stamp, q: &z, qd: &z };
+        let at = |t: f64, stamp: f64| Measurement {
+            stamp,
+            q: &z,
+            qd: &z,
+        };
         assert!(c.update(0.0, &at(0.0, -0.008)).wrote_command());
         c.update(0.01, &at(0.01, 0.01 - 0.00801))
     };
-    assert!(matches!(late(&load(&[]).unwrap()), UpdateStatus::StampTooOld { .. }));
+    assert!(matches!(
+        late(&load(&[]).unwrap()),
+        UpdateStatus::StampTooOld { .. }
+    ));
     let status = late(&load(&["delay.state.tolerance=0.0001"]).unwrap());
     assert!(status.wrote_command(), "{status:?}");
     // The status's text names the key to raise.
-    let text = UpdateStatus::StampTooOld { tau_s: 0.00801, max: 0.008 }.record().message();
-    assert!(text.starts_with("STAMP_TOO_OLD") && text.contains("delay.state.tolerance"), "{text}");
+    let text = UpdateStatus::StampTooOld {
+        tau_s: 0.00801,
+        max: 0.008,
+    }
+    .record()
+    .message();
+    assert!(
+        text.starts_with("STAMP_TOO_OLD") && text.contains("delay.state.tolerance"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -61,7 +77,11 @@ fn bad_tolerances_are_refused_with_a_fix() {
         ("delay.input.tolerance=0.001", "delay.input.tolerance"),
     ] {
         let e = load(&[set]).unwrap_err();
-        let p = e.problems().iter().find(|p| p.key == key).unwrap_or_else(|| panic!("{e}"));
+        let p = e
+            .problems()
+            .iter()
+            .find(|p| p.key == key)
+            .unwrap_or_else(|| panic!("{e}"));
         assert!(p.fix.is_some(), "{p}");
     }
 }
@@ -80,7 +100,10 @@ fn a_default_of_the_papers_two_joints_suggests_ppc_init() {
         .iter()
         .find(|p| p.key == "controller.k_position")
         .unwrap_or_else(|| panic!("{e}"));
-    assert!(p.message.contains("paper's value for its two-joint arm"), "{p}");
+    assert!(
+        p.message.contains("paper's value for its two-joint arm"),
+        "{p}"
+    );
     assert!(p.fix.as_deref().unwrap().contains("ppc init"), "{p}");
 }
 
@@ -94,7 +117,10 @@ fn setting_a_delays_kind_over_the_files_keys_says_to_replace_the_whole_table() {
         .find(|p| p.key == "delay.input.offset")
         .unwrap_or_else(|| panic!("{e}"));
     let fix = p.fix.as_deref().unwrap();
-    assert!(fix.contains("--set 'delay.input={ kind = \"random\", ... }'"), "{fix}");
+    assert!(
+        fix.contains("--set 'delay.input={ kind = \"random\", ... }'"),
+        "{fix}"
+    );
     // The kind unchanged, a key of another kind given: the ordinary fix.
     let e = load(&["delay.input.amplitude=0.001"]).unwrap_err();
     let p = e

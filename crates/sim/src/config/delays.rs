@@ -188,7 +188,11 @@ impl Validator<'_> {
         let max_state = match &tau_s {
             DelayModel::Continuous(t) => t.max_over(0.0, grid.t_end),
             DelayModel::Packets(p) => p.age_limit(),
-        } + if tolerance.is_finite() { tolerance.max(0.0) } else { 0.0 };
+        } + if tolerance.is_finite() {
+            tolerance.max(0.0)
+        } else {
+            0.0
+        };
         let max_input = tau_u.max_over_run(grid.t_end);
         // Assumption 1's bound is a rule of the continuous models only: packets may exceed
         // it (measured in metrics.json's input_delay).
@@ -253,9 +257,7 @@ impl Validator<'_> {
         for p in &mut self.problems[since..] {
             let misplaced = p.message.contains("only used with kind")
                 || p.message.contains("is not used with kind");
-            let from_file = source
-                .locate(&p.key)
-                .is_some_and(|l| l.starts_with("line"));
+            let from_file = source.locate(&p.key).is_some_and(|l| l.starts_with("line"));
             if misplaced && from_file && p.key.starts_with(&format!("{key}.")) {
                 p.fix = Some(format!(
                     "--set {kind_key} changed the kind, but the file keeps this key of the old one: replace the whole table instead, --set '{key}={{ kind = \"{}\", ... }}' (the file's other {key} keys then go with it)",

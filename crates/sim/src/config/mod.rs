@@ -466,11 +466,7 @@ impl Config {
 pub fn robot_model(source: &Source) -> Result<Model, ScenarioError> {
     let scenario = source.parse()?;
     let mut v = Validator::new(source);
-    let models = v.models(
-        &scenario.robot,
-        &NominalSpec::default(),
-        source.base_dir(),
-    );
+    let models = v.models(&scenario.robot, &NominalSpec::default(), source.base_dir());
     match models.robot {
         Some(robot) if v.problems.is_empty() => Ok(robot),
         _ => Err(finish(v.problems, source)),
