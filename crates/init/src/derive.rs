@@ -175,7 +175,7 @@ fn rooms(model: &Model) -> Result<(Vec<Room>, Vec<String>), InitError> {
             let range = j.upper - j.lower;
             let margin = LIMIT_MARGIN * range;
             let room = range - 2.0 * margin;
-            if !(room > 0.0) {
+            if room.is_nan() || room <= 0.0 {
                 return Err(InitError::Unsafe(format!(
                     "joint `{}` has an empty range ({} .. {}); lock it (--lock {}=VALUE)",
                     j.name, j.lower, j.upper, j.name

@@ -42,13 +42,13 @@ fn a_measurement_jittered_past_the_constant_is_refused_without_the_tolerance() {
     let late = |cfg: &Config| {
         let mut c = ppc_control::ControllerComponent::configure(cfg.controller().clone()).unwrap();
         c.activate();
-        let at = |t: f64, stamp: f64| Measurement {
+        let at = |stamp: f64| Measurement {
             stamp,
             q: &z,
             qd: &z,
         };
-        assert!(c.update(0.0, &at(0.0, -0.008)).wrote_command());
-        c.update(0.01, &at(0.01, 0.01 - 0.00801))
+        assert!(c.update(0.0, &at(-0.008)).wrote_command());
+        c.update(0.01, &at(0.01 - 0.00801))
     };
     assert!(matches!(
         late(&load(&[]).unwrap()),
