@@ -945,7 +945,14 @@ impl Core {
                 )
             }
             other => {
-                let what = other.describe("--state-timeout");
+                // What happened, with its numbers, and what to do about it.
+                let hint = ppc_control::status::code::hint(other.record().code)
+                    .to_str()
+                    .unwrap_or("");
+                let what = match hint {
+                    "" => other.describe("delay.state.tolerance"),
+                    h => format!("{}; {h}", other.describe("delay.state.tolerance")),
+                };
                 let (end, message) = match other.verdict() {
                     Verdict::Ends(EndCause::ControllerFailed) => {
                         let law = self.component.law().name();

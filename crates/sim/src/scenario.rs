@@ -33,7 +33,7 @@ pub struct Scenario {
     #[serde(default)]
     pub initial: InitialSpec,
     /// The desired trajectory; omitted keys take the paper's values.
-    #[serde(default = "default_reference", deserialize_with = "reference_table")]
+    #[serde(default = "paper_reference", deserialize_with = "reference_table")]
     pub reference: SinusoidSpec,
     /// The external disturbance `d(t)`; omitted keys take the paper's values.
     #[serde(
@@ -265,15 +265,17 @@ impl PartialSinusoid {
 }
 
 fn reference_table<'de, D: Deserializer<'de>>(d: D) -> Result<SinusoidSpec, D::Error> {
-    Ok(PartialSinusoid::deserialize(d)?.fill(default_reference()))
+    Ok(PartialSinusoid::deserialize(d)?.fill(paper_reference()))
 }
 
 fn disturbance_table<'de, D: Deserializer<'de>>(d: D) -> Result<SinusoidSpec, D::Error> {
     Ok(PartialSinusoid::deserialize(d)?.fill(default_disturbance()))
 }
 
-/// The paper's reference: `q_d1 = (pi/12) sin(0.2 pi t)`, `q_d2 = (pi/12) sin(0.2 pi t + pi/2)`.
-fn default_reference() -> SinusoidSpec {
+/// The paper's reference: `q_d1 = (pi/12) sin(0.2 pi t)`, `q_d2 = (pi/12) sin(0.2 pi t + pi/2)`:
+/// the default of every `[reference]` key, the one place every front end takes it from (the
+/// Python `Controller.ppc` too).
+pub fn paper_reference() -> SinusoidSpec {
     SinusoidSpec {
         amplitude: vec![PI / 12.0, PI / 12.0],
         frequency_hz: vec![0.1, 0.1],
@@ -349,6 +351,13 @@ pub struct DelaySpec {
     /// run), so the run never ends for that reason.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_age: Option<f64>,
+    /// (`delay.state`, every kind) The extra age \[s\] the controller accepts above the largest
+    /// `tau_s` of the model (the constant, the sine's peak, the link's largest age or
+    /// `max_age`): its `max_state_delay` is that plus `tolerance`. A real link jitters: with a
+    /// `constant` delay and no tolerance, a measurement older than the constant by 0.01 ms is
+    /// refused (`STAMP_TOO_OLD`). Omitted: 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tolerance: Option<f64>,
     /// (`random`) `ppc_link::LinkParams::delay`: base propagation delay \[s\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub delay: Option<f64>,
@@ -922,7 +931,7 @@ impl Default for Scenario {
             robot: RobotSpec::default(),
             nominal: NominalSpec::default(),
             initial: InitialSpec::default(),
-            reference: default_reference(),
+            reference: paper_reference(),
             disturbance: default_disturbance(),
             delay: DelaysSpec::default(),
             controller: ControllerSpec::default(),
