@@ -112,20 +112,59 @@ pub fn recorded(v: &TickView<'_>, every: u64) -> bool {
     v.k.is_multiple_of(every) || v.last
 }
 
-/// One CSV line: the values in shortest round-trip form (`{:?}`), comma-separated, `\n`; a
-/// value that is not finite (undefined, e.g. a networked run's delay before its first
-/// packet) is an empty field, never `NaN` or `inf`.
+/// One CSV line: the values in shortest round-trip form ([`push_shortest`], the text of
+/// `{:?}`), comma-separated, `\n`; a value that is not finite (undefined, e.g. a networked
+/// run's delay before its first packet) is an empty field, never `NaN` or `inf`.
 pub fn csv_line(row: &[f64], out: &mut String) {
-    use std::fmt::Write as _;
-    for (j, x) in row.iter().enumerate() {
+    for (j, &x) in row.iter().enumerate() {
         if j > 0 {
             out.push(',');
         }
         if x.is_finite() {
-            let _ = write!(out, "{x:?}");
+            push_shortest(x, out);
         }
     }
     out.push('\n');
+}
+
+/// Appends the finite `x` in shortest round-trip form, the exact text of Rust's `{x:?}`
+/// (`0.1`, `-3.0`, `1e-5`, `1.5e16`): the fewest significant digits that parse back to the
+/// same `f64`, in positional notation for `1e-4 <= |x| < 1e16` (and `0`), otherwise as
+/// `d.ddde<exp>`. The digits come from `zmij` (about 6x faster than `core::fmt`'s float
+/// formatting), and its positional form, which reaches down to `1e-5`, is rewritten to
+/// `{:?}`'s below `1e-4` (`0.0000ddd` to `d.dde-5`). From `1e11` up, where a decimal can lie
+/// exactly halfway between two shortest candidates and the two algorithms break the tie
+/// differently (the last digit), `core::fmt` writes it. No allocation beyond `out`'s growth.
+pub fn push_shortest(x: f64, out: &mut String) {
+    let a = x.abs();
+    if a >= 1e11 {
+        use std::fmt::Write as _;
+        let _ = write!(out, "{x:?}");
+        return;
+    }
+    let mut buf = zmij::Buffer::new();
+    let s = buf.format_finite(x);
+    if a != 0.0 && a < 1e-4 {
+        // zmij: `0.0000ddd` for 1e-5 <= |x| < 1e-4; `{:?}`: `d.dde-5`.
+        let (sign, rest) = match s.strip_prefix('-') {
+            Some(r) => ("-", r),
+            None => ("", s),
+        };
+        let Some(digits) = rest.strip_prefix("0.0000") else {
+            // Below 1e-5 both write `d.ddde-N`.
+            out.push_str(s);
+            return;
+        };
+        out.push_str(sign);
+        out.push_str(&digits[..1]);
+        if digits.len() > 1 {
+            out.push('.');
+            out.push_str(&digits[1..]);
+        }
+        out.push_str("e-5");
+    } else {
+        out.push_str(s);
+    }
 }
 
 impl Probe for Recorder {
@@ -195,5 +234,98 @@ impl<W: std::io::Write> Probe for CsvRecorder<W> {
             Ok(()) => self.rows += 1,
             Err(e) => self.error = Some(e),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{csv_line, push_shortest};
+
+    fn check(x: f64) {
+        let mut ours = String::new();
+        push_shortest(x, &mut ours);
+        assert_eq!(ours, format!("{x:?}"), "bits {:#x}", x.to_bits());
+        assert_eq!(
+            ours.parse::<f64>().unwrap().to_bits(),
+            x.to_bits(),
+            "{ours}"
+        );
+    }
+
+    /// xorshift64: a fixed stream of bit patterns, no dependency.
+    fn stream(mut s: u64) -> impl FnMut() -> u64 {
+        move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        }
+    }
+
+    #[test]
+    fn the_text_is_debugs_at_the_layout_boundaries() {
+        for b in [
+            1e-4,
+            1e-5,
+            1e16,
+            1e15,
+            1e-6,
+            1.0,
+            0.1,
+            5e-324,
+            f64::MIN_POSITIVE,
+            f64::MAX,
+        ] {
+            let mut x = b;
+            for _ in 0..40 {
+                x = x.next_down();
+            }
+            for _ in 0..80 {
+                check(x);
+                check(-x);
+                x = x.next_up();
+            }
+        }
+        for x in [
+            0.0,
+            -0.0,
+            9.999e-5,
+            1.5e-5,
+            2.5e16,
+            123456.789,
+            0.1 + 0.2,
+            1.0 / 3.0,
+        ] {
+            check(x);
+        }
+    }
+
+    #[test]
+    fn the_text_is_debugs_for_every_exponent_and_random_digits() {
+        let mut next = stream(0x9e37_79b9_7f4a_7c15);
+        // Uniform bit patterns (every exponent, subnormals included; non-finite skipped).
+        for _ in 0..300_000 {
+            let x = f64::from_bits(next());
+            if x.is_finite() {
+                check(x);
+            }
+        }
+        // The decades a trajectory holds, with short and long digit strings.
+        for e in -30..30 {
+            for _ in 0..2_000 {
+                let m = 1.0 + (next() >> 11) as f64 / (1u64 << 53) as f64 * 9.0;
+                let x = m * 10f64.powi(e);
+                check(x);
+                check((x * 1e3).round() / 1e3);
+                check(-(x * 1e6).round() / 1e6);
+            }
+        }
+    }
+
+    #[test]
+    fn a_line_leaves_undefined_values_empty() {
+        let mut line = String::new();
+        csv_line(&[1.0, f64::NAN, -2.5e-5, f64::INFINITY, 3e20], &mut line);
+        assert_eq!(line, "1.0,,-2.5e-5,,3e20\n");
     }
 }
