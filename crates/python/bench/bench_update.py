@@ -8,7 +8,8 @@ Delay 3: ``t = k 1e-4``, ``stamp = t - 0.004 (1 + sin(pi t))``, ``q = (0, 0.25)`
     python crates/python/bench/bench_update.py [--calls 200000] [--repeats 7]
 
 Prints ns per call (best and median of the repeats) for: ``update`` alone; ``update`` and
-reading ``command`` (a new numpy array); a Python-to-Rust call that does nothing
+reading ``command`` (a new numpy array); ``update`` and ``command_into(u)`` (into a
+preallocated array, no allocation); a Python-to-Rust call that does nothing
 (``ppc._ppc.code_name(0)``), the floor of any binding call; ``Observer.update``.
 """
 
@@ -77,6 +78,15 @@ def main() -> None:
                 up(t, stamp, q, qd)
                 c.command
 
+    def update_command_into(blocks):
+        up, into = c.update, c.command_into
+        u = np.empty(2)
+        for _ in range(blocks):
+            c.activate()
+            for t, stamp in pairs:
+                up(t, stamp, q, qd)
+                into(u)
+
     def noop(blocks):
         name = ppc._ppc.code_name
         for _ in range(blocks):
@@ -100,11 +110,12 @@ def main() -> None:
     for label, fn in [
         ("Controller.update", update),
         ("Controller.update + .command", update_command),
+        ("Controller.update + .command_into(u)", update_command_into),
         ("no-op binding call (code_name)", noop),
         ("Observer.update", observer),
     ]:
         s = [x - base for x in timed(fn, blocks, r)]
-        print(f"{label:32s} best {min(s):7.0f} ns   median {statistics.median(s):7.0f} ns per call")
+        print(f"{label:38s} best {min(s):7.0f} ns   median {statistics.median(s):7.0f} ns per call")
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@ use ppc_control::{
     StatusRecord, status::code,
 };
 
-use crate::convert::{array, read_vec, vec_arg};
+use crate::convert::{array, read_vec, vec_arg, write_vec};
 use crate::errors::config_error;
 use crate::model::Model;
 use crate::source::load;
@@ -284,6 +284,14 @@ impl Controller {
         array(py, self.c.command())
     }
 
+    /// Writes the command `u` [N m] into `out` (a writeable float64 numpy array of one value
+    /// per joint, e.g. `np.empty(dof)`), in place: the allocation-free way to read it after
+    /// each update. A wrong type, dtype, shape or a read-only array raises `TypeError` /
+    /// `ValueError`.
+    fn command_into(&self, out: &Bound<'_, PyAny>) -> PyResult<()> {
+        write_vec(out, "out", self.c.command())
+    }
+
     /// Starts (or restarts) control: zero command, no past output.
     fn activate(&mut self) {
         self.c.activate();
@@ -530,6 +538,12 @@ impl Observer {
     #[getter]
     fn estimate<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
         array(py, self.o.estimate())
+    }
+
+    /// Writes `d_hat(t)` [N m] into `out` (a writeable float64 numpy array of one value per
+    /// joint), in place, without allocating (see `Controller.command_into`).
+    fn estimate_into(&self, out: &Bound<'_, PyAny>) -> PyResult<()> {
+        write_vec(out, "out", self.o.estimate())
     }
 
     /// Starts (or restarts): the next update initialises the state from its measurement.

@@ -190,21 +190,17 @@ fn inline_key(k: &str) -> String {
 pub fn read_vec(obj: &Bound<'_, PyAny>, name: &str, n: usize, out: &mut [f64]) -> PyResult<()> {
     debug_assert_eq!(out.len(), n);
     if let Ok(a) = obj.cast::<PyArray1<f64>>() {
-        let r = a.readonly();
-        if let Ok(s) = r.as_slice() {
-            if s.len() != n {
-                return Err(length_error(name, n, &format!("({},)", s.len())));
-            }
-            out.copy_from_slice(s);
-            return Ok(());
+        // Element by element (any strides), without rust-numpy's borrow tracking: a
+        // `readonly()` view takes a process-wide lock and a table entry per array, which
+        // cost more than the copy (`get_owned` reads one element under the GIL).
+        let len = a.len();
+        if len != n {
+            return Err(length_error(name, n, &format!("({len},)")));
         }
-        // A strided view: element by element.
-        let v = r.as_array();
-        if v.len() != n {
-            return Err(length_error(name, n, &format!("({},)", v.len())));
-        }
-        for (o, x) in out.iter_mut().zip(v.iter()) {
-            *o = *x;
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = a
+                .get_owned([i])
+                .ok_or_else(|| length_error(name, n, &format!("({len},)")))?;
         }
         return Ok(());
     }
@@ -278,6 +274,46 @@ fn length_error(name: &str, n: usize, got: &str) -> PyErr {
     PyValueError::new_err(format!(
         "{name}: expected shape ({n},), one value per joint, got {got}"
     ))
+}
+
+/// Writes `values` into `out` (`name` in messages), a writeable 1-D float64 numpy array of
+/// as many values (any strides), in place: no allocation, and none of rust-numpy's borrow
+/// tracking (a process-wide lock and table entry per array, more than the copy). Another
+/// object, dtype, shape or a read-only array is a `TypeError` / `ValueError`.
+#[allow(unsafe_code)]
+pub fn write_vec(out: &Bound<'_, PyAny>, name: &str, values: &[f64]) -> PyResult<()> {
+    let n = values.len();
+    let Ok(a) = out.cast::<PyArray1<f64>>() else {
+        return Err(PyTypeError::new_err(format!(
+            "{name}: expected a writeable 1-D float64 numpy array of {n} values (one per joint), got a {}; make one with np.empty({n})",
+            type_name(out)
+        )));
+    };
+    let len = a.len();
+    if len != n {
+        return Err(length_error(name, n, &format!("({len},)")));
+    }
+    // SAFETY: `a` holds a reference to a live numpy array, whose object header is read here
+    // under the GIL.
+    let flags =
+        unsafe { (*numpy::npyffi::objects::_PyArray_GET_ITEM_DATA(a.as_array_ptr())).flags };
+    if flags & numpy::npyffi::NPY_ARRAY_WRITEABLE == 0 {
+        return Err(PyValueError::new_err(format!(
+            "{name}: the array is read-only; pass a writeable float64 array, e.g. np.empty({n})"
+        )));
+    }
+    let data = a.data();
+    let stride = a.strides()[0];
+    for (i, &v) in values.iter().enumerate() {
+        // SAFETY: element `i < len` of a writeable 1-D float64 array lies at `data + i *
+        // stride` bytes (numpy's layout; `stride` may be negative), inside the array's
+        // buffer, which the GIL keeps alive and no Python code can touch during this loop
+        // (`write_unaligned`: numpy allows unaligned arrays). A concurrent Rust borrow of the
+        // same array taken through rust-numpy's tracking elsewhere is not checked: the
+        // contract of numpy's own C functions that write into an array.
+        unsafe { data.byte_offset(i as isize * stride).write_unaligned(v) };
+    }
+    Ok(())
 }
 
 /// `read_vec` into a new vector.

@@ -39,7 +39,10 @@ def test_controller_reproduces_the_u_column_of_ppc_run(tmp_path):
         j = k - LAG
         status = c.update(t[k], t[k] - 0.008, q[j] if j >= 0 else q0, qd[j] if j >= 0 else q0)
         assert status.ok and status.code == ppc.Code.OK, (k, status)
-        u[k] = c.command
+        if k % 2:
+            c.command_into(u[k])  # in place, into a row of u
+        else:
+            u[k] = c.command
     # The simulator reads x(t - 8 ms) from its history at a stamp within the delay line's
     # 1 ns of a sample, so it took that sample itself: the same inputs, bit for bit the
     # same command.
@@ -162,6 +165,36 @@ def test_numpy_arguments_are_checked_and_converted():
         c.update(t, t - 0.008, 0.0, z)
     # none of these reached the component: the next update is the first after t = 0
     assert c.update(t, t - 0.008, z, z).ok
+
+
+def test_command_into_and_estimate_into_write_in_place_or_refuse():
+    c = ppc.Controller(PAPER / "delay1.toml")
+    o = ppc.Observer(PAPER / "delay1.toml")
+    rng = np.random.default_rng(11)
+    out = np.full(2, np.nan)
+    strided = np.full(6, np.nan)
+    est = np.full(2, np.nan)
+    for k in range(20):
+        t, q, qd = k * 1e-4, rng.normal(0, 0.05, 2), rng.normal(0, 0.1, 2)
+        assert c.update(t, t - 0.008, q, qd).ok
+        assert c.command_into(out) is None
+        c.command_into(strided[::3])
+        assert np.array_equal(out, c.command) and np.array_equal(strided[::3], c.command)
+        assert o.update(t, q, qd, out).ok
+        o.estimate_into(est)
+        assert np.array_equal(est, o.estimate)
+    assert np.isnan(strided[1:3]).all()  # only the view's elements were written
+    frozen = np.zeros(2)
+    frozen.setflags(write=False)
+    with pytest.raises(ValueError, match="read-only"):
+        c.command_into(frozen)
+    with pytest.raises(ValueError, match=r"out: expected shape \(2,\), one value per joint, got \(3,\)"):
+        c.command_into(np.zeros(3))
+    with pytest.raises(TypeError, match="float64 numpy array of 2 values"):
+        c.command_into(np.zeros(2, dtype=np.float32))
+    with pytest.raises(TypeError, match="got a list"):
+        o.estimate_into([0.0, 0.0])
+    assert np.array_equal(frozen, [0.0, 0.0])
 
 
 def test_observer_reproduces_the_d_hat_column_of_ppc_run(tmp_path):
