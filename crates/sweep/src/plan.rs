@@ -416,12 +416,23 @@ impl Sweep {
             bar.set_message(name.clone());
             bar
         });
-        for run in &runs {
-            if let Some(b) = &bar {
-                b.inc(1);
-            }
-            let src = base.clone().with_overrides(&run.overrides);
-            match Config::load(&src) {
+        // Every run's scenario validates on its own (a random link's dry run included): in
+        // parallel on rayon's global pool, collected in run order (the same configs and
+        // errors whatever the thread count).
+        let loaded: Vec<Result<Config, ScenarioError>> = {
+            use rayon::prelude::*;
+            runs.par_iter()
+                .with_max_len(1)
+                .map(|run| {
+                    if let Some(b) = &bar {
+                        b.inc(1);
+                    }
+                    Config::load(&base.clone().with_overrides(&run.overrides))
+                })
+                .collect()
+        };
+        for (run, loaded) in runs.iter().zip(loaded) {
+            match loaded {
                 Ok(c) => configs.push(c),
                 Err(e) => {
                     labels.truncate(file.set.len());
