@@ -138,9 +138,31 @@ fn outdir_error(e: ppc_outdir::OutDirError) -> ReproduceError {
     }
 }
 
-/// Runs the whole reproduction and writes its files (see the crate docs).
+/// Every simulation of a reproduction, before anything is written: the validated plan, the
+/// results of its runs and sweeps, and the margins and refinements computed from them.
+#[derive(Debug, Clone)]
+pub struct Simulated {
+    /// The manifest's plan (with `--quick`'s horizon applied).
+    pub plan: Plan,
+    /// Every run and sweep of the plan.
+    pub results: runner::Results,
+    /// The "Margins and convergence" section's searches and refinements.
+    pub margins: margins::MarginResults,
+    /// Wall time of each phase so far \[s\].
+    pub timings: Vec<(&'static str, f64)>,
+}
+
+/// Runs the whole reproduction and writes its files (see the crate docs): [`simulate`], then
+/// [`write`].
 pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
     check_out_dir(&opts.out, opts.force)?;
+    let sim = simulate(opts)?;
+    write(opts, &sim)
+}
+
+/// Every simulation of the reproduction `opts` asks for (the manifest, `quick`, `jobs`,
+/// `progress`, `cancel`), nothing written.
+pub fn simulate(opts: &Options) -> Result<Simulated, ReproduceError> {
     let extra: Vec<String> = if opts.quick {
         vec!["sim.t_end=2".to_string()]
     } else {
@@ -155,13 +177,46 @@ pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
         ));
     };
     let plan = Plan::load(&opts.manifest, &extra)?;
+    lap("validate every run", &mut timings);
+    let results = runner::run_plan(&plan, opts.jobs, opts.progress, opts.cancel.clone())?;
+    lap("simulate", &mut timings);
+    // Margins and convergence (margins.rs): its own runs.
+    let margins = margins::compute(
+        &plan,
+        &results,
+        opts.jobs,
+        opts.progress,
+        opts.cancel.clone(),
+    )?;
+    lap("margins and refinement", &mut timings);
+    Ok(Simulated {
+        plan,
+        results,
+        margins,
+        timings,
+    })
+}
+
+/// Writes the reproduction of `sim` into `opts.out` (figures, tables, report.md,
+/// report.html), published whole; `opts.quick` must be what `sim` was simulated with (the
+/// report says so).
+pub fn write(opts: &Options, sim: &Simulated) -> Result<Summary, ReproduceError> {
+    check_out_dir(&opts.out, opts.force)?;
+    let (plan, results) = (&sim.plan, &sim.results);
+    let clock = std::time::Instant::now();
+    let mut timings = sim.timings.clone();
+    let done = timings.iter().map(|t| t.1).sum::<f64>();
+    let lap = |name: &'static str, timings: &mut Vec<(&'static str, f64)>| {
+        timings.push((
+            name,
+            done + clock.elapsed().as_secs_f64()
+                - timings.iter().map(|t: &(&str, f64)| t.1).sum::<f64>(),
+        ));
+    };
     let manifest_name = opts
         .manifest_label
         .clone()
         .unwrap_or_else(|| plan.path.display().to_string());
-    lap("validate every run", &mut timings);
-    let results = runner::run_plan(&plan, opts.jobs, opts.progress, opts.cancel.clone())?;
-    lap("simulate", &mut timings);
 
     let io = |p: &Path, e: std::io::Error| {
         ReproduceError::Internal(format!("writing {}: {e}", p.display()))
@@ -191,8 +246,8 @@ pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
     ));
 
     // Figures.
-    let studies = robustness::studies(&results)?;
-    let mut figs = figures::all(&results)?;
+    let studies = robustness::studies(results)?;
+    let mut figs = figures::all(results)?;
     figs.extend(robustness::figures(&studies));
     let mut fig_blocks = Vec::new();
     for f in &figs {
@@ -217,11 +272,11 @@ pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
     };
 
     // Tables.
-    let t1 = tables::table1(&results)?;
-    let t2 = tables::table2(&results)?;
-    let t3 = tables::table3(&results, "")?;
-    let (ts, largest) = tables::sampling(&results, "sampling")?;
-    let runs_table = runs_table(&plan, &results);
+    let t1 = tables::table1(results)?;
+    let t2 = tables::table2(results)?;
+    let t3 = tables::table3(results, "")?;
+    let (ts, largest) = tables::sampling(results, "sampling")?;
+    let runs_table = runs_table(plan, results);
     let robust_cells = robustness::cells_table(&studies);
     let robust_limits = robustness::limits_table(&studies);
     for (name, t) in [
@@ -328,20 +383,12 @@ pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
         .collect();
     robustness::section(&studies, &mut doc, robust_figs);
 
-    let diffs = differences::section(&results, &mut doc)?;
-    differences::switches(&results, &mut doc)?;
+    let diffs = differences::section(results, &mut doc)?;
+    differences::switches(results, &mut doc)?;
 
-    // Margins and convergence (margins.rs): its own runs; margins.csv, refinement.csv.
-    let margins = margins::compute(
-        &plan,
-        &results,
-        opts.jobs,
-        opts.progress,
-        opts.cancel.clone(),
-    )?;
-    files.extend(margins::write(&margins, &dir)?);
-    margins::section(&margins, &mut doc)?;
-    lap("margins and refinement", &mut timings);
+    // Margins and convergence (margins.rs): margins.csv, refinement.csv.
+    files.extend(margins::write(&sim.margins, &dir)?);
+    margins::section(&sim.margins, &mut doc)?;
 
     doc.h(2, "What was run");
     doc.p(format!("{} simulations from `{}`: the single runs below (every scenario file and override) and {} sweeps ({}), each point of a sweep a run of its own. Per-run metrics: runs.csv.", plan.size(), manifest_name, plan.sweeps.len(), plan.sweeps.values().map(|s| format!("`{}` = {} ({} runs)", s.id, s.file.display(), s.points.len())).collect::<Vec<_>>().join(", ")));

@@ -57,6 +57,10 @@ pub struct PlannedRun {
     pub config: Config,
 }
 
+/// One point of a planned sweep: each axis value as TOML text, the noise seed if the sweep
+/// sets one, the validated config.
+pub type SweepPoint = (Vec<String>, Option<u64>, Config);
+
 /// One validated sweep: its axes and one config per point.
 #[derive(Debug, Clone)]
 pub struct PlannedSweep {
@@ -69,7 +73,7 @@ pub struct PlannedSweep {
     /// Axis keys.
     pub keys: Vec<String>,
     /// Per point: each axis value as TOML text, the noise seed if the sweep sets one, the config.
-    pub points: Vec<(Vec<String>, Option<u64>, Config)>,
+    pub points: Vec<SweepPoint>,
 }
 
 /// The whole plan.
@@ -122,26 +126,36 @@ impl Plan {
                 ReproduceError::Input(format!("manifest `{name}`, sweep `{id}`: {e}"))
             })?;
             let keys: Vec<String> = sweep.axes.iter().map(|a| a.key.clone()).collect();
-            let mut points = Vec::with_capacity(sweep.runs.len());
-            for run in &sweep.runs {
-                let mut set = entry.set.clone();
-                set.extend(run.overrides.iter().cloned());
-                set.extend_from_slice(extra);
-                let source = sweep.base.clone().with_overrides(&set);
-                let config = Config::load(&source).map_err(|e| {
-                    ReproduceError::Input(format!(
-                        "manifest `{name}`, sweep `{id}`, run {}: {e}",
-                        run.index
-                    ))
-                })?;
-                let values = run
-                    .point
-                    .iter()
-                    .zip(&sweep.axes)
-                    .map(|(&i, a)| toml_text(&a.values[i]))
-                    .collect();
-                points.push((values, run.seed, config));
-            }
+            // Every point validates on its own (a random link's dry run included): in
+            // parallel, in run order (the first error in run order is reported).
+            let loaded: Vec<Result<SweepPoint, ReproduceError>> = {
+                use rayon::prelude::*;
+                sweep
+                    .runs
+                    .par_iter()
+                    .with_max_len(1)
+                    .map(|run| {
+                        let mut set = entry.set.clone();
+                        set.extend(run.overrides.iter().cloned());
+                        set.extend_from_slice(extra);
+                        let source = sweep.base.clone().with_overrides(&set);
+                        let config = Config::load(&source).map_err(|e| {
+                            ReproduceError::Input(format!(
+                                "manifest `{name}`, sweep `{id}`, run {}: {e}",
+                                run.index
+                            ))
+                        })?;
+                        let values = run
+                            .point
+                            .iter()
+                            .zip(&sweep.axes)
+                            .map(|(&i, a)| toml_text(&a.values[i]))
+                            .collect();
+                        Ok((values, run.seed, config))
+                    })
+                    .collect()
+            };
+            let points = loaded.into_iter().collect::<Result<Vec<_>, _>>()?;
             let mut set = entry.set.clone();
             set.extend_from_slice(extra);
             sweeps.insert(

@@ -126,9 +126,12 @@ pub fn compute(
         progress: None,
         cancel: cancel.clone(),
     };
-    let mut runs = 0;
-    let mut margins = Vec::new();
     let horizon = results.config(MARGIN_RUNS[0].0)?.t_end();
+    // The searches, each prepared here (in order) and then run on its own: a bisection
+    // mostly evaluates one point at a time, so the six run side by side on the cores
+    // (`jobs` threads, 0 = all), each evaluating its points on one thread. Every search's
+    // result is the same whatever the threads; they are kept in this order.
+    let mut searches = Vec::new();
     for (id, controller) in MARGIN_RUNS {
         let cfg = results.config(id)?;
         let source = resolved_source(cfg, &format!("reproduce.toml run `{id}`"))?;
@@ -153,17 +156,43 @@ pub fn compute(
                 }
                 other => tune_error(other),
             })?;
-            let report = search.run(&exec).map_err(tune_error)?;
-            runs += report.runs;
-            margins.push(Margin {
-                controller: controller.to_string(),
-                run: id.to_string(),
-                what: what.to_string(),
-                over: over.to_string(),
-                nominal,
-                report,
-            });
+            searches.push((id, controller, what, over, nominal, search));
         }
+    }
+    let one_thread = ExecOptions {
+        jobs: 1,
+        ..exec.clone()
+    };
+    let run_search = |s: &MarginSearch| s.run(&one_thread).map_err(tune_error);
+    let reports: Vec<Result<_, ReproduceError>> = {
+        use rayon::prelude::*;
+        match rayon::ThreadPoolBuilder::new()
+            .num_threads(jobs.min(searches.len()))
+            .build()
+        {
+            Ok(pool) => pool.install(|| {
+                searches
+                    .par_iter()
+                    .with_max_len(1)
+                    .map(|s| run_search(&s.5))
+                    .collect()
+            }),
+            Err(_) => searches.iter().map(|s| run_search(&s.5)).collect(),
+        }
+    };
+    let mut runs = 0;
+    let mut margins = Vec::new();
+    for ((id, controller, what, over, nominal, _), report) in searches.into_iter().zip(reports) {
+        let report = report?;
+        runs += report.runs;
+        margins.push(Margin {
+            controller: controller.to_string(),
+            run: id.to_string(),
+            what: what.to_string(),
+            over: over.to_string(),
+            nominal,
+            report,
+        });
     }
 
     // The claims: every single run, then the sweeps' boundary points.

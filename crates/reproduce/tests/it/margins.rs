@@ -1,21 +1,14 @@
 //! The "Margins and convergence" section is computed from its results: editing a margin or a
 //! refined outcome changes the sentences.
 
-use std::path::PathBuf;
-
-use ppc_reproduce::manifest::Plan;
 use ppc_reproduce::margins::{self, MarginResults, unstable};
 use ppc_reproduce::report::Doc;
-use ppc_reproduce::runner::run_plan;
 use ppc_tune::OutcomeKind;
 use ppc_tune::refine::RefineReport;
 
+/// The shared quick reproduction's margins and refinements (a copy, to edit).
 fn results() -> MarginResults {
-    let manifest =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper/reproduce.toml");
-    let plan = Plan::load(&manifest, &["sim.t_end=2".to_string()]).unwrap();
-    let r = run_plan(&plan, 0, false, None).unwrap();
-    margins::compute(&plan, &r, 0, false, None).unwrap()
+    crate::shared::quick().margins.clone()
 }
 
 fn md(r: &MarginResults) -> String {

@@ -6,19 +6,14 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
-fn manifest() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper/reproduce.toml")
-}
-
-/// One quick reproduction shared by the tests of this file.
+/// The shared quick reproduction written once, for the tests of this file.
 fn quick() -> &'static (tempfile::TempDir, ppc_reproduce::Summary) {
     static RUN: OnceLock<(tempfile::TempDir, ppc_reproduce::Summary)> = OnceLock::new();
     RUN.get_or_init(|| {
         let dir = tempfile::tempdir().unwrap();
-        let mut opts = ppc_reproduce::Options::new(manifest(), dir.path().join("out"));
-        opts.quick = true;
-        opts.progress = false;
-        let summary = ppc_reproduce::reproduce(&opts).unwrap_or_else(|e| panic!("{e}"));
+        let opts = crate::shared::options(dir.path().join("out"));
+        let summary =
+            ppc_reproduce::write(&opts, crate::shared::quick()).unwrap_or_else(|e| panic!("{e}"));
         (dir, summary)
     })
 }

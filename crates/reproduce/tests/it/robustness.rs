@@ -1,33 +1,14 @@
 //! The robustness section is computed from the runs: its table against a second reading of
 //! the raw points, and its sentences change when the runs' results are edited.
 
-use std::path::PathBuf;
-
-use ppc_reproduce::manifest::Plan;
 use ppc_reproduce::report::Doc;
 use ppc_reproduce::robustness::{self, Burst};
-use ppc_reproduce::runner::{Results, run_plan};
+use ppc_reproduce::runner::Results;
 
-/// The three robustness sweeps of the manifest, 1 s each.
+/// The shared quick reproduction's results (the manifest's three robustness sweeps among
+/// them, 2 s each; a copy, to edit).
 fn results() -> Results {
-    let dir = tempfile::tempdir().unwrap();
-    let sweep = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../scenarios/paper/robustness.toml")
-        .canonicalize()
-        .unwrap();
-    let s = sweep.display();
-    let manifest = dir.path().join("reproduce.toml");
-    std::fs::write(
-        &manifest,
-        format!(
-            "[sweeps.robust_ppc]\nsweep = \"{s}\"\n\
-             [sweeps.robust_bechlioulis]\nsweep = \"{s}\"\nset = [\"controller.kind=bechlioulis\"]\n\
-             [sweeps.robust_pd_gravity]\nsweep = \"{s}\"\nset = [\"controller.kind=pd_gravity\"]\n"
-        ),
-    )
-    .unwrap();
-    let plan = Plan::load(&manifest, &["sim.t_end=1".to_string()]).unwrap();
-    run_plan(&plan, 0, false, None).unwrap()
+    crate::shared::quick().results.clone()
 }
 
 fn section(r: &Results) -> (String, Vec<String>) {

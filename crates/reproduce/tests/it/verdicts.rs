@@ -1,18 +1,13 @@
 //! Every verdict of the Differences section is computed from the runs: the section's content
 //! is checked against the numbers, and editing the runs' results changes the sentences.
 
-use std::path::PathBuf;
-
 use ppc_reproduce::differences::{self, table3_pattern};
-use ppc_reproduce::manifest::Plan;
 use ppc_reproduce::report::Doc;
-use ppc_reproduce::runner::{Results, run_plan};
+use ppc_reproduce::runner::Results;
 
+/// The shared quick reproduction's results (a copy, to edit).
 fn results() -> Results {
-    let manifest =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper/reproduce.toml");
-    let plan = Plan::load(&manifest, &["sim.t_end=2".to_string()]).unwrap();
-    run_plan(&plan, 0, false, None).unwrap()
+    crate::shared::quick().results.clone()
 }
 
 fn section(r: &Results) -> (String, Vec<differences::Difference>) {
