@@ -9,7 +9,9 @@
 #   tools/python-tests.sh -k sweep        # extra arguments go to pytest
 #
 # Environment: PYTHON (the interpreter for the venv, default python3), PPC_PYTHON_VENV (the
-# venv, default target/python-venv), PPC_PYTHON_PROFILE (a cargo profile, default dev).
+# venv, default target/python-venv), PPC_PYTHON_PROFILE (a cargo profile, default dev; the
+# CLI is built on it too), PPC_PYTHON_PREPARE_ONLY=1 (only create the venv and install the
+# packages, then stop: .ci/run does it in the background while cargo compiles).
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -33,6 +35,12 @@ if ! "${pip[@]}" mypy 2>/dev/null; then
     echo "python-tests: SKIPPED installing mypy (the stub check will be skipped)" >&2
 fi
 
+if [ -n "${PPC_PYTHON_PREPARE_ONLY:-}" ]; then
+    # .ci/run prepares the venv in the background while cargo compiles.
+    echo "python-tests: venv $venv ready"
+    exit 0
+fi
+
 echo "python-tests: building the wheel (cargo profile $profile)"
 wheels="$root/target/python-wheels"
 rm -rf "$wheels"
@@ -43,9 +51,14 @@ started=$(date +%s)
     "$wheels"/ppc-*.whl
 echo "python-tests: wheel built and installed in $(($(date +%s) - started)) s"
 
-echo "python-tests: building the CLI (cargo build -p ppc-cli)"
-cargo build --quiet -p ppc-cli
-export PPC_BIN="$root/target/debug/ppc"
+echo "python-tests: building the CLI (cargo build -p ppc-cli --profile $profile)"
+cargo build --quiet -p ppc-cli --profile "$profile"
+case "$profile" in
+  dev|test) bindir=debug ;;
+  bench) bindir=release ;;
+  *) bindir="$profile" ;;
+esac
+export PPC_BIN="$root/target/$bindir/ppc"
 export PPC_REPO="$root"
 
 cd "$root/crates/python"
