@@ -2,8 +2,7 @@
 //! and kills of `ppc run` at every step of writing and publishing, after each of which the
 //! directory is either the old run or the new one, entire.
 
-mod common;
-
+use crate::common;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -3,8 +3,7 @@
 //! from another directory; the same seed gives the same run; a random-link sweep is
 //! byte-identical on 1 and 2 threads.
 
-mod common;
-
+use crate::common;
 use common::{ppc, repo, snapshot, text};
 
 /// `ppc args` in `dir`, which must refuse with exit 2, print every needle and change nothing.

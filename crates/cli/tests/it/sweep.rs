@@ -2,8 +2,7 @@
 //! runs' statuses; the thread count does not change a byte; bad input exits with code 2 and
 //! writes nothing; Ctrl-C leaves a valid partial results.csv and exits with 130.
 
-mod common;
-
+use crate::common;
 use common::{ppc, repo, text};
 
 use std::path::Path;

@@ -3,8 +3,7 @@
 //! negative numbers in the lists, and every kind of bad input (exit code 2, a message naming
 //! what is wrong, nothing on stdout).
 
-mod common;
-
+use crate::common;
 use common::repo;
 
 use std::process::{Command, Output};

@@ -2,8 +2,7 @@
 //! output-directory policy, with the marker of their kind), the same answer whatever
 //! `--jobs`, and bad input (exit 2, a clear message, nothing written).
 
-mod common;
-
+use crate::common;
 use std::path::Path;
 
 use common::{paper, ppc, snapshot, text};

@@ -2,8 +2,7 @@
 //! unsharded sweep byte for byte; a bad `--shard` or a bad set of shards exits with code 2,
 //! names what is wrong and writes nothing.
 
-mod common;
-
+use crate::common;
 use common::{ppc, repo, snapshot, text};
 
 use std::path::Path;

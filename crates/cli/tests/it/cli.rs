@@ -1,8 +1,7 @@
 //! `ppc` end to end: every paper scenario runs and writes its files; every kind of bad input
 //! exits with code 2, a message naming the key, and writes nothing.
 
-mod common;
-
+use crate::common;
 use common::{paper, ppc, text};
 
 const PLOTS: [&str; 6] = [

@@ -3,8 +3,7 @@
 //! bounded message, and leave the working directory exactly as it was (nothing written, an
 //! existing directory untouched).
 
-mod common;
-
+use crate::common;
 use common::{paper, ppc, repo, snapshot, text};
 
 /// One malformed input: files to create in a fresh directory, the `ppc` arguments, and what

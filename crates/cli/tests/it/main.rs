@@ -1,0 +1,15 @@
+//! The integration tests of `ppc-cli` in one binary (each test binary links the whole
+//! dependency graph: one link instead of one per file); net.rs, net_processes.rs, slurm.rs keep
+//! their own binaries (a counting global allocator, or timing-sensitive loops that must
+//! not share the process with other tests).
+
+mod cli;
+#[path = "../common/mod.rs"]
+mod common;
+mod delays;
+mod dynamics;
+mod hostile;
+mod margin_tune;
+mod output_safety;
+mod sweep;
+mod sweep_shards;
