@@ -2,10 +2,9 @@
 //! simulator's arithmetic: after the 100k steps of the Delay-1 scenario its final state and
 //! command are bit for bit the simulator's, so the benchmark compares equal work.
 
-mod common;
-
-#[path = "../benches/baseline.rs"]
-mod baseline;
+use crate::common;
+#[path = "../../benches/baseline.rs"]
+mod hand_written;
 
 #[test]
 fn the_hand_written_delay1_loop_ends_in_the_simulators_state_bit_for_bit() {
@@ -13,9 +12,9 @@ fn the_hand_written_delay1_loop_ends_in_the_simulators_state_bit_for_bit() {
     let mut sim = ppc_sim::Simulator::new(&cfg).unwrap();
     let outcome = sim.run(&mut [], None).unwrap();
     assert_eq!(outcome.status, ppc_sim::RunStatus::Completed);
-    let setup = baseline::Setup::delay1();
+    let setup = hand_written::Setup::delay1();
     assert_eq!(setup.steps as u64, cfg.steps());
-    let (q, qd, u) = baseline::run(&setup).expect("the loop stays in the funnel");
+    let (q, qd, u) = hand_written::run(&setup).expect("the loop stays in the funnel");
     assert_eq!(sim.q(), &q, "q(t_end)");
     assert_eq!(sim.qd(), &qd, "qd(t_end)");
     // The simulator's last tick (t_end) computes one more command than the loop: compare the
@@ -32,5 +31,5 @@ fn the_hand_written_delay1_loop_ends_in_the_simulators_state_bit_for_bit() {
     // A funnel exit stops the loop as it stops the simulator.
     let mut tight = setup;
     tight.k1 = [20.0, 2.5];
-    assert!(baseline::run(&tight).is_none());
+    assert!(hand_written::run(&tight).is_none());
 }

@@ -1,7 +1,6 @@
 //! The closed loop against the paper's theorem and against runs that must fail.
 
-mod common;
-
+use crate::common;
 use ppc_sim::{RunStatus, simulate};
 
 #[test]

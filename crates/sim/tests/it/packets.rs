@@ -3,8 +3,7 @@
 //! its bound; a constant trace against the continuous constant model (a second algorithm);
 //! the dry run's exact sizing; determinism; the watchdog.
 
-mod common;
-
+use crate::common;
 use std::path::Path;
 
 use ppc_sim::{Config, RunResult, Source, simulate};

@@ -1,8 +1,7 @@
 //! The simulator's API as a binding drives it: probes passed to the tick, the stored outcome,
 //! the cancellable run, the accessors, and the last row of a run that leaves the funnel.
 
-mod common;
-
+use crate::common;
 use std::sync::atomic::AtomicBool;
 
 use ppc_sim::{

@@ -2,8 +2,7 @@
 //! write error is an error (never a short file taken for a whole one), and a cancelled run
 //! says so.
 
-mod common;
-
+use crate::common;
 use std::io::Write;
 use std::sync::atomic::AtomicBool;
 

@@ -1,8 +1,7 @@
 //! `robot.torque_limit`: the drive saturates the applied torque `F = u_applied - d_hat` (the
 //! disturbance acts outside the drive), against a closed form and a hand check of every tick.
 
-mod common;
-
+use crate::common;
 use ppc_sim::{Config, Source, simulate};
 
 fn load(text: &str) -> Config {
