@@ -4,8 +4,7 @@
 //! `nle = C qd + G`, energy conservation, the URDF two-link arm equal to the closed form, and
 //! the effect of mass scaling and of the gravity setting.
 
-mod common;
-
+use crate::common;
 use common::{Rng, all_models, assert_close, chains};
 use ppc_dynamics::{Data, Model, TwoLinkParams, aba, crba_forward_dynamics, rnea};
 

@@ -5,8 +5,7 @@
 //! `tools/pinocchio_real_fixtures.py`; no Python needed here). `mass_times` equals
 //! `M(q) v` to 1e-12, and `M(q)` is positive definite at every state.
 
-mod common;
-
+use crate::common;
 use common::assert_close;
 use ppc_dynamics::{Model, ModelError, UrdfOptions, aba, crba_forward_dynamics, rnea};
 

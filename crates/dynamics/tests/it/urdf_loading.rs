@@ -1,8 +1,7 @@
 //! URDF loading: every rejected case gives its error and names the file, link or joint; the
 //! accepted ones keep limits, damping and friction; fixed joints merge inertias correctly.
 
-mod common;
-
+use crate::common;
 use common::{Rng, assert_close};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use ppc_dynamics::{JointKind, Model, ModelError};
@@ -261,7 +260,7 @@ fn limits_damping_and_friction_are_kept_but_not_part_of_the_dynamics() {
             .all(|j| j.kind == JointKind::Revolute && j.effort == 50.0 && j.velocity == 4.0)
     );
     // Damping is not in the dynamics: the same chain without <dynamics> gives the same M qdd + nle.
-    let text = include_str!("../../../robots/planar3.urdf")
+    let text = include_str!("../../../../robots/planar3.urdf")
         .replace(r#"<dynamics damping="0.1" friction="0.05"/>"#, "");
     let plain = Model::from_urdf_str(&text, "plain").unwrap();
     assert_eq!(plain.damping(), vec![0.0; 3]);

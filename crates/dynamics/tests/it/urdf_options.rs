@@ -2,8 +2,7 @@
 //! every reduced model equals a hand-written URDF in which the locked joints are fixed joints
 //! at the locked values (the oracle), and every refusal names what to change.
 
-mod common;
-
+use crate::common;
 use common::{Rng, assert_close};
 use ppc_dynamics::{Model, ModelError, UrdfOptions};
 
