@@ -1,0 +1,8 @@
+//! The integration tests of `ppc-net` in one binary (each test binary links the whole
+//! dependency graph: one link instead of one per file); no_alloc.rs, runtime.rs keep
+//! their own binaries (a counting global allocator, or timing-sensitive loops that must
+//! not share the process with other tests).
+
+mod codec;
+mod fuzz;
+mod proxy;
