@@ -1,7 +1,6 @@
 //! The standard run figures.
 
-mod common;
-
+use crate::common;
 use std::fs;
 
 use ppc_plot::{PlotError, RUN_STEMS, render_run, run_figures};
