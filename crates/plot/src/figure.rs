@@ -280,16 +280,8 @@ pub fn render(figure: &Figure, stem: &Path) -> Result<(), PlotError> {
     let (png_path, svg_path) = output_paths(stem);
     let svg = svg_string(figure, &prepared, &svg_path)?;
     ppc_outdir::write_atomic(&svg_path, svg.as_bytes()).map_err(|e| io_err(&svg_path, e))?;
-    // The PNG encoder writes to a path: draw into the temporary file, keep a drawing error.
-    let mut draw_error = None;
-    ppc_outdir::write_atomic_with(&png_path, |tmp| {
-        draw_png(figure, &prepared, tmp, &png_path).map_err(|e| {
-            let message = e.to_string();
-            draw_error = Some(e);
-            std::io::Error::other(message)
-        })
-    })
-    .map_err(|e| draw_error.take().unwrap_or_else(|| io_err(&png_path, e)))
+    let png = png_bytes(figure, &prepared, &png_path)?;
+    ppc_outdir::write_atomic(&png_path, &png).map_err(|e| io_err(&png_path, e))
 }
 
 /// Renders `figure` as an SVG document in memory (what [`render`] writes to
@@ -688,16 +680,34 @@ fn svg_string(
     Ok(buf)
 }
 
-fn draw_png(
+/// The PNG file of `figure`: drawn into an RGB buffer in memory, encoded by the `png` crate
+/// (8-bit RGB, no alpha), `path` naming it in errors. (plotters' own encoder would bring in
+/// the whole `image` crate, the largest unit of the build, for this one call.)
+fn png_bytes(
     figure: &Figure,
     prepared: &[PreparedPanel],
-    tmp: &Path,
     path: &Path,
-) -> Result<(), PlotError> {
+) -> Result<Vec<u8>, PlotError> {
     ensure_fonts()?;
-    let root = TextFix(BitMapBackend::new(tmp, figure.pixel_size())).into_drawing_area();
-    draw_figure(&root, figure, prepared).map_err(|e| draw_error(path, e))?;
-    root.present().map_err(|e| draw_error(path, e))
+    let (w, h) = figure.pixel_size();
+    let mut rgb = vec![0u8; w as usize * h as usize * 3];
+    {
+        let root = TextFix(BitMapBackend::with_buffer(&mut rgb, (w, h))).into_drawing_area();
+        draw_figure(&root, figure, prepared).map_err(|e| draw_error(path, e))?;
+        root.present().map_err(|e| draw_error(path, e))?;
+    }
+    let mut out = Vec::with_capacity(rgb.len() / 8);
+    {
+        let mut encoder = png::Encoder::new(&mut out, w, h);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        let mut writer = encoder.write_header().map_err(|e| draw_error(path, e))?;
+        writer
+            .write_image_data(&rgb)
+            .map_err(|e| draw_error(path, e))?;
+        writer.finish().map_err(|e| draw_error(path, e))?;
+    }
+    Ok(out)
 }
 
 type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
