@@ -5,7 +5,7 @@
 //! step, `metrics.json`, `scenario.toml`, the atomic publication), the same through the
 //! library in this process (no process start), the simulation with metrics and no
 //! recording, and the hand-written C-style loop of the same arithmetic that records nothing
-//! (`crates/sim/benches/baseline.rs`, bit-identical final state: `crates/sim/tests/baseline.rs`).
+//! (`crates/sim/benches/baseline.rs`, bit-identical final state: `crates/sim/tests/it/baseline.rs`).
 //!
 //! `cargo bench -p ppc-cli --bench run`
 

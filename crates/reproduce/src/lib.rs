@@ -152,8 +152,8 @@ pub struct Simulated {
     pub timings: Vec<(&'static str, f64)>,
 }
 
-/// Runs the whole reproduction and writes its files (see the crate docs): [`simulate`], then
-/// [`write`].
+/// Runs the whole reproduction and writes its files (see the crate docs): [`simulate()`], then
+/// [`write()`].
 pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
     check_out_dir(&opts.out, opts.force)?;
     let sim = simulate(opts)?;

@@ -5,7 +5,7 @@
 //! (whole numbers of steps) read from power-of-two rings by index arithmetic.
 //!
 //! Every operation is the simulator's, in the same order, so the final state is bit for bit
-//! the simulator's (`tests/baseline.rs` checks it): the benchmark compares the cost of the same
+//! the simulator's (`tests/it/baseline.rs` checks it): the benchmark compares the cost of the same
 //! arithmetic, not of a cheaper approximation.
 #![allow(dead_code)]
 

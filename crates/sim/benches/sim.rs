@@ -1,6 +1,6 @@
 //! Simulator benchmarks: the 10 s Delay-1 scenario (100k steps) with the default recording
 //! and metrics against the hand-written C-style loop of the same arithmetic that records
-//! nothing (`baseline.rs`, bit-identical final state: `tests/baseline.rs`), the same run with
+//! nothing (`baseline.rs`, bit-identical final state: `tests/it/baseline.rs`), the same run with
 //! metrics only and without probes, the controller and observer components' updates alone,
 //! one plant step against a tight hand-written step, and single ticks (2-link and Panda);
 //! packetised delays against continuous ones: one tick with random links both ways (a packet
