@@ -57,6 +57,7 @@
 //! assert!((controller.command()[0] - (-0.015812660)).abs() < 1e-8);
 //! ```
 
+pub mod actuation;
 pub mod baselines;
 pub mod component;
 pub mod config_error;
@@ -70,6 +71,7 @@ pub mod ppc;
 pub mod reference;
 pub mod status;
 
+pub use actuation::{Actuation, ActuationError, Drive, saturate};
 pub use baselines::{ModelBased, ModelBasedLaw};
 pub use component::{
     ControllerComponent, ControllerComponentConfig, LawConfig, Measurement, ReferenceSample,

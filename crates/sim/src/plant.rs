@@ -264,18 +264,6 @@ impl Plant for RigidBodyPlant {
     }
 }
 
-/// The drives' saturation (`robot.torque_limit`): `F_i = clamp(F_i, -limit_i, limit_i)`,
-/// `saturated_i` whether joint `i` was clamped. Allocation-free; the simulator and `ppc robot`
-/// both apply it to the torque they apply.
-pub fn saturate(f: &mut [f64], saturated: &mut [bool], limit: &[f64]) {
-    for ((f, s), &l) in f.iter_mut().zip(saturated.iter_mut()).zip(limit) {
-        *s = f.abs() > l;
-        if *s {
-            *f = f.clamp(-l, l);
-        }
-    }
-}
-
 /// One classical RK4 step of `q' = v, v' = f(q, v)` on stack arrays (see
 /// [`RigidBodyPlant::step`]).
 #[inline(always)]

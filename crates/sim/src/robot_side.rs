@@ -7,7 +7,8 @@
 //! ```text
 //! sense()                     x(t) = (q, qd) read from the plant (the state the robot
 //!                             measures, stamped at t; measure() adds the sensor noise w_y)
-//! actuate(k, t, drive):
+//! actuate(k, t, drive):                       ppc_control::Actuation, the order of every
+//!                                              robot loop (also a user's, in C or Python):
 //!     if an observer instant (every tick, or every control period when sampled):
 //!         observer.update(t, q, qd, F_prev)    F_prev: the F applied since its last update
 //!     F = u_applied - d_hat(t)                 drive = Command(u_applied)
@@ -22,24 +23,13 @@
 //! statically) or another engine behind the trait. Nothing here allocates after
 //! [`RobotSide::new`].
 
-use ppc_control::{ObserverComponent, ObserverUpdateStatus, Sinusoids};
+pub use ppc_control::Drive;
+use ppc_control::{Actuation, ObserverComponent, ObserverUpdateStatus, Sinusoids};
 
 use crate::config::Config;
 use crate::noise::Noise;
-use crate::plant::{EngineInfo, Plant, PlantError, RigidBodyPlant, saturate};
+use crate::plant::{EngineInfo, Plant, PlantError, RigidBodyPlant};
 use crate::simulator::BuildError;
-
-/// What the drives apply at a tick.
-#[derive(Debug, Clone, Copy)]
-pub enum Drive<'a> {
-    /// The command in force, `u(t - tau_u(t))`: `F = u - d_hat`.
-    Command(&'a [f64]),
-    /// The safe state: `F = -damping qd` (no command; the observer still runs).
-    Safe {
-        /// Joint damping \[N m s/rad\].
-        damping: f64,
-    },
-}
 
 /// Outcome of a robot-side call. `Copy`; [`RobotStatus::describe`] gives the sentence.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -96,9 +86,10 @@ impl AnyPlant {
 /// plant) or [`RobotSide::with_plant`]; allocation-free afterwards.
 pub struct RobotSide {
     plant: AnyPlant,
-    observer: ObserverComponent,
+    /// The observer, `F = u - d_hat` and the drives ([`Actuation`]: the order of every robot
+    /// loop).
+    actuation: Actuation,
     disturbance: Sinusoids,
-    torque_limit: Option<Vec<f64>>,
     position_noise: Noise,
     velocity_noise: Noise,
     torque_noise: Noise,
@@ -106,17 +97,10 @@ pub struct RobotSide {
     control_every: u64,
     /// `x(t) = (q, qd)`, `2n` entries, from the last [`RobotSide::sense`].
     x: Vec<f64>,
-    /// `F(t)`, the applied (saturated) torque of the last [`RobotSide::actuate`].
-    f: Vec<f64>,
-    /// With a sampled observer, `F` at its last instant (the torque its next update
-    /// integrates; without, that is `f` of the previous tick).
-    f_observer: Vec<f64>,
     /// `d(t)`.
     d: Vec<f64>,
     /// `F + d + w_F` (scratch of [`RobotSide::integrate`]).
     tau: Vec<f64>,
-    /// Per joint, whether the drive saturated `F` at the last tick.
-    saturated: Vec<bool>,
 }
 
 impl std::fmt::Debug for RobotSide {
@@ -156,6 +140,8 @@ impl RobotSide {
         let mut observer = ObserverComponent::configure(cfg.observer().clone())
             .map_err(|e| BuildError(format!("the observer: {e}")))?;
         observer.activate();
+        let actuation = Actuation::new(observer, cfg.torque_limit().map(<[f64]>::to_vec))
+            .map_err(|e| BuildError(format!("the drives: {e}")))?;
         let [position_noise, velocity_noise, torque_noise] = cfg.noise().streams();
         let z = vec![0.0; n];
         let mut x = Vec::with_capacity(2 * n);
@@ -163,26 +149,22 @@ impl RobotSide {
         x.extend_from_slice(plant.get().qd());
         Ok(RobotSide {
             plant,
-            observer,
+            actuation,
             disturbance: cfg.disturbance().clone(),
-            torque_limit: cfg.torque_limit().map(<[f64]>::to_vec),
             position_noise,
             velocity_noise,
             torque_noise,
             sampled_observer: cfg.sampled_observer(),
             control_every: cfg.control_every(),
             x,
-            f: z.clone(),
-            f_observer: z.clone(),
             d: z.clone(),
             tau: z,
-            saturated: vec![false; n],
         })
     }
 
     /// The joint count.
     pub fn dof(&self) -> usize {
-        self.f.len()
+        self.d.len()
     }
 
     /// Reads the plant's state into `x(t)` and returns it, `(q, qd)` (`2n` entries).
@@ -216,46 +198,18 @@ impl RobotSide {
     }
 
     /// Tick `k` at `t`: the observer (at its instants), the applied torque `F` of `drive`
-    /// saturated by the drives, the disturbance `d(t)` (see the module docs). `F` is always
-    /// computed; an observer failure is returned (the caller ends the run).
+    /// saturated by the drives ([`Actuation::actuate`]), the disturbance `d(t)` (see the module
+    /// docs). `F` is always computed; an observer failure is returned (the caller ends the
+    /// run).
     #[inline]
     pub fn actuate(&mut self, k: u64, t: f64, drive: Drive<'_>) -> RobotStatus {
         let n = self.dof();
-        let mut status = RobotStatus::Ok;
         let observer_instant = !self.sampled_observer || k.is_multiple_of(self.control_every);
-        if observer_instant {
-            // F since the previous update: the previous tick's F (still in `f`), or with a
-            // sampled observer the F of the previous instant.
-            let f_prev = if self.sampled_observer {
-                &self.f_observer
-            } else {
-                &self.f
-            };
-            let (q, qd) = self.x.split_at(n);
-            match self.observer.update(t, q, qd, f_prev) {
-                ObserverUpdateStatus::Ok => {}
-                other => status = RobotStatus::Observer(other),
-            }
-        }
-        match drive {
-            Drive::Command(u) => {
-                for ((f, u), d_hat) in self.f.iter_mut().zip(u).zip(self.observer.estimate()) {
-                    *f = u - d_hat;
-                }
-            }
-            Drive::Safe { damping } => {
-                for (f, v) in self.f.iter_mut().zip(&self.x[n..]) {
-                    *f = -damping * v;
-                }
-            }
-        }
-        // The drives saturate what they apply (the observer then integrates the applied F).
-        if let Some(limit) = &self.torque_limit {
-            saturate(&mut self.f, &mut self.saturated, limit);
-        }
-        if observer_instant && self.sampled_observer {
-            ppc_control::copy_slice(&mut self.f_observer, &self.f);
-        }
+        let (q, qd) = self.x.split_at(n);
+        let status = match self.actuation.actuate(t, q, qd, drive, observer_instant) {
+            ObserverUpdateStatus::Ok => RobotStatus::Ok,
+            other => RobotStatus::Observer(other),
+        };
         self.disturbance.value(t, &mut self.d);
         status
     }
@@ -263,7 +217,12 @@ impl RobotSide {
     /// Advances the plant over `[t, t + dt]` with `F + d + w_F` held.
     #[inline]
     pub fn integrate(&mut self, dt: f64) -> RobotStatus {
-        for ((tau, f), d) in self.tau.iter_mut().zip(&self.f).zip(&self.d) {
+        for ((tau, f), d) in self
+            .tau
+            .iter_mut()
+            .zip(self.actuation.applied())
+            .zip(&self.d)
+        {
             *tau = f + d;
         }
         if self.torque_noise.is_active() {
@@ -292,7 +251,7 @@ impl RobotSide {
 
     /// The applied torque `F(t)` of the last [`RobotSide::actuate`] (zero before).
     pub fn applied(&self) -> &[f64] {
-        &self.f
+        self.actuation.applied()
     }
 
     /// The disturbance `d(t)` of the last [`RobotSide::actuate`].
@@ -302,18 +261,18 @@ impl RobotSide {
 
     /// The estimate `d_hat(t)`.
     pub fn estimate(&self) -> &[f64] {
-        self.observer.estimate()
+        self.actuation.estimate()
     }
 
     /// Per joint, whether the drive saturated `F` at the last tick (`None` without
     /// `robot.torque_limit`).
     pub fn saturated(&self) -> Option<&[bool]> {
-        self.torque_limit.as_ref().map(|_| &self.saturated[..])
+        self.actuation.saturated()
     }
 
     /// The observer component.
     pub fn observer(&self) -> &ObserverComponent {
-        &self.observer
+        self.actuation.observer()
     }
 
     /// The plant.
