@@ -59,7 +59,9 @@ impl RobotStatus {
     }
 }
 
-/// The plants a robot side holds: ours statically, any other through its vtable.
+/// The plants a robot side holds: ours statically (inline: it is stepped every tick and the
+/// box would cost a pointer chase), any other through its vtable.
+#[allow(clippy::large_enum_variant)]
 enum AnyPlant {
     RigidBody(RigidBodyPlant),
     Other(Box<dyn Plant>),

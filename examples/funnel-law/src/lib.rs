@@ -118,6 +118,7 @@ impl ControlLaw for FunnelLaw {
         u: &mut [f64],
     ) -> StepStatus {
         let Gains { kp, kd, .. } = self.gains;
+        #[allow(clippy::needless_range_loop)] // i indexes six slices and names the joint
         for i in 0..self.position.len() {
             let e = x.q[i] - x.q_ref[i];
             let ed = x.qd[i] - x.qd_ref[i];

@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)] // the laws index several per-joint slices by joint
 //! A user's law through the open door (`Config::with_law`) and the one robot side:
 //!
 //! - the proposed PPC written again outside the crate, against `ControlLaw` and the
@@ -83,7 +84,7 @@ impl ControlLaw for MyPpc {
                     value: sigma,
                 });
             };
-            u[i] = -1.0 * 2.0 * self.k2[i] * ts / (l2 * (1.0 - sigma * sigma));
+            u[i] = -2.0 * self.k2[i] * ts / (l2 * (1.0 - sigma * sigma));
         }
         StepStatus::Ok
     }
@@ -248,9 +249,12 @@ fn a_law_whose_factory_refuses_is_a_configuration_error_naming_it() {
     assert!(e.is_ok(), "a two-joint law fits the two-joint arm");
 }
 
+/// One tick as a probe saw it: (t, the applied command, q, the torque).
+type Tick = (f64, Vec<f64>, Vec<f64>, Vec<f64>);
+
 /// Keeps every tick's applied command, state and torque.
 #[derive(Default)]
-struct Ticks(Vec<(f64, Vec<f64>, Vec<f64>, Vec<f64>)>);
+struct Ticks(Vec<Tick>);
 
 impl Probe for Ticks {
     fn observe(&mut self, v: &TickView<'_>) {
