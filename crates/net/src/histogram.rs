@@ -34,6 +34,8 @@ pub struct Summary {
     pub p90_s: f64,
     /// The 99th percentile \[s\].
     pub p99_s: f64,
+    /// The 99.9th percentile \[s\].
+    pub p999_s: f64,
     /// The largest \[s\].
     pub max_s: f64,
 }
@@ -166,6 +168,7 @@ impl Histogram {
             p50_s: s(self.quantile_ns(0.5)),
             p90_s: s(self.quantile_ns(0.9)),
             p99_s: s(self.quantile_ns(0.99)),
+            p999_s: s(self.quantile_ns(0.999)),
             max_s: s(self.max_ns),
         }
     }
