@@ -12,7 +12,7 @@ use ppc_net::controller::{Controller, ControllerEnd, ControllerOptions};
 
 use crate::Failure;
 use crate::net::{Common, ControllerTuning, options_failure};
-use crate::run::{cancel_on_ctrl_c, outdir_failure};
+use crate::run::cancel_on_ctrl_c;
 
 /// Arguments of `ppc controller`.
 #[derive(clap::Args, Debug)]
@@ -51,7 +51,7 @@ pub(crate) fn controller(args: &Args) -> Result<(), Failure> {
     let policy = ppc_outdir::Policy {
         force: args.common.force,
     };
-    ppc_outdir::check_target(&out, kind, policy).map_err(outdir_failure)?;
+    crate::run::check_output(&out, kind, policy, controller_bytes(&cfg, o.state_every))?;
     let controller = Controller::bind(&cfg, &o).map_err(Failure::input)?;
     let staging = crate::run::begin_output(&out, kind, policy)?;
     let cancel = cancel_on_ctrl_c("controller")?;
@@ -98,4 +98,13 @@ pub(crate) fn controller(args: &Args) -> Result<(), Failure> {
         report.states_received.reordered
     );
     crate::net::wrote(files, &out, interrupted, "record")
+}
+
+/// The estimate of a controller's record \[bytes\]: `updates.csv` (one row per update, 25
+/// bytes a value), `delays.csv` (64 bytes per state received) and the small files.
+fn controller_bytes(cfg: &ppc_sim::Config, state_every: u64) -> u64 {
+    let updates = cfg.steps() / cfg.control_every().max(1) + 2;
+    let width = ppc_net::controller::ControllerReport::columns(cfg.dof()).len() as u64;
+    let states = cfg.steps() / state_every.max(1) + 16;
+    updates * width * ppc_sim::config::CSV_BYTES_PER_VALUE as u64 + states * 64 + (1 << 20)
 }

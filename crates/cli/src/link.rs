@@ -133,6 +133,32 @@ macro_rules! direction_args {
                     || self.loss_model.is_some()
             }
 
+            /// The flags given, as `--<dir>-<field>` (for a message naming them).
+            pub(crate) fn given(&self) -> Vec<String> {
+                let d = &self.params();
+                let set = [
+                    ("delay", self.delay.is_some()),
+                    ("jitter", self.jitter.is_some()),
+                    ("distribution", self.distribution.is_some()),
+                    ("pareto_shape", self.pareto_shape.is_some()),
+                    ("loss", self.loss.is_some()),
+                    ("loss_model", self.loss_model.is_some()),
+                    ("ge_p", d.ge_p.is_some()),
+                    ("ge_r", d.ge_r.is_some()),
+                    ("loss_good", d.loss_good.is_some()),
+                    ("loss_bad", d.loss_bad.is_some()),
+                    ("duplicate", self.duplicate.is_some()),
+                    ("reorder", self.reorder.is_some()),
+                    ("corrupt", self.corrupt.is_some()),
+                    ("rate_bps", self.rate_bps.is_some()),
+                    ("trace", self.trace.is_some()),
+                ];
+                set.iter()
+                    .filter(|(_, on)| *on)
+                    .map(|(f, _)| format!("--{}-{}", $dir, f.replace('_', "-")))
+                    .collect()
+            }
+
             fn params(&self) -> LinkParams {
                 LinkParams {
                     delay: self.delay.unwrap_or(0.0),
@@ -257,6 +283,10 @@ fn config(args: &Args) -> Result<ProxyConfig, Failure> {
 /// Runs the proxy until `stop` or the duration; prints and writes the counters.
 fn run_until(args: &Args, stop: &AtomicBool) -> Result<ProxyStats, Failure> {
     let config = config(args)?;
+    // The counters' file is written at the end: checked now, before the proxy runs.
+    if let Some(path) = &args.stats {
+        ppc_outdir::check_file("--stats", path).map_err(crate::run::outdir_failure)?;
+    }
     for (direction, params) in [
         (Direction::State, &config.state),
         (Direction::Input, &config.input),

@@ -24,7 +24,7 @@ use ppc_net::runtime::{OptionError, steps_of_period};
 use ppc_sim::{Config, RunMetrics};
 
 use crate::Failure;
-use crate::run::{INTERRUPTED, cancel_on_ctrl_c, outdir_failure};
+use crate::run::{INTERRUPTED, cancel_on_ctrl_c};
 
 /// The options `ppc robot`, `ppc controller` and `ppc net` share.
 #[derive(clap::Args, Debug)]
@@ -74,8 +74,12 @@ impl Common {
 
     /// The validated scenario.
     pub(crate) fn config(&self) -> Result<Config, Failure> {
-        let src = crate::run::source(self.scenario.as_deref(), &self.set)?;
-        Ok(Config::load(&src)?)
+        Ok(Config::load(&self.source()?)?)
+    }
+
+    /// The scenario's source (the file, or the built-in one, with the `--set` overrides).
+    pub(crate) fn source(&self) -> Result<ppc_sim::Source, Failure> {
+        crate::run::source(self.scenario.as_deref(), &self.set)
     }
 
     /// The state period in plant steps.
@@ -284,10 +288,27 @@ pub(crate) fn net(args: &Args) -> Result<(), Failure> {
             "must be between 0 and 10000 microseconds",
         ));
     }
-    if !args.no_link {
-        // The handshake crosses the link too: a base delay and jitter that outlast
-        // --connect-timeout would leave it unanswered (a sine's peak is bounded by the
-        // scenario's own checks).
+    if args.no_link {
+        // Flags of a link that is not there would be ignored: refused, not dropped.
+        let mut given = args.state.given();
+        given.extend(args.input.given());
+        if args.seed.is_some() {
+            given.push("--seed".into());
+        }
+        if args.link_spin_us != 0.0 {
+            given.push("--link-spin-us".into());
+        }
+        if !given.is_empty() {
+            problems.push(OptionError::new(
+                "no-link",
+                given.join(" "),
+                "connects the controller to the robot directly, without a link: these link options would be ignored; remove them, or drop --no-link",
+            ));
+        }
+    } else {
+        // The handshake crosses the link too: a base delay and jitter (and the serialisation
+        // of a handshake datagram at --*-rate-bps) that outlast --connect-timeout would leave
+        // it unanswered (a sine's peak is bounded by the scenario's own checks).
         let dry = |m: &ppc_sim::DelayModel| match m {
             ppc_sim::DelayModel::Packets(p) => p.params().clone(),
             ppc_sim::DelayModel::Continuous(ppc_sim::signals::Delay::Constant(v)) => LinkParams {
@@ -296,17 +317,36 @@ pub(crate) fn net(args: &Args) -> Result<(), Failure> {
             },
             ppc_sim::DelayModel::Continuous(_) => LinkParams::default(),
         };
-        for (name, p) in [
-            ("state-delay", args.state.overlay(dry(cfg.tau_s()))),
-            ("input-delay", args.input.overlay(dry(cfg.tau_u()))),
+        let hello = ppc_net::codec::HEADER_LEN
+            + ppc_net::codec::HELLO_PAYLOAD_LEN
+            + ppc_net::codec::CRC_LEN;
+        for (names, p) in [
+            (
+                ["state-delay", "state-jitter", "state-rate-bps"],
+                args.state.overlay(dry(cfg.tau_s())),
+            ),
+            (
+                ["input-delay", "input-jitter", "input-rate-bps"],
+                args.input.overlay(dry(cfg.tau_u())),
+            ),
         ] {
-            let worst = p.delay + p.jitter;
+            let serialisation = p.serialisation(hello);
+            let worst = p.delay + p.jitter + serialisation;
+            // The flag to blame: the largest part of the sum.
+            let (name, value) = if serialisation > p.delay.max(p.jitter) {
+                (names[2], p.rate_bps.unwrap_or(f64::INFINITY))
+            } else if p.jitter > p.delay {
+                (names[1], p.jitter)
+            } else {
+                (names[0], p.delay)
+            };
             if worst.is_nan() || worst >= co.connect_timeout {
                 problems.push(OptionError::new(
                     name,
-                    worst,
+                    value,
                     format!(
-                        "the delay plus the jitter must stay below --connect-timeout ({} s): the handshake crosses the link too",
+                        "the delay plus the jitter plus the serialisation of a {hello}-byte handshake ({} s in all) must stay below --connect-timeout ({} s): the handshake crosses the link too",
+                        ppc_sim::config::fmt(worst),
                         co.connect_timeout
                     ),
                 ));
@@ -320,13 +360,13 @@ pub(crate) fn net(args: &Args) -> Result<(), Failure> {
     let policy = ppc_outdir::Policy {
         force: args.common.force,
     };
-    ppc_outdir::check_target(&out, ppc_outdir::Kind::Net, policy).map_err(outdir_failure)?;
     let delays_bytes = (2 * (cfg.steps() / state_every.min(cfg.control_every()) + 16)) * 64;
-    ppc_outdir::check_space(
+    crate::run::check_output(
         &out,
+        ppc_outdir::Kind::Net,
+        policy,
         cfg.trajectory_bytes() as u64 + delays_bytes + EXTRA_BYTES,
-    )
-    .map_err(outdir_failure)?;
+    )?;
     let staging = crate::run::begin_output(&out, ppc_outdir::Kind::Net, policy)?;
     let seed = args.seed.unwrap_or_else(|| {
         [cfg.tau_s(), cfg.tau_u()]
@@ -363,6 +403,26 @@ pub(crate) fn net(args: &Args) -> Result<(), Failure> {
             |b| args.input.overlay(b),
             seed,
         )?;
+        // The link as `ppc run` would take it: the same validation (trace spans, delay
+        // lengths, the dry run over the horizon), and the default --state-timeout from its
+        // largest state age.
+        let flags = [args.state.given(), args.input.given()];
+        let linked = link_config(&args.common, &cfg, [&state, &input], seed, &flags)?;
+        if args.controller.state_timeout.is_none() {
+            co.state_timeout =
+                ppc_net::controller::ControllerOptions::new(&linked, localhost).state_timeout;
+        }
+        // No state can arrive fresh when every one is older than --state-timeout.
+        let least = state.least_delay(ppc_sim::packets::state_datagram_len(cfg.dof()));
+        if least >= co.state_timeout {
+            return Err(Failure::input(format!(
+                "--state-timeout = {} s: every state takes at least {} s over this link (its delay, the least jitter draw and the serialisation of a {}-byte state at --state-rate-bps), so none could arrive in time and the run would end link_lost at once; raise --state-timeout above {} s, or shorten --state-delay / raise --state-rate-bps; nothing was written",
+                ppc_sim::config::fmt(co.state_timeout),
+                ppc_sim::config::fmt(least),
+                ppc_sim::packets::state_datagram_len(cfg.dof()),
+                ppc_sim::config::fmt(least)
+            )));
+        }
         Some(LinkSetup {
             state,
             input,
@@ -438,6 +498,54 @@ pub(crate) fn net(args: &Args) -> Result<(), Failure> {
         run.wall_s,
     );
     wrote(files, &out, run.interrupted, "run")
+}
+
+/// The scenario with each direction's delay replaced by its link (`[delay.state]`,
+/// `[delay.input]` as packetised tables, the input's `bound` and the state's `max_age`
+/// kept), validated as `ppc run` validates a scenario: `ppc net` accepts exactly the links
+/// `ppc run` accepts. A problem with a key set by a flag (`flags`: the `--state-*`, then the
+/// `--input-*` given) is reported at the flag.
+fn link_config(
+    common: &Common,
+    cfg: &Config,
+    links: [&LinkParams; 2],
+    seed: u64,
+    flags: &[Vec<String>; 2],
+) -> Result<Config, Failure> {
+    let src = common.source()?;
+    let mut scenario = cfg.scenario().clone();
+    let (state, input) = (&scenario.delay.state, &scenario.delay.input);
+    let mut st = ppc_sim::scenario::DelaySpec::packets(links[0], seed);
+    st.max_age = state.max_age;
+    let mut inp = ppc_sim::scenario::DelaySpec::packets(links[1], seed);
+    inp.bound = input.bound;
+    scenario.delay.state = st;
+    scenario.delay.input = inp;
+    Config::from_scenario(scenario, &src).map_err(|e| match e {
+        ppc_sim::ScenarioError::Invalid { problems, .. } => {
+            let lines: Vec<String> = problems
+                .into_iter()
+                .map(|mut p| {
+                    for (direction, given) in ["state", "input"].iter().zip(flags) {
+                        let field = p
+                            .key
+                            .strip_prefix(&format!("delay.{direction}."))
+                            .map(|f| format!("--{direction}-{}", f.replace('_', "-")));
+                        if let Some(flag) = field.filter(|f| given.contains(f)) {
+                            p.key = flag;
+                            p.location = None;
+                        }
+                    }
+                    format!("  - {p}")
+                })
+                .collect();
+            Failure::input(format!(
+                "the link (the scenario's delays with the --state-* / --input-* options) is refused, as `ppc run` would refuse it; nothing was written:\n{}",
+                lines.join("\n")
+            ))
+        }
+        other => Failure::input(other),
+    })
 }
 
 /// The end of a networked command: the files written; exit code 130 when it was interrupted

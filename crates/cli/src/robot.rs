@@ -13,7 +13,7 @@ use ppc_net::robot::{Robot, RobotEnd, RobotOptions};
 
 use crate::Failure;
 use crate::net::{Common, RobotTuning, options_failure, print_summary, render_plots};
-use crate::run::{cancel_on_ctrl_c, outdir_failure};
+use crate::run::cancel_on_ctrl_c;
 
 /// Arguments of `ppc robot`.
 #[derive(clap::Args, Debug)]
@@ -48,9 +48,12 @@ pub(crate) fn robot(args: &Args) -> Result<(), Failure> {
     let policy = ppc_outdir::Policy {
         force: args.common.force,
     };
-    ppc_outdir::check_target(&out, kind, policy).map_err(outdir_failure)?;
-    ppc_outdir::check_space(&out, cfg.trajectory_bytes() as u64 + (24 << 20))
-        .map_err(outdir_failure)?;
+    crate::run::check_output(
+        &out,
+        kind,
+        policy,
+        cfg.trajectory_bytes() as u64 + (24 << 20),
+    )?;
     let robot = Robot::bind(&cfg, &o).map_err(Failure::input)?;
     let staging = crate::run::begin_output(&out, kind, policy)?;
     let cancel = cancel_on_ctrl_c("robot")?;

@@ -38,6 +38,19 @@ pub(crate) fn outdir_failure(e: ppc_outdir::OutDirError) -> Failure {
     }
 }
 
+/// Before any work, the one check of every command's `--out` (the policy of `crates/outdir`):
+/// the target may be used (and something can be created there), and an output of about
+/// `needed` bytes fits on its file system. Exit 2 otherwise, nothing written.
+pub(crate) fn check_output(
+    out: &Path,
+    kind: ppc_outdir::Kind,
+    policy: ppc_outdir::Policy,
+    needed: u64,
+) -> Result<(), Failure> {
+    ppc_outdir::check_target(out, kind, policy).map_err(outdir_failure)?;
+    ppc_outdir::check_space(out, needed).map_err(outdir_failure)
+}
+
 /// Ctrl-C before anything was published: exit code 130, `out` as it was.
 pub(crate) fn interrupted_untouched(out: &Path) -> Failure {
     Failure {
@@ -118,9 +131,8 @@ pub(crate) fn run(
     let out = out.unwrap_or_else(|| default_out(&cfg.scenario().name));
     // Before anything runs: the output directory may be used, and the run fits on its disk.
     let policy = ppc_outdir::Policy { force };
-    ppc_outdir::check_target(&out, ppc_outdir::Kind::Run, policy).map_err(outdir_failure)?;
     let needed = cfg.trajectory_bytes() as u64 + PLOTS_BYTES;
-    ppc_outdir::check_space(&out, needed).map_err(outdir_failure)?;
+    check_output(&out, ppc_outdir::Kind::Run, policy, needed)?;
     let cancel = cancel_on_ctrl_c("run")?;
 
     let started = Instant::now();

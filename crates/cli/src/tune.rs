@@ -70,9 +70,7 @@ pub(crate) fn tune(args: &Args) -> Result<(), Failure> {
     let policy = ppc_outdir::Policy {
         force: args.common.force,
     };
-    ppc_outdir::check_target(&out, ppc_outdir::Kind::Tune, policy)
-        .map_err(crate::run::outdir_failure)?;
-    ppc_outdir::check_space(&out, 8 * 1024 * 1024).map_err(crate::run::outdir_failure)?;
+    crate::run::check_output(&out, ppc_outdir::Kind::Tune, policy, 8 * 1024 * 1024)?;
     let cancel = crate::run::cancel_on_ctrl_c("tuning")?;
     let exec = ExecOptions {
         jobs: args.common.jobs,

@@ -32,6 +32,16 @@ pub const FIELD_NAMES: [&str; 15] = [
     "trace",
 ];
 
+/// The longest delay a link may have \[s\] (about 11.6 days): `delay`, `jitter`, a trace's
+/// delays and one packet's whole delay. Arrival times are compared to 1 ns (the simulator's
+/// tolerance, the proxy's clock); the spacing of `f64` stays below that up to about 4.5e6 s, so
+/// 1e6 s is still resolved. Longer delays are refused before any work, never looped over.
+pub const MAX_DELAY_S: f64 = 1e6;
+
+/// The slowest link rate \[bit/s\]: below, a datagram of 65,535 bytes (UDP's largest) would
+/// occupy the link longer than [`MAX_DELAY_S`].
+pub const MIN_RATE_BPS: f64 = 1.0;
+
 /// The default Pareto shape `alpha` (mean tail `jitter / (alpha - 1)`, finite variance).
 pub const DEFAULT_PARETO_SHAPE: f64 = 3.0;
 /// The default loss probability in the Gilbert-Elliott good state (netem's `1-k`).
@@ -232,20 +242,44 @@ pub struct ParamError {
 fn err(field: &'static str, value: impl fmt::Display, problem: impl Into<String>) -> ParamError {
     ParamError {
         field,
-        value: value.to_string(),
+        value: shown(value),
         problem: problem.into(),
     }
 }
 
-fn nonneg(field: &'static str, x: f64, unit: &str) -> Result<(), ParamError> {
-    if x.is_finite() && x >= 0.0 {
-        Ok(())
-    } else {
+/// A value as a message shows it: as written, but a number longer than 32 characters in
+/// exponent form (`1e300`, not its 301 digits) and other long text cut after 32 characters.
+pub fn shown(value: impl fmt::Display) -> String {
+    let value = value.to_string();
+    if value.len() <= 32 {
+        return value;
+    }
+    match value.parse::<f64>() {
+        Ok(x) => format!("{x:e}"),
+        Err(_) => format!("{}...", value.chars().take(32).collect::<String>()),
+    }
+}
+
+/// A delay-like value in seconds: finite, `>= 0` and at most [`MAX_DELAY_S`].
+fn seconds(field: &'static str, x: f64) -> Result<(), ParamError> {
+    if !(x.is_finite() && x >= 0.0) {
         Err(err(
             field,
             x,
-            format!("must be a finite number >= 0 ({unit}); allowed range [0, inf)"),
+            format!("must be a finite number >= 0 (seconds); allowed range [0, {MAX_DELAY_S:e}]"),
         ))
+    } else if x > MAX_DELAY_S {
+        Err(err(
+            field,
+            x,
+            format!(
+                "is longer than the longest delay a link may have, {MAX_DELAY_S:e} s (about 11.6 \
+                 days: arrival times are resolved to 1 ns up to there); allowed range [0, \
+                 {MAX_DELAY_S:e}]: use a delay of seconds, e.g. 0.008"
+            ),
+        ))
+    } else {
+        Ok(())
     }
 }
 
@@ -269,15 +303,15 @@ pub(crate) enum Loss {
 impl LinkParams {
     /// Checks every value and every combination; the first problem found is returned.
     ///
-    /// Ranges: `delay`, `jitter` finite `>= 0` \[s\]; probabilities (`loss`, `ge_p`, `ge_r`,
+    /// Ranges: `delay`, `jitter` in `[0, MAX_DELAY_S]` \[s\]; probabilities (`loss`, `ge_p`, `ge_r`,
     /// `loss_good`, `loss_bad`, `duplicate`, `reorder`, `corrupt`) in `[0, 1]`;
-    /// `pareto_shape` finite `> 1`; `rate_bps` finite `> 0`. Combinations: `pareto_shape` only
+    /// `pareto_shape` finite `> 1`; `rate_bps` finite `>= MIN_RATE_BPS`. Combinations: `pareto_shape` only
     /// with `distribution = "pareto"`; `ge_*`, `loss_good`, `loss_bad` only with `loss_model =
     /// "gilbert_elliott"`, which needs `ge_p` and `ge_r` and excludes `loss`; `trace` excludes
     /// `delay`, `jitter`, `distribution`, `pareto_shape`, `loss` and `loss_model`.
     pub fn validate(&self) -> Result<(), ParamError> {
-        nonneg("delay", self.delay, "seconds")?;
-        nonneg("jitter", self.jitter, "seconds")?;
+        seconds("delay", self.delay)?;
+        seconds("jitter", self.jitter)?;
         let distribution = self.distribution.unwrap_or_default();
         if let Some(a) = self.pareto_shape {
             if distribution != JitterDistribution::Pareto {
@@ -345,13 +379,16 @@ impl LinkParams {
         probability("reorder", self.reorder)?;
         probability("corrupt", self.corrupt)?;
         if let Some(r) = self.rate_bps
-            && !(r.is_finite() && r > 0.0)
+            && !(r.is_finite() && r >= MIN_RATE_BPS)
         {
             return Err(err(
                 "rate_bps",
                 r,
-                "must be a finite number > 0 (bit/s); allowed range (0, inf), or leave it out \
-                 for an infinite rate",
+                format!(
+                    "must be a finite number >= {MIN_RATE_BPS} (bit/s; slower, one datagram would \
+                     occupy the link longer than the longest delay, {MAX_DELAY_S:e} s); allowed \
+                     range [{MIN_RATE_BPS}, inf), or leave it out for an infinite rate"
+                ),
             ));
         }
         if let Some(path) = &self.trace {
@@ -394,6 +431,33 @@ impl LinkParams {
             && self.trace.is_none()
     }
 
+    /// The time a datagram of `len` bytes occupies the link, `8 len / rate_bps` \[s\] (0 at an
+    /// infinite rate).
+    pub fn serialisation(&self, len: usize) -> f64 {
+        self.rate_bps.map_or(0.0, |r| 8.0 * len as f64 / r)
+    }
+
+    /// The least delay a datagram of `len` bytes can have on an idle link \[s\]: its
+    /// serialisation plus the least propagation, `max(0, delay - jitter)` (uniform), `0`
+    /// (normal with jitter, or any `reorder > 0`: a reordered packet skips the propagation),
+    /// `delay` (pareto, or no jitter). A trace's delays are not read here: 0. Whatever the
+    /// draws, no packet of that size arrives sooner, so a receiver that needs a packet within
+    /// less than this can never be served.
+    pub fn least_delay(&self, len: usize) -> f64 {
+        let propagation = if self.trace.is_some() || self.reorder > 0.0 {
+            0.0
+        } else if self.jitter == 0.0 {
+            self.delay
+        } else {
+            match self.distribution.unwrap_or_default() {
+                JitterDistribution::Uniform => (self.delay - self.jitter).max(0.0),
+                JitterDistribution::Normal => 0.0,
+                JitterDistribution::Pareto => self.delay,
+            }
+        };
+        self.serialisation(len) + propagation
+    }
+
     /// Notes on valid but perhaps surprising settings (for the caller to print).
     pub fn warnings(&self) -> Vec<String> {
         let mut w = Vec::new();
@@ -407,7 +471,8 @@ impl LinkParams {
             w.push(format!(
                 "jitter = {} with delay = {} and distribution = \"{distribution}\": drawn delays \
                  below 0 are clamped to 0, so the mean delay is above delay",
-                self.jitter, self.delay
+                shown(self.jitter),
+                shown(self.delay)
             ));
         }
         if self.jitter > 0.0 && self.distribution.is_none() {
@@ -532,11 +597,25 @@ mod tests {
             invalid("loss_model = \"gilbert_elliott\"\nge_p = 0.1\nge_r = 1.1").field,
             "ge_r"
         );
+        // Delays beyond MAX_DELAY_S and rates below MIN_RATE_BPS: refused before any work (a
+        // packet of 1e300 s, or one bit per 1e300 s, would be looped over).
+        for (text, field) in [
+            ("delay = 1e300", "delay"),
+            ("delay = 1000000.001", "delay"),
+            ("jitter = 1e15", "jitter"),
+            ("rate_bps = 1e-300", "rate_bps"),
+            ("rate_bps = 0.999", "rate_bps"),
+        ] {
+            let e = invalid(text);
+            assert_eq!(e.field, field, "{text}");
+            assert!(e.problem.contains("1e6 s"), "{text}: {e}");
+        }
         // Limits are inclusive where documented.
         for ok in [
             "loss = 1",
             "loss = 0",
-            "rate_bps = 1e-3",
+            "rate_bps = 1",
+            "delay = 1e6\njitter = 1e6",
             "distribution = \"pareto\"\npareto_shape = 1.0001",
         ] {
             assert_eq!(parse(ok).unwrap().validate(), Ok(()), "{ok}");
@@ -567,6 +646,37 @@ mod tests {
                 .validate(),
             Ok(())
         );
+    }
+
+    #[test]
+    fn the_least_delay_bounds_every_draw() {
+        // Against the model itself: no decision of many packets is below the least delay.
+        for text in [
+            "delay = 0.01\njitter = 0.004",
+            "delay = 0.01\njitter = 0.004\ndistribution = \"normal\"",
+            "delay = 0.01\njitter = 0.004\ndistribution = \"pareto\"",
+            "delay = 0.01\nreorder = 0.2",
+            "delay = 0.002\nrate_bps = 80000",
+        ] {
+            let p = parse(text).unwrap();
+            let least = p.least_delay(100);
+            let mut link = crate::Impairment::new(&p, 3, crate::Direction::State).unwrap();
+            let mut lowest = f64::INFINITY;
+            for k in 0..20_000 {
+                // A packet a second apart: the link is idle at each send.
+                let d = link.decide(k as f64, 100);
+                lowest = lowest.min(d.delay);
+            }
+            // (to the rounding of `end - t` at t of 2e4 s)
+            assert!(lowest >= least - 1e-9, "{text}: {lowest} < {least}");
+            // And it is reached (or nearly: the uniform's and the reorder's floor).
+            assert!(lowest - least < 2e-5, "{text}: {lowest} vs {least}");
+        }
+        // The serialisation: 100 bytes at 80 kbit/s are 10 ms.
+        let p = parse("delay = 0.002\nrate_bps = 80000").unwrap();
+        assert!((p.serialisation(100) - 0.01).abs() < 1e-15);
+        assert!((p.least_delay(100) - 0.012).abs() < 1e-15);
+        assert_eq!(LinkParams::default().least_delay(100), 0.0);
     }
 
     #[test]

@@ -13,8 +13,8 @@
 //!
 //! In both, the send stamps of one direction must increase strictly from row to row (sort a
 //! recording by `sent` before writing it: [`DelaysWriter`] refuses rows out of order), every
-//! number must be finite, and delays (`arrived - sent`, `delay`) must be `>= 0`. Blank lines
-//! are skipped; fields are separated by `,` and may carry spaces; there are no quotes or
+//! number must be finite, and delays (`arrived - sent`, `delay`) must be in `[0, MAX_DELAY_S]`
+//! (1e6 s, [`crate::MAX_DELAY_S`]). Blank lines are skipped; fields are separated by `,` and may carry spaces; there are no quotes or
 //! comments.
 //!
 //! [`Trace::sample`] reads a trace at a send time `t` on the same clock (the proxy: seconds
@@ -33,6 +33,13 @@ use std::io::{self, BufRead, BufReader, Read, Write};
 use std::path::{Path, PathBuf};
 
 use crate::Direction;
+use crate::params::MAX_DELAY_S;
+
+/// The problem of a trace delay longer than [`MAX_DELAY_S`] (the number written out: a
+/// static message; a test checks that it agrees).
+const TOO_LONG: &str = "makes a delay longer than the longest a link may have, 1e6 s (about \
+                        11.6 days: arrival times are resolved to 1 ns up to there); record the \
+                        trace in seconds, on one clock";
 
 /// Largest trace file read \[bytes\] (512 MiB: an hour of both directions at 1 kHz is about
 /// 300 MB).
@@ -348,7 +355,17 @@ impl Trace {
                                       come from one clock",
                         });
                     }
-                    Some(a - sent_v)
+                    let d = a - sent_v;
+                    if !(d <= MAX_DELAY_S) {
+                        return Err(TraceError::Field {
+                            path: path.to_path_buf(),
+                            line: n,
+                            field: "arrived",
+                            value: arrived.to_string(),
+                            problem: TOO_LONG,
+                        });
+                    }
+                    Some(d)
                 };
                 if dir != direction {
                     continue;
@@ -365,6 +382,15 @@ impl Trace {
                         field: "delay",
                         value: delay.to_string(),
                         problem: "must be >= 0 (seconds)",
+                    });
+                }
+                if d > MAX_DELAY_S {
+                    return Err(TraceError::Field {
+                        path: path.to_path_buf(),
+                        line: n,
+                        field: "delay",
+                        value: delay.to_string(),
+                        problem: TOO_LONG,
                     });
                 }
                 (t, Some(d))
@@ -688,6 +714,19 @@ mod tests {
         assert!(e.contains("every state packet is lost"), "{e}");
         let e = error("t,delay\n");
         assert!(e.contains("no rows after the header"), "{e}");
+        // Delays beyond MAX_DELAY_S, in both layouts (the message's number is the constant's).
+        assert_eq!(format!("{MAX_DELAY_S:e}"), "1e6");
+        let e = error("t,delay\n0,0.008\n1,1e300\n");
+        assert!(
+            e.contains("line 3: delay = \"1e300\"") && e.contains("1e6 s"),
+            "{e}"
+        );
+        let e = error("direction,seq,sent,arrived\nstate,0,0,1000000.5\n");
+        assert!(
+            e.contains("line 2: arrived = \"1000000.5\"") && e.contains("1e6 s"),
+            "{e}"
+        );
+        assert!(read("t,delay\n0,1e6\n", Direction::State).is_ok());
         let e = error("");
         assert!(e.contains("header \"\""), "{e}");
         // Out of order is per direction: interleaved directions are fine.

@@ -27,16 +27,9 @@ impl OptionError {
         problem: impl Into<String>,
     ) -> OptionError {
         // A long value is shown short: 1e300, not its 301 digits.
-        let mut value = value.to_string();
-        if value.len() > 32 {
-            value = match value.parse::<f64>() {
-                Ok(x) => format!("{x:e}"),
-                Err(_) => format!("{}...", value.chars().take(32).collect::<String>()),
-            };
-        }
         OptionError {
             option,
-            value,
+            value: ppc_link::shown(value),
             problem: problem.into(),
         }
     }

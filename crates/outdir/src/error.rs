@@ -95,6 +95,31 @@ pub enum OutDirError {
         /// Bytes available to unprivileged users.
         available: u64,
     },
+    /// Nothing can be created where the output would go (a read-only or pseudo file system
+    /// such as `/proc`, a full inode table, no permission): found by a probe before any work.
+    #[error(
+        "--out {}: cannot be written: creating a directory in {} fails ({source}); choose another --out on a writable file system",
+        path.display(),
+        dir.display()
+    )]
+    NotWritable {
+        /// The target.
+        path: PathBuf,
+        /// The existing directory the probe was made in.
+        dir: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// An output file (not a directory: `ppc link --stats FILE`) that cannot be written.
+    #[error("{flag} {}: {message}", path.display())]
+    BadFile {
+        /// The option that named it (`--stats`).
+        flag: String,
+        /// The path as given.
+        path: PathBuf,
+        /// What is wrong and what to do.
+        message: String,
+    },
     /// An I/O operation failed.
     #[error("{what} {}: {source}; check the permissions and the free space there", path.display())]
     Io {

@@ -180,3 +180,66 @@ pub fn available_bytes(path: &Path) -> io::Result<u64> {
     let st = rustix::fs::statvfs(existing)?;
     Ok(st.f_bavail.saturating_mul(st.f_frsize))
 }
+
+/// Reads `path` whole if it is a regular file of at most `limit` bytes; anything else is an
+/// `InvalidData` error that says what it is. Opened without blocking (a FIFO would block a
+/// plain `open` until a writer appears) and without following a symbolic link at the end of
+/// the path (an output of ours holds none), then checked on the open descriptor (no race
+/// between the check and the read). The one reader of the files a command trusts from an
+/// earlier output: the marker, a shard's files.
+pub fn read_regular(path: &Path, limit: u64) -> io::Result<Vec<u8>> {
+    use rustix::fs::{Mode, OFlags};
+    use std::io::Read as _;
+    let flags = OFlags::RDONLY | OFlags::NONBLOCK | OFlags::NOFOLLOW | OFlags::CLOEXEC;
+    let fd = match rustix::fs::open(path, flags, Mode::empty()) {
+        Ok(fd) => fd,
+        Err(rustix::io::Errno::LOOP) => {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidData,
+                "is a symbolic link, not a regular file",
+            ));
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let file = std::fs::File::from(fd);
+    let meta = file.metadata()?;
+    if !meta.is_file() {
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidData,
+            format!("is a {}, not a regular file", file_kind(meta.file_type())),
+        ));
+    }
+    let too_large = || {
+        io::Error::new(
+            io::ErrorKind::InvalidData,
+            format!("is larger than {limit} bytes"),
+        )
+    };
+    if meta.len() > limit {
+        return Err(too_large());
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(limit + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > limit {
+        return Err(too_large());
+    }
+    Ok(bytes)
+}
+
+/// What a file type is, in words.
+fn file_kind(ft: std::fs::FileType) -> &'static str {
+    use std::os::unix::fs::FileTypeExt as _;
+    if ft.is_dir() {
+        "directory"
+    } else if ft.is_fifo() {
+        "FIFO"
+    } else if ft.is_socket() {
+        "socket"
+    } else if ft.is_char_device() {
+        "character device"
+    } else if ft.is_block_device() {
+        "block device"
+    } else {
+        "special file"
+    }
+}

@@ -56,11 +56,11 @@ pub use failpoint::{
     COMMIT_BEFORE_PUBLISH, COMMIT_FALLBACK_BETWEEN, FAILPOINT_ENV, FAILPOINTS,
     RECOVER_AFTER_RESTORE, failpoint,
 };
-pub use fsops::{available_bytes, write_atomic, write_atomic_with};
+pub use fsops::{available_bytes, read_regular, write_atomic, write_atomic_with};
 pub use marker::{Kind, MARKER_FILE, Marker, TOOL, read_marker, require_output};
 pub use name::{NAME_MAX, NameError, NameRule, portable_name};
 pub use staging::{Committed, Staging};
-pub use target::{Policy, TARGET_NAME_MAX, TargetState, check_target, recover};
+pub use target::{Policy, TARGET_NAME_MAX, TargetState, check_file, check_target, recover};
 
 /// Refuses an output of about `needed` bytes if the file system that will hold `target` has
 /// less free space ([`available_bytes`]). Publishing over a previous output needs room for

@@ -1,6 +1,5 @@
 //! The marker file that makes a directory "one of ours", and the kinds of output.
 
-use std::io::Read as _;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -119,28 +118,25 @@ pub fn read_marker(dir: &Path) -> Result<Marker, OutDirError> {
         path: dir.to_path_buf(),
         message,
     };
-    let file = match std::fs::File::open(&path) {
-        Ok(f) => f,
+    let bytes = match crate::fsops::read_regular(&path, MARKER_MAX_BYTES) {
+        Ok(b) => b,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
             return Err(bad(format!(
                 "is not a ppc output (no `{MARKER_FILE}` file); give a directory written by a ppc command"
             )));
         }
+        Err(e) if e.kind() == std::io::ErrorKind::InvalidData => {
+            return Err(bad(format!(
+                "`{MARKER_FILE}` {e}; this is not a ppc output"
+            )));
+        }
         Err(e) => return Err(OutDirError::io("reading", path, e)),
     };
-    let mut text = String::new();
-    file.take(MARKER_MAX_BYTES + 1)
-        .read_to_string(&mut text)
-        .map_err(|e| {
-            bad(format!(
-                "`{MARKER_FILE}` is unreadable ({e}); this is not a ppc output"
-            ))
-        })?;
-    if text.len() as u64 > MARKER_MAX_BYTES {
-        return Err(bad(format!(
-            "`{MARKER_FILE}` is larger than {MARKER_MAX_BYTES} bytes; this is not a ppc output"
-        )));
-    }
+    let text = String::from_utf8(bytes).map_err(|_| {
+        bad(format!(
+            "`{MARKER_FILE}` is not UTF-8 text; this is not a ppc output"
+        ))
+    })?;
     let marker: Marker = toml::from_str(&text)
         .map_err(|e| bad(format!("`{MARKER_FILE}` is not a ppc marker ({e})")))?;
     if marker.tool != TOOL {

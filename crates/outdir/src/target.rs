@@ -289,6 +289,7 @@ pub(crate) fn check_resolved(
                     .into(),
         });
     }
+    writable(r)?;
     let mut state = inspect(&r.path)?;
     if state == TargetState::Absent
         && let Some(old) = leftovers(r)?
@@ -298,6 +299,91 @@ pub(crate) fn check_resolved(
         state = inspect(&old.path)?;
     }
     judge(&r.path, state, kind, policy)
+}
+
+/// Refuses a target where nothing can be created: a probe directory is created in the
+/// nearest existing directory on the way to the target (where the staging directory, or the
+/// parents leading to it, will be created) and removed at once. The only test that tells a
+/// pseudo file system (`/proc`, where even root cannot create a directory) or a read-only one
+/// from a writable one before any work; permission bits alone do not (root passes them).
+fn writable(r: &Resolved) -> Result<(), OutDirError> {
+    let dir = r
+        .parent
+        .ancestors()
+        .find(|a| a.is_dir())
+        .unwrap_or(Path::new("/"));
+    let probe = dir.join(format!(".ppc-probe-{}-{}", std::process::id(), nonce()));
+    match std::fs::create_dir(&probe) {
+        Ok(()) => {
+            let _ = std::fs::remove_dir(&probe);
+            Ok(())
+        }
+        Err(source) => Err(OutDirError::NotWritable {
+            path: r.path.clone(),
+            dir: dir.to_path_buf(),
+            source,
+        }),
+    }
+}
+
+/// Checks, before any work, that an output *file* named by `flag` (`--stats FILE`, written at
+/// the end with [`write_atomic`](crate::write_atomic)) can be written: not an existing
+/// directory or special file, its directory exists, and a file can be created there (a probe
+/// file, removed at once).
+pub fn check_file(flag: &str, path: &Path) -> Result<(), OutDirError> {
+    let bad = |message: String| OutDirError::BadFile {
+        flag: flag.to_string(),
+        path: path.to_path_buf(),
+        message,
+    };
+    let Some(name) = path.file_name() else {
+        return Err(bad(
+            "is not a file name; give a path such as stats.json".into()
+        ));
+    };
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => {
+            return Err(bad(format!(
+                "is a directory; give a file path such as {}",
+                path.join("stats.json").display()
+            )));
+        }
+        Ok(m) if !m.is_file() => {
+            return Err(bad(
+                "exists and is not a regular file (a FIFO, a device, a socket?); give a file path"
+                    .into(),
+            ));
+        }
+        _ => {}
+    }
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if !dir.is_dir() {
+        return Err(bad(format!(
+            "its directory {} does not exist (or is not a directory); create it, or choose another path",
+            dir.display()
+        )));
+    }
+    let mut probe = OsString::from(".");
+    probe.push(name);
+    probe.push(format!(".ppc-probe-{}-{}", std::process::id(), nonce()));
+    let probe = dir.join(probe);
+    match std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+    {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(bad(format!(
+            "cannot be written: creating a file in {} fails ({e}); choose a path on a writable file system",
+            dir.display()
+        ))),
+    }
 }
 
 /// The roles of the hidden siblings of a target, `.<name>.ppc-<role>-<pid>-<nonce>`.

@@ -30,6 +30,10 @@
 
 use ppc_link::{Decision, Direction, Impairment};
 
+/// Most corrections of the pre-history's floating-point estimate (the rounding of `k / rate`
+/// and the 1 ns tolerance move it by a step or two).
+const MAX_CORRECTIONS: u32 = 16;
+
 /// Queries within this of a tick count as at the tick \[s\] (1 ns, the delay lines' tolerance).
 pub const ARRIVAL_TOLERANCE: f64 = 1e-9;
 
@@ -218,6 +222,29 @@ pub struct LinkOverflow {
     pub capacity: usize,
 }
 
+/// Most plant steps the pre-history may reach back (`2^52`: tick numbers stay exact in
+/// `f64` and far from `i64`'s limits).
+pub const MAX_PREHISTORY_TICKS: f64 = 4_503_599_627_370_496.0;
+
+/// Why a link could not be built.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum LinkSetupError {
+    /// The pre-history did not fit in the capacity.
+    #[error(transparent)]
+    Overflow(#[from] LinkOverflow),
+    /// Packet 0's delay (the pre-history's) is beyond what the grid can place: longer than
+    /// [`ppc_link::MAX_DELAY_S`] or [`MAX_PREHISTORY_TICKS`] plant steps.
+    #[error(
+        "its first packet's delay is {delay_s} s (the base delay, the jitter's draw and the serialisation together), more than the {limit_s} s the link's pre-history can reach back on this grid"
+    )]
+    FirstDelay {
+        /// Packet 0's delay \[s\].
+        delay_s: f64,
+        /// The longest allowed on this grid \[s\].
+        limit_s: f64,
+    },
+}
+
 /// One direction of a packetised link (see the module docs).
 #[derive(Debug, Clone)]
 pub struct PacketLink {
@@ -259,7 +286,7 @@ impl PacketLink {
         last_tick: u64,
         capacity: Option<usize>,
         max_age_ticks: u64,
-    ) -> Result<PacketLink, LinkOverflow> {
+    ) -> Result<PacketLink, LinkSetupError> {
         let width = initial.len();
         // Without payload (the dry run) the buffer grows as needed up to its capacity; with
         // one it is allocated whole here.
@@ -293,20 +320,37 @@ impl PacketLink {
         link.first = Some(first);
         // The pre-history: packets sent at -m every (m >= 1) with packet 0's delay. The newest
         // that has arrived by tick 0 (m0) is held; the younger ones are in flight, those seen
-        // after the last tick left out.
+        // after the last tick left out. m0 is the first m with -m period dt + delay <= 1 ns:
+        // estimated in floating point (refused beyond the grid's reach before any conversion),
+        // then corrected by the rounding of the tick arithmetic, a step or two at most.
         let period = link.every as i64;
-        let seen_by_start = |m: i64| link.arrival_tick(-m * period, first.delay) <= 0;
-        let estimate = (first.delay / (link.every as f64 * clock.dt)).floor();
-        let mut m0 = if estimate.is_finite() && estimate >= 1.0 {
-            estimate.min(i64::MAX as f64 / 4.0 / link.every as f64) as i64
-        } else {
-            1
+        let limit_s = ppc_link::MAX_DELAY_S.min(MAX_PREHISTORY_TICKS * clock.dt);
+        let too_far = LinkSetupError::FirstDelay {
+            delay_s: first.delay,
+            limit_s,
         };
+        if !(first.delay <= limit_s) {
+            return Err(too_far);
+        }
+        let seen_by_start = |m: i64| link.arrival_tick(-m * period, first.delay) <= 0;
+        let estimate = (first.delay / (link.every as f64 * clock.dt))
+            .floor()
+            .max(1.0);
+        let mut m0 = estimate as i64;
+        let mut corrections = 0;
         while !seen_by_start(m0) {
             m0 += 1;
+            corrections += 1;
+            if corrections > MAX_CORRECTIONS {
+                return Err(too_far);
+            }
         }
         while m0 > 1 && seen_by_start(m0 - 1) {
             m0 -= 1;
+            corrections += 1;
+            if corrections > MAX_CORRECTIONS {
+                return Err(too_far);
+            }
         }
         link.held_tick = -m0 * period;
         for m in (1..m0).rev() {
@@ -529,7 +573,8 @@ pub struct DryRun {
     pub max_age_ticks: u64,
     /// The most packets in flight at once (pre-history included).
     pub peak_in_flight: usize,
-    /// The stamp held at `t = 0` \[s\] (the pre-history's newest).
+    /// The stamp the controller holds at its first update, `t = 0` \[s\]: the newest of the
+    /// pre-history and of the packets seen at tick 0 (0 when packet 0 has no delay).
     pub initial_stamp: f64,
     /// The counters over the whole horizon.
     pub counters: LinkCounters,
@@ -538,7 +583,9 @@ pub struct DryRun {
 /// Runs the link alone over ticks `0..=steps` (sending every `every` ticks, without payload)
 /// and returns what it found; the simulator's link built with the same impairment, direction,
 /// length, period and clock behaves identically, tick for tick. More than `most` packets in
-/// flight at once stops the dry run: `Err(most)`.
+/// flight at once stops the dry run ([`LinkSetupError::Overflow`] with `most` as the
+/// capacity), as does a first packet beyond the pre-history's reach. Its loop visits only the
+/// ticks with a send or an arrival: at most two per send, whatever the delays.
 pub fn dry_run(
     impairment: &Impairment,
     direction: Direction,
@@ -547,8 +594,9 @@ pub fn dry_run(
     clock: Clock,
     steps: u64,
     most: usize,
-) -> Result<DryRun, usize> {
-    let Ok(mut link) = PacketLink::new(
+) -> Result<DryRun, LinkSetupError> {
+    let overflow = LinkSetupError::Overflow(LinkOverflow { capacity: most });
+    let mut link = PacketLink::new(
         impairment.clone(),
         direction,
         len,
@@ -558,10 +606,7 @@ pub fn dry_run(
         steps,
         Some(most),
         0,
-    ) else {
-        return Err(most);
-    };
-    let initial_stamp = link.stamp();
+    )?;
     let mut max_age = 0.0f64;
     let mut max_ticks = 0u64;
     let mut note = |link: &PacketLink, j: u64| {
@@ -574,11 +619,15 @@ pub fn dry_run(
     // is at the gap's last tick (the same result as ticking through every step).
     let every = link.every;
     let mut k = 0u64;
+    // The stamp the controller's first update sees: after tick 0's send and receive, as in
+    // the simulator's tick (a packet 0 of zero delay is already held).
+    let mut initial_stamp = None;
     loop {
         if link.sends_at(k) && link.send(k, &[]).is_err() {
-            return Err(most);
+            return Err(overflow);
         }
         link.receive(k);
+        initial_stamp.get_or_insert(link.stamp());
         note(&link, k);
         let next_send = (k / every + 1).saturating_mul(every);
         let next_arrival = link.heap.first().map_or(u64::MAX, |p| p.tick.max(0) as u64);
@@ -594,6 +643,7 @@ pub fn dry_run(
         }
         k = next;
     }
+    let initial_stamp = initial_stamp.unwrap_or_else(|| link.stamp());
     Ok(DryRun {
         max_age,
         max_age_ticks: max_ticks,
@@ -691,7 +741,7 @@ impl PacketDelay {
         every: u64,
         clock: Clock,
         steps: u64,
-    ) -> Result<PacketLink, LinkOverflow> {
+    ) -> Result<PacketLink, LinkSetupError> {
         PacketLink::new(
             self.impairment.clone(),
             self.direction,

@@ -395,6 +395,42 @@ pub struct DelaySpec {
     pub rate_bps: Option<f64>,
 }
 
+impl DelaySpec {
+    /// The packetised table of one direction's link parameters, the inverse of what the
+    /// validator reads from a table: `kind = "trace"` with a trace (which replaces the delay
+    /// and loss keys), else `"random"`, with `seed`; `bound` and `max_age` are the caller's to
+    /// set. What `ppc net` validates its link with, exactly as `ppc run` would.
+    pub fn packets(p: &ppc_link::LinkParams, seed: u64) -> DelaySpec {
+        let traced = p.trace.is_some();
+        let drawn = |x: f64| (!traced).then_some(x);
+        let drawn_opt = |x: Option<f64>| x.filter(|_| !traced);
+        DelaySpec {
+            kind: if traced {
+                DelayKind::Trace
+            } else {
+                DelayKind::Random
+            },
+            trace: p.trace.as_ref().map(|t| t.display().to_string()),
+            seed: Some(seed),
+            delay: drawn(p.delay),
+            jitter: drawn(p.jitter),
+            distribution: p.distribution.filter(|_| !traced),
+            pareto_shape: drawn_opt(p.pareto_shape),
+            loss: drawn(p.loss),
+            loss_model: p.loss_model.filter(|_| !traced),
+            ge_p: drawn_opt(p.ge_p),
+            ge_r: drawn_opt(p.ge_r),
+            loss_good: drawn_opt(p.loss_good),
+            loss_bad: drawn_opt(p.loss_bad),
+            duplicate: Some(p.duplicate),
+            reorder: Some(p.reorder),
+            corrupt: Some(p.corrupt),
+            rate_bps: p.rate_bps,
+            ..DelaySpec::default()
+        }
+    }
+}
+
 /// Delay models.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

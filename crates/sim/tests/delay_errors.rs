@@ -308,7 +308,7 @@ fn packet_keys_are_checked_by_kind_and_by_the_link_model() {
             "[delay.state]\nkind = \"random\"\nrate_bps = 0\n",
             Expect {
                 key: "delay.state.rate_bps",
-                message: "must be a finite number > 0 (bit/s)",
+                message: "must be a finite number >= 1 (bit/s",
                 fix: "",
                 line: Some(3),
             },

@@ -321,11 +321,13 @@ fn read_shard(dir: &Path) -> Result<Read, SweepError> {
             format!("not a complete shard of `ppc sweep --shard`: {reason}"),
         )
     })?;
+    // Regular files only, bounded, never blocking (a FIFO in place of a file would block a
+    // plain read forever).
     let read = |name: &str| {
-        std::fs::read(dir.join(name)).map_err(|e| {
+        ppc_outdir::read_regular(&dir.join(name), MAX_SHARD_FILE_BYTES).map_err(|e| {
             shard_err(
                 dir,
-                format!("cannot read {name}: {e}; the shard is damaged: run it again"),
+                format!("cannot read {name}: it {e}; the shard is damaged: run it again"),
             )
         })
     };
@@ -373,6 +375,12 @@ fn read_shard(dir: &Path) -> Result<Read, SweepError> {
     let results = read(RESULTS_FILE)?;
     let (header, rows) =
         split_rows(&results).map_err(|m| shard_err(dir, format!("{RESULTS_FILE}: {m}")))?;
+    check_rows(&header, &rows).map_err(|m| {
+        shard_err(
+            dir,
+            format!("{RESULTS_FILE}: {m}; the shard was altered or damaged: run it again"),
+        )
+    })?;
     let want: Vec<usize> = shard.runs(info.runs).collect();
     let got: Vec<Option<usize>> = rows
         .iter()
@@ -425,6 +433,17 @@ fn read_shard(dir: &Path) -> Result<Read, SweepError> {
             }
         };
         names.sort();
+        // Only directories and regular files (what a run writes): checked here, before the
+        // output is touched, as every other check.
+        if let Err((path, what)) = plain_tree(&runs_dir) {
+            return Err(shard_err(
+                dir,
+                format!(
+                    "{} is a {what}, not a file or directory of a run: the shard was altered; run it again",
+                    path.display()
+                ),
+            ));
+        }
         let width = info.runs.saturating_sub(1).to_string().len().max(4);
         let mut expected: Vec<String> = want.iter().map(|i| format!("{i:0width$}")).collect();
         expected.sort();
@@ -447,6 +466,165 @@ fn read_shard(dir: &Path) -> Result<Read, SweepError> {
         rows,
         sweep_toml,
     })
+}
+
+/// Largest file of a shard read by the merge \[bytes\] (`results.csv` is about 1 KiB a run).
+pub const MAX_SHARD_FILE_BYTES: u64 = 1 << 30;
+
+/// The statuses a row of `results.csv` may have: every [`ppc_sim::RunStatus`] name and
+/// [`crate::output::ERROR_STATUS`].
+fn known_status(s: &str) -> bool {
+    use ppc_sim::RunStatus;
+    // Exhaustive: a new status does not compile here until it is listed.
+    let listed = |r: RunStatus| match r {
+        RunStatus::Completed
+        | RunStatus::FunnelViolated
+        | RunStatus::Diverged
+        | RunStatus::LinkLost
+        | RunStatus::Interrupted => r.as_str(),
+    };
+    s == crate::output::ERROR_STATUS
+        || [
+            RunStatus::Completed,
+            RunStatus::FunnelViolated,
+            RunStatus::Diverged,
+            RunStatus::LinkLost,
+            RunStatus::Interrupted,
+        ]
+        .into_iter()
+        .any(|r| listed(r) == s)
+}
+
+/// Whether a TOML value holds only finite numbers.
+fn finite_toml(v: &toml::Value) -> bool {
+    match v {
+        toml::Value::Float(x) => x.is_finite(),
+        toml::Value::Array(a) => a.iter().all(finite_toml),
+        toml::Value::Table(t) => t.values().all(finite_toml),
+        _ => true,
+    }
+}
+
+/// Checks what a merge copies: the header is a sweep's (`run`, the axes, `seed`, `status`,
+/// the violation's three columns, `message`, then the per-joint columns), and every row holds
+/// what [`Sweep::row_line`] writes: a TOML value of finite numbers per axis, an integer seed,
+/// a known status, an empty or finite violation time, an empty or integer joint, an empty or
+/// known stage, and empty or finite numbers in every per-joint column. A NaN or a made-up
+/// status in a shard is refused, never published.
+fn check_rows(header: &[u8], rows: &[Vec<u8>]) -> Result<(), String> {
+    let record = |bytes: &[u8]| -> Result<Vec<String>, String> {
+        let mut r = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .from_reader(bytes);
+        let mut rec = csv::StringRecord::new();
+        match r.read_record(&mut rec) {
+            Ok(true) => Ok(rec.iter().map(str::to_string).collect()),
+            Ok(false) => Err("an empty record".to_string()),
+            Err(e) => Err(format!("not UTF-8 CSV ({e})")),
+        }
+    };
+    let names = record(header).map_err(|e| format!("header: {e}"))?;
+    let fixed = [
+        "seed",
+        "status",
+        "violation_t",
+        "violation_joint",
+        "violation_stage",
+        "message",
+    ];
+    let seed_at = names.iter().position(|n| n == "seed");
+    let shape_ok = names.first().is_some_and(|n| n == "run")
+        && seed_at.is_some_and(|i| {
+            names.len() >= i + fixed.len()
+                && names[i..i + fixed.len()]
+                    .iter()
+                    .zip(fixed)
+                    .all(|(a, b)| a == b)
+                && names[i + fixed.len()..].iter().all(|n| {
+                    n.rsplit_once('_').is_some_and(|(base, j)| {
+                        crate::output::JOINT_COLUMNS.contains(&base) && j.parse::<usize>().is_ok()
+                    })
+                })
+        });
+    let Some(seed_at) = seed_at.filter(|_| shape_ok) else {
+        return Err(
+            "its header is not the columns of a sweep (run, the axes, seed, status, violation_t, violation_joint, violation_stage, message, the per-joint columns)"
+                .to_string(),
+        );
+    };
+    for row in rows {
+        let cells = record(row)?;
+        let run = cells.first().map_or("?", String::as_str);
+        let bad = |column: &str, value: &str, why: &str| {
+            format!(
+                "row of run {}: {column} = \"{}\": {why}",
+                ppc_sim::config::bounded(run),
+                ppc_sim::config::bounded(value)
+            )
+        };
+        if cells.len() != names.len() {
+            return Err(format!(
+                "row of run {}: {} fields, the header has {}",
+                ppc_sim::config::bounded(run),
+                cells.len(),
+                names.len()
+            ));
+        }
+        for (i, (name, cell)) in names.iter().zip(&cells).enumerate() {
+            let number = |c: &str| c.is_empty() || c.parse::<f64>().is_ok_and(f64::is_finite);
+            let ok = match i {
+                0 => true, // checked against the shard's runs
+                i if i < seed_at => toml::from_str::<toml::Table>(&format!("v = {cell}"))
+                    .is_ok_and(|t| t.values().all(finite_toml)),
+                i if i == seed_at => cell.parse::<u64>().is_ok(),
+                i if i == seed_at + 1 => known_status(cell),
+                i if i == seed_at + 2 => number(cell),
+                i if i == seed_at + 3 => cell.is_empty() || cell.parse::<usize>().is_ok(),
+                i if i == seed_at + 4 => {
+                    cell.is_empty() || cell == "position" || cell == "velocity"
+                }
+                i if i == seed_at + 5 => true, // the message: any text
+                _ => number(cell),
+            };
+            if !ok {
+                let why = match i {
+                    i if i < seed_at => "not a TOML value of finite numbers (an axis value)",
+                    i if i == seed_at => "not a seed (an unsigned integer)",
+                    i if i == seed_at + 1 => {
+                        "not a status (completed, funnel_violated, diverged, link_lost, interrupted or error)"
+                    }
+                    i if i == seed_at + 3 => "not a joint number",
+                    i if i == seed_at + 4 => "not a stage (position or velocity)",
+                    _ => "not a finite number (or empty)",
+                };
+                return Err(bad(name, cell, why));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The first entry under `dir` (recursively) that is neither a directory nor a regular file
+/// (a symbolic link, a FIFO, a device), with what it is.
+fn plain_tree(dir: &Path) -> Result<(), (PathBuf, &'static str)> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    for e in entries.flatten() {
+        let path = e.path();
+        let Ok(ft) = e.file_type() else { continue };
+        if ft.is_dir() {
+            plain_tree(&path)?;
+        } else if !ft.is_file() {
+            let what = if ft.is_symlink() {
+                "symbolic link"
+            } else {
+                "special file (a FIFO, a device or a socket)"
+            };
+            return Err((path, what));
+        }
+    }
+    Ok(())
 }
 
 /// Splits `results.csv` into its header and its rows, each the exact bytes of one CSV record

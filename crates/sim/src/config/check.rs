@@ -56,6 +56,26 @@ impl<'s> Validator<'s> {
         ok
     }
 
+    /// A delay in seconds no longer than the longest a link may have
+    /// ([`ppc_link::MAX_DELAY_S`]), for every delay key, continuous or packetised.
+    pub(crate) fn delay_length(&mut self, key: &str, x: f64) -> bool {
+        let ok = x <= ppc_link::MAX_DELAY_S;
+        if !ok {
+            self.push(
+                Problem::new(
+                    key,
+                    fmt(x),
+                    format!(
+                        "makes a delay longer than the longest a link may have, {} s (about 11.6 days: the run's times are resolved to 1 ns up to there)",
+                        fmt(ppc_link::MAX_DELAY_S)
+                    ),
+                )
+                .fix("use a delay of seconds, e.g. 0.008"),
+            );
+        }
+        ok
+    }
+
     pub(crate) fn finite(&mut self, key: &str, x: f64) -> bool {
         let ok = x.is_finite();
         if !ok {

@@ -13,7 +13,10 @@ use super::check::{Validator, fmt};
 use super::grid::Grid;
 use super::limits::{MAX_HISTORY_BYTES, MAX_IN_FLIGHT};
 use crate::error::Problem;
-use crate::packets::{self, Clock, PacketDelay, command_datagram_len, state_datagram_len};
+use crate::packets::{
+    self, Clock, LinkOverflow, LinkSetupError, PacketDelay, command_datagram_len,
+    state_datagram_len,
+};
 use crate::scenario::{DelayKind, DelaySpec, DelaysSpec};
 use crate::signals::{Delay, DelayModel};
 
@@ -153,8 +156,12 @@ impl Validator<'_> {
             );
         }
         let bound = match (d.input.bound, d.input.kind) {
-            // Its range (finite, >= 0) is the controller's rule, checked by its component.
-            (Some(b), _) => b,
+            // Its range (finite, >= 0) is the controller's rule, checked by its component;
+            // its length is every delay's.
+            (Some(b), _) => {
+                self.delay_length("delay.input.bound", b);
+                b
+            }
             (None, DelayKind::None) => 0.0,
             (None, _) => {
                 self.push(Problem::new("delay.input.bound", "", "is missing: the controller needs a known bound taubar_u of the input delay")
@@ -327,18 +334,25 @@ impl Validator<'_> {
             trace: trace_path.clone(),
         };
         if let Err(e) = params.validate() {
-            let p = Problem::new(format!("{key}.{}", e.field), e.value, e.problem);
+            // The value as the other messages show it (a huge number in exponent form).
+            let shown = given_keys(d)
+                .into_iter()
+                .find(|(name, _)| *name == e.field)
+                .map_or(e.value, |(_, v)| v);
+            let p = Problem::new(format!("{key}.{}", e.field), shown, e.problem);
             self.push(p);
             return None;
         }
         if let Some(x) = d.max_age
             && key == "delay.state"
         {
-            self.positive(
+            if self.positive(
                 &format!("{key}.max_age"),
                 x,
                 "the oldest measurement the controller accepts in seconds, e.g. 0.05",
-            );
+            ) {
+                self.delay_length(&format!("{key}.max_age"), x);
+            }
         }
         let trace = match &trace_path {
             Some(path) => match Trace::from_file(path, direction) {
@@ -393,16 +407,24 @@ impl Validator<'_> {
             most,
         ) {
             Ok(dry) => dry,
-            Err(peak) => {
+            Err(LinkSetupError::Overflow(LinkOverflow { capacity })) => {
                 self.push(
                     Problem::new(
                         key,
                         "",
                         format!(
-                            "puts more than {peak} packets in flight at once (the limit of one direction of the link)"
+                            "puts more than {capacity} packets in flight at once (the limit of one direction of the link)"
                         ),
                     )
                     .fix("shorten the delays, raise sim.control_period, or raise rate_bps"),
+                );
+                return None;
+            }
+            Err(e @ LinkSetupError::FirstDelay { .. }) => {
+                self.push(
+                    Problem::new(key, "", e.to_string()).fix(
+                        "shorten delay or jitter (a pareto tail: raise pareto_shape), raise rate_bps, enlarge sim.dt, or draw another seed",
+                    ),
                 );
                 return None;
             }
@@ -513,11 +535,13 @@ impl Validator<'_> {
                 only_sine(self, "phase", d.phase);
                 match d.offset {
                     Some(x) => {
-                        self.nonnegative(
+                        if self.nonnegative(
                             &format!("{key}.offset"),
                             x,
                             "a delay in seconds, e.g. 0.008",
-                        );
+                        ) {
+                            self.delay_length(&format!("{key}.offset"), x);
+                        }
                         Delay::Constant(x)
                     }
                     None => {
@@ -598,6 +622,19 @@ impl Validator<'_> {
                     format!("{key}.offset"),
                     fmt(d.offset.unwrap_or(0.0)),
                     "with the amplitude, makes the delay overflow",
+                )
+                .fix("use a delay of seconds, e.g. offset = 0.008"),
+            );
+        } else if max > ppc_link::MAX_DELAY_S {
+            self.push(
+                Problem::new(
+                    format!("{key}.offset"),
+                    fmt(d.offset.unwrap_or(0.0)),
+                    format!(
+                        "with the amplitude, makes the delay reach {} s, longer than the longest a link may have, {} s",
+                        fmt(max),
+                        fmt(ppc_link::MAX_DELAY_S)
+                    ),
                 )
                 .fix("use a delay of seconds, e.g. offset = 0.008"),
             );
