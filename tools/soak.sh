@@ -12,7 +12,8 @@
 # scenario; RSS_EVERY (default 5) the sampling period in seconds. Writes OUT_DIR/run (the run
 # directory), OUT_DIR/rss.csv (elapsed_s,rss_kb), OUT_DIR/udp.txt (the kernel's UDP counters
 # before and after: a datagram the kernel dropped for a full socket buffer shows there) and
-# OUT_DIR/report.md (the figures); exits 1 if a datagram is unaccounted for.
+# OUT_DIR/report.md (the figures); exits 1 if a datagram is unaccounted for. REPORT_ONLY=1
+# writes the report of an earlier soak in OUT_DIR again, without running.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs=${1:-1800}
@@ -24,6 +25,7 @@ ppc=${PPC:-target/release/ppc}
 scenario=${SCENARIO:-scenarios/paper/delay1.toml}
 every=${RSS_EVERY:-5}
 [ -x "$ppc" ] || { echo "soak: $ppc not found (cargo build --release -p ppc-cli)" >&2; exit 2; }
+if [ -z "${REPORT_ONLY:-}" ]; then
 mkdir -p "$out"
 rm -rf "$out/run"
 udp() { grep '^Udp:' /proc/net/snmp; cat /proc/loadavg; }
@@ -45,6 +47,7 @@ set -e
 udp >>"$out/udp.txt"
 echo "soak: ppc net exited $rc" >&2
 [ "$rc" = 0 ] || { cat "$out/stderr.txt" >&2; exit 1; }
+fi
 python3 - "$out" "$secs" "$period" <<'PY' | tee "$out/report.md"
 import csv, json, sys
 
@@ -55,9 +58,10 @@ robot, ctl, proxy = link["robot"], link["controller"], link.get("proxy")
 rss = [(float(r["elapsed_s"]), int(r["rss_kb"])) for r in csv.DictReader(open(f"{out}/rss.csv"))]
 
 # What the recording holds in memory by design (the run's outputs are written at the end):
-# the robot's rows (1 + 9 n + 3 floats every record_every plant steps), the controller's rows
-# (4 + 5 n floats per update), and the packet logs (3 u64 per state and per command, at both
-# ends). Grows linearly with the run; everything else should stay flat.
+# the robot's rows (1 + 9 n + 3 floats every record_every plant steps, while it runs), the
+# controller's rows (4 + 5 n floats per update, while it commands) and the packet logs (3 u64
+# per state and per command, at both ends). It grows linearly while each end records;
+# everything else should stay flat: the last column.
 n = len(m["joints"])
 dt, record_every = 1e-4, 10
 try:
@@ -67,26 +71,41 @@ try:
     record_every = sc["sim"].get("record_every", record_every)
 except Exception:
     pass
-state_period = period
-per_s = (1 / (dt * record_every)) * (1 + 9 * n + 3) * 8 + (1 / period) * (4 + 5 * n) * 8 \
-    + 2 * (1 / state_period) * 24 + 2 * (1 / period) * 24
+t_end, t_ctl = m["t_end"], ctl.get("updates", 0) * period
+start = 0.6  # the start delay and the lead-in before t = 0 (no rows yet)
+robot_rate = (1 / (dt * record_every)) * (1 + 9 * n + 3) * 8
+ctl_rate = (1 / period) * ((4 + 5 * n) * 8 + 2 * 24)  # rows, commands sent, states received
+states_rate = robot["datagrams_sent"] / max(t_end, 1e-9) * 24
+
+def recorded(t):
+    """Bytes the recording holds at elapsed time t [B]."""
+    tr = min(max(t - start, 0.0), t_end)
+    tc = min(max(t - start, 0.0), t_ctl)
+    return tr * (robot_rate + states_rate) + tc * ctl_rate
 
 def at(t):
-    """RSS [MB] at elapsed time t (the nearest sample)."""
-    return min(rss, key=lambda r: abs(r[0] - t))[1] / 1024
+    """The sample nearest to elapsed time t: (time, RSS [MB])."""
+    s = min(rss, key=lambda r: abs(r[0] - t))
+    return s[0], s[1] / 1024
 
 print(f"# soak: ppc net, {secs:g} s at a {period * 1e3:g} ms control period ({1 / period:g} Hz)\n")
-print(f"status {m['status']}, t_stop {m['t_stop']} s of {m['t_end']} s\n")
-print("## Resident memory\n")
-print("| elapsed [s] | RSS [MB] | RSS minus the recording's bytes so far [MB] |")
-print("|---|---|---|")
-lead = 0.6  # the start delay and the lead-in before t = 0 (no recording yet)
-marks = sorted({min(rss[-1][0], secs * f) for f in (0.01, 0.1, 0.25, 0.5, 0.75, 1.0)})
+print(f"status {m['status']}, t_stop {m['t_stop']} s of {m['t_end']} s; the controller "
+      f"commanded for {t_ctl:.1f} s ({ctl.get('updates', 0)} updates)")
+if ctl.get("message"):
+    print(f"({ctl['message']})")
+print("\n## Resident memory\n")
+print("| elapsed [s] | RSS [MB] | the recording so far [MB] | RSS minus the recording [MB] |")
+print("|---|---|---|---|")
+marks = sorted({at(secs * f)[0] for f in (0.01, 0.1, 0.25, 0.5, 0.75, 1.0)})
 for t in marks:
-    rec = max(0.0, t - lead) * per_s / 2**20
-    print(f"| {t:.0f} | {at(t):.1f} | {at(t) - rec:.1f} |")
-slope = (at(marks[-1]) - at(marks[1])) / max(1e-9, marks[-1] - marks[1]) * 1024
-print(f"\nslope {slope:.0f} kB/s measured; the recording reserves {per_s / 1024:.0f} kB/s by design\n")
+    _, mb = at(t)
+    rec = recorded(t) / 2**20
+    print(f"| {t:.0f} | {mb:.1f} | {rec:.1f} | {mb - rec:.1f} |")
+(t0, m0), (t1, m1) = at(marks[min(1, len(marks) - 1)]), at(marks[-1])
+slope = (m1 - m0) / max(1e-9, t1 - t0) * 1024
+rec_slope = (recorded(t1) - recorded(t0)) / max(1e-9, t1 - t0) / 1024
+print(f"\nRSS grew {slope:.0f} kB/s from {t0:.0f} s to {t1:.0f} s; the recording "
+      f"{rec_slope:.0f} kB/s over the same span\n")
 
 def pct(h):
     return " / ".join(f"{h[k] * 1e6:.0f}" for k in ("p50_s", "p99_s", "p999_s", "max_s"))
@@ -139,8 +158,8 @@ after = dict(zip(names, map(int, lines[4].split()[1:])))
 delta = {k: after[k] - before[k] for k in names}
 print(f"\nthe kernel's UDP counters over the run (every process of the host): "
       f"{delta['InDatagrams']} datagrams in, {delta['RcvbufErrors']} dropped for a full receive "
-      f"buffer, {delta['InErrors']} in error; load average {lines[2].split()[0]} before, "
-      f"{lines[5].split()[0]} after")
+      f"buffer, {delta['NoPorts']} to a closed port, {delta['InErrors']} in error; load average "
+      f"{lines[2].split()[0]} before, {lines[5].split()[0]} after")
 if bad:
     print("\nUNACCOUNTED: " + "; ".join(bad))
     sys.exit(1)

@@ -193,3 +193,92 @@ pub mod code {
         }
     }
 }
+
+/// In words, for messages (the joint 1-based, as the scenario keys count).
+impl std::fmt::Display for Violation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the {} stage's normalised error of joint {} reached {} (the funnel is |value| < 1)",
+            self.stage.as_str(),
+            self.joint + 1,
+            self.value
+        )
+    }
+}
+
+/// In words, for messages: what a non-`Ok` update means for the user (never a Rust value).
+impl std::fmt::Display for crate::component::UpdateStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        use crate::component::UpdateStatus as S;
+        match self {
+            S::Ok => write!(f, "the command was computed"),
+            S::Clamped(v) => write!(f, "{v}; clamped"),
+            S::FunnelLeft(v) => write!(f, "{v}; the command is held"),
+            S::NonFiniteMeasurement { joint, value } => write!(
+                f,
+                "the measurement of joint {} is not finite ({value})",
+                joint + 1
+            ),
+            S::NonFiniteTime { value } => {
+                write!(f, "the time or the stamp is not finite ({value})")
+            }
+            S::StampBackwards { stamp, previous } => write!(
+                f,
+                "the measurement's stamp {stamp} s is older than the previous update's, {previous} s"
+            ),
+            S::StampInFuture { stamp, t } => write!(
+                f,
+                "the measurement's stamp {stamp} s lies after the controller's time {t} s"
+            ),
+            S::StampTooOld { tau_s, max } => write!(
+                f,
+                "the measurement is {tau_s} s old (tau_s), more than the {max} s the controller's history was sized for (max_state_delay)"
+            ),
+            S::TimeNotIncreasing { t, previous } => write!(
+                f,
+                "the time {t} s is not after the previous update's, {previous} s"
+            ),
+            S::WrongLength { got, expected } => {
+                write!(f, "{got} values were given for {expected} joints")
+            }
+            S::NotActive => write!(f, "the controller is not active"),
+            S::History(e) => write!(f, "the controller's output history failed: {e}"),
+            S::NonFiniteResult => {
+                write!(f, "a value of the law or the command would not be finite")
+            }
+        }
+    }
+}
+
+/// In words, for messages.
+impl std::fmt::Display for crate::observer::ObserverUpdateStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        use crate::observer::ObserverUpdateStatus as S;
+        match self {
+            S::Ok => write!(f, "the estimate was updated"),
+            S::NotActive => write!(f, "the observer is not active"),
+            S::WrongLength { got, expected } => {
+                write!(f, "{got} values were given for {expected} joints")
+            }
+            S::NonFiniteTime { value } => write!(f, "the time is not finite ({value})"),
+            S::NonFiniteMeasurement { joint, value } => write!(
+                f,
+                "the measurement of joint {} is not finite ({value})",
+                joint + 1
+            ),
+            S::NonFiniteTorque { joint, value } => write!(
+                f,
+                "the applied torque of joint {} is not finite ({value})",
+                joint + 1
+            ),
+            S::PeriodMismatch { elapsed, period } => write!(
+                f,
+                "{elapsed} s passed since the previous update, not the observer's period {period} s"
+            ),
+            S::NonFiniteState { joint } => {
+                write!(f, "the estimate of joint {} would not be finite", joint + 1)
+            }
+        }
+    }
+}

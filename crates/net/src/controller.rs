@@ -60,7 +60,8 @@ pub struct ControllerOptions {
     /// Plant steps between two states (must match the robot's).
     pub state_every: u64,
     /// The largest `tau_s` the law is given \[s\]: without a fresher state for longer the
-    /// controller stops commanding.
+    /// controller stops commanding (also when no state at all has arrived by `t =
+    /// state_timeout`).
     pub state_timeout: f64,
     /// How long to wait for the robot's handshake reply \[s\].
     pub connect_timeout: f64,
@@ -792,6 +793,28 @@ impl Core {
             };
         }
         if !self.have_state {
+            // No state at all since the handshake (the lead-in's included): the timeout runs
+            // from t = 0, as if the newest state were measured then, so a robot that answers
+            // the handshake and sends nothing is a lost link, not a completed run.
+            if t > self.state_timeout {
+                self.event(
+                    EventKind::StateTimeout,
+                    t,
+                    0,
+                    format_args!(
+                        "no state at all since the handshake by t = {t:.4} s (timeout {:.1} ms); stopped",
+                        self.state_timeout * 1e3
+                    ),
+                );
+                return self.end(
+                    sock,
+                    ControllerEnd::StateTimeout,
+                    Some(format!(
+                        "no state from the robot: it answered the handshake, but none arrived by t = {t:.4} s (--state-timeout {:.1} ms); is the state direction of the link passing?",
+                        self.state_timeout * 1e3
+                    )),
+                );
+            }
             self.report.skipped_no_state += 1;
             return Step::Continue;
         }
@@ -943,12 +966,12 @@ impl Core {
                     EventKind::Diverged,
                     0.0,
                     i64::from(other.record().code),
-                    format_args!("controller failure: {other:?}"),
+                    format_args!("controller failure: {other}"),
                 );
                 self.end(
                     sock,
                     ControllerEnd::Diverged,
-                    Some(format!("controller failure at t = {t:.4} s: {other:?}")),
+                    Some(format!("controller failure at t = {t:.4} s: {other}")),
                 )
             }
         }

@@ -1307,7 +1307,7 @@ impl Core {
             match self.observer.update(t, &self.x_q, &self.x_qd, f_prev) {
                 ObserverUpdateStatus::Ok => {}
                 other => {
-                    return self.diverge(sock, t, format_args!("observer: {other:?}"));
+                    return self.diverge(sock, t, format_args!("observer: {other}"));
                 }
             }
         }

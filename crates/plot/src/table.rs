@@ -155,9 +155,12 @@ impl Table {
             path: path.to_path_buf(),
             source,
         };
-        let csv_io = |e: csv::Error| match e.into_kind() {
-            csv::ErrorKind::Io(source) => source,
-            other => std::io::Error::other(format!("{other:?}")),
+        let csv_io = |e: csv::Error| {
+            let text = e.to_string();
+            match e.into_kind() {
+                csv::ErrorKind::Io(source) => source,
+                _ => std::io::Error::other(text),
+            }
         };
         ppc_outdir::write_atomic_with(path, |tmp| {
             let file = std::fs::File::create(tmp)?;

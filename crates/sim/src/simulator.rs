@@ -753,7 +753,7 @@ impl Simulator {
                 other => {
                     stop = Some((
                         RunStatus::Diverged,
-                        Some(format!("controller failure at t = {t}: {other:?}")),
+                        Some(format!("controller failure at t = {t}: {other}")),
                     ));
                 }
             }
@@ -816,7 +816,7 @@ impl Simulator {
                 other => {
                     stop.get_or_insert((
                         RunStatus::Diverged,
-                        Some(format!("observer failure at t = {t}: {other:?}")),
+                        Some(format!("observer failure at t = {t}: {other}")),
                     ));
                 }
             }

@@ -342,9 +342,10 @@ impl Tuner {
         let base = Config::load(&req.source)?;
         if base.ppc().is_none() {
             return Err(TuneError::Input(format!(
-                "{}: controller.kind = {:?} has no k_position / k_velocity to tune; ppc tune tunes the PPC laws (controller.kind = \"ppc\" or \"bechlioulis\")",
+                "{}: controller.kind = {} has no k_position / k_velocity to tune; ppc tune tunes the PPC laws (controller.kind = \"ppc\" or \"bechlioulis\")",
                 req.source.name,
-                base.scenario().controller.kind
+                toml::Value::try_from(base.scenario().controller.kind)
+                    .map_or_else(|_| "?".to_string(), |v| v.to_string())
             )));
         }
         let n = base.dof();
@@ -729,7 +730,7 @@ impl Tuner {
                         argmin::core::TerminationReason::SolverConverged => format!(
                             "converged: the standard deviation of the simplex's costs fell below {SD_TOLERANCE:e}"
                         ),
-                        other => format!("stopped: {other:?}"),
+                        other => format!("stopped: {other}"),
                     },
                     argmin::core::TerminationStatus::NotTerminated => "stopped".to_string(),
                 };

@@ -249,7 +249,12 @@ pub(crate) fn load(text: &str, source: &str, opts: &UrdfOptions) -> Result<Loade
         match j.joint_type {
             T::Revolute | T::Continuous | T::Prismatic | T::Fixed => {}
             T::Floating | T::Planar | T::Spherical => {
-                let kind = format!("{:?}", j.joint_type).to_lowercase();
+                let kind = match j.joint_type {
+                    T::Floating => "floating",
+                    T::Planar => "planar",
+                    _ => "spherical",
+                }
+                .to_string();
                 return Err(ModelError::UnsupportedJoint {
                     source_name: src(),
                     joint: j.name.clone(),

@@ -42,7 +42,7 @@ pub(crate) fn initial_condition(
             return vec![Problem::new(
                 "initial",
                 "",
-                format!("the controller's first update failed: {other:?}"),
+                format!("the controller's first update at t = 0 failed: {other}"),
             )];
         }
     };
