@@ -109,11 +109,16 @@ impl Failure {
             message: message.to_string(),
         }
     }
+    /// An internal failure (exit 1). A full disk (`ENOSPC`, the OS's "No space left on
+    /// device" somewhere in the message) is said in plain words, with what it left behind.
     pub(crate) fn internal(message: impl std::fmt::Display) -> Failure {
-        Failure {
-            code: 1,
-            message: message.to_string(),
+        let mut message = message.to_string();
+        if message.contains("(os error 28)") || message.contains("No space left on device") {
+            message.push_str(
+                "\n       the disk is full (the file system that holds the output): nothing was published, an earlier output there is as it was; free some space and run again",
+            );
         }
+        Failure { code: 1, message }
     }
 }
 

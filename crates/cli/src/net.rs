@@ -174,8 +174,9 @@ impl RobotTuning {
 #[derive(clap::Args, Debug)]
 #[command(next_help_heading = "Controller")]
 pub(crate) struct ControllerTuning {
-    /// Stop commanding when the newest state is older than this [default: the scenario's
-    /// largest tau_s + 0.02].
+    /// Stop commanding when the newest state is older than this, or when no state at all has
+    /// arrived this long after t = 0 [default: the scenario's largest tau_s + 0.02; ppc net:
+    /// its link's].
     #[arg(long, allow_negative_numbers = true, value_name = "SECONDS")]
     pub(crate) state_timeout: Option<f64>,
 }
@@ -343,7 +344,7 @@ pub(crate) fn net(args: &Args) -> Result<(), Failure> {
             if worst.is_nan() || worst >= co.connect_timeout {
                 problems.push(OptionError::new(
                     name,
-                    value,
+                    ppc_link::number(value),
                     format!(
                         "the delay plus the jitter plus the serialisation of a {hello}-byte handshake ({} s in all) must stay below --connect-timeout ({} s): the handshake crosses the link too",
                         ppc_sim::config::fmt(worst),
@@ -411,6 +412,7 @@ pub(crate) fn net(args: &Args) -> Result<(), Failure> {
         if args.controller.state_timeout.is_none() {
             co.state_timeout =
                 ppc_net::controller::ControllerOptions::new(&linked, localhost).state_timeout;
+            co.check().map_err(options_failure)?;
         }
         // No state can arrive fresh when every one is older than --state-timeout.
         let least = state.least_delay(ppc_sim::packets::state_datagram_len(cfg.dof()));
@@ -515,9 +517,18 @@ fn link_config(
     let src = common.source()?;
     let mut scenario = cfg.scenario().clone();
     let (state, input) = (&scenario.delay.state, &scenario.delay.input);
-    let mut st = ppc_sim::scenario::DelaySpec::packets(links[0], seed);
+    // A flag's trace is relative to the current directory, a table's to the scenario file:
+    // absolute here.
+    let absolute = |p: &LinkParams| LinkParams {
+        trace: p
+            .trace
+            .as_ref()
+            .map(|t| std::path::absolute(t).unwrap_or_else(|_| t.clone())),
+        ..p.clone()
+    };
+    let mut st = ppc_sim::scenario::DelaySpec::packets(&absolute(links[0]), seed);
     st.max_age = state.max_age;
-    let mut inp = ppc_sim::scenario::DelaySpec::packets(links[1], seed);
+    let mut inp = ppc_sim::scenario::DelaySpec::packets(&absolute(links[1]), seed);
     inp.bound = input.bound;
     scenario.delay.state = st;
     scenario.delay.input = inp;

@@ -537,3 +537,90 @@ fn mismatched_ends_are_refused_on_both_sides() {
     assert_eq!(code, Some(2), "{log}");
     assert!(log.contains("(last: refused 127.0.0.1:"), "{log}");
 }
+
+/// A robot that answers the handshake and then sends no state at all: the controller ends
+/// `link_lost` once `--state-timeout` has passed from `t = 0` (as if the newest state were
+/// measured then), with no update and a message naming the cause. Before, it ran to `t_end`
+/// and reported `completed` with 0 updates.
+#[test]
+fn a_robot_that_answers_the_handshake_and_sends_no_state_is_a_lost_link() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().unwrap();
+    let fake = UdpSocket::bind("127.0.0.1:0").unwrap();
+    fake.set_read_timeout(Some(Duration::from_secs(10)))
+        .unwrap();
+    let addr = fake.local_addr().unwrap();
+    let (child, rx) = spawn(
+        &[
+            "controller",
+            &paper("delay1"),
+            "--robot",
+            &addr.to_string(),
+            "--set",
+            "sim.t_end=30",
+            "--set",
+            "sim.control_period=0.001",
+            "--state-timeout",
+            "0.05",
+            "--out",
+            "controller",
+        ],
+        tmp.path(),
+    );
+    let mut buf = [0u8; 2048];
+    let (n, from) = fake.recv_from(&mut buf).expect("a handshake");
+    let d = decode(&buf[..n], &mut Arrays::new(2)).unwrap();
+    let Payload::Handshake(theirs) = d.payload else {
+        panic!("{:?}", d.payload)
+    };
+    // Accepted, t = 0 in 100 ms; then silence (only the later handshakes are read).
+    let now = ppc_net::clock::now_ns();
+    let mut b = [0u8; MAX_DATAGRAM];
+    let len = encode(
+        &Message {
+            seq: 1,
+            stamp_ns: now,
+            echo: Echo {
+                seq: d.seq,
+                stamp_ns: d.stamp_ns,
+                recv_ns: now,
+            },
+            body: Body::HandshakeReply {
+                hello: Hello {
+                    role: Role::Robot,
+                    origin_ns: now + 100_000_000,
+                    ..theirs
+                },
+                status: HandshakeStatus::Accepted,
+            },
+        },
+        &mut b,
+    )
+    .unwrap();
+    fake.send_to(&b[..len], from).unwrap();
+    let mut seen = Vec::new();
+    let (code, log) = finish(child, &rx, &mut seen);
+    assert_eq!(code, Some(0), "a lost link is a result: {log}");
+    assert!(log.contains("connected to the robot"), "{log}");
+    let dir = tmp.path().join("controller");
+    let c = json(&dir.join("controller.json"));
+    assert_eq!(c["status"], "link_lost", "{c:#}");
+    assert_eq!(c["link"]["controller"]["updates"], 0, "{c:#}");
+    let message = c["message"].as_str().unwrap_or_default();
+    assert!(
+        message.contains("no state from the robot") && message.contains("--state-timeout 50.0 ms"),
+        "{message}"
+    );
+    // It stopped just after t = 0.05 s, not at t_end = 30 s.
+    let t: f64 = message
+        .split("by t = ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|x| x.parse().ok())
+        .unwrap();
+    assert!((0.05..1.0).contains(&t), "stopped at t = {t}");
+    // Every period up to then was skipped for want of a state (or missed, if late).
+    let c = &c["link"]["controller"];
+    let periods = c["skipped_no_state"].as_u64().unwrap() + c["deadline_misses"].as_u64().unwrap();
+    assert!(periods >= 40, "{c:#}");
+}

@@ -40,7 +40,7 @@ pub mod trace;
 pub use model::{DRAWS_PER_PACKET, Decision, Impairment, LinkError, flip_bit};
 pub use params::{
     FIELD_NAMES, JitterDistribution, LinkParams, LossModel, MAX_DELAY_S, MIN_RATE_BPS, ParamError,
-    UnknownName, shown,
+    UnknownName, number, shown,
 };
 pub use trace::{
     DelayRow, DelaysWriter, MAX_TRACE_BYTES, Trace, TraceError, TraceSample, sort_rows,

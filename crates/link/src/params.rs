@@ -247,6 +247,21 @@ fn err(field: &'static str, value: impl fmt::Display, problem: impl Into<String>
     }
 }
 
+/// A number as every message shows it: shortest round-trip form (`0.1`, not
+/// `0.10000000000000001`), rounded to 12 decimals, with an exponent outside `[1e-3, 1e6)` so
+/// that a huge value is never 300 digits long (`1e300`, `1e15`, `2.5e-7`).
+pub fn number(x: f64) -> String {
+    if x == 0.0 {
+        "0".to_string()
+    } else if !x.is_finite() {
+        format!("{x}")
+    } else if x.abs() >= 1e-3 && x.abs() < 1e6 {
+        format!("{}", (x * 1e12).round() / 1e12)
+    } else {
+        format!("{x:e}")
+    }
+}
+
 /// A value as a message shows it: as written, but a number longer than 32 characters in
 /// exponent form (`1e300`, not its 301 digits) and other long text cut after 32 characters.
 pub fn shown(value: impl fmt::Display) -> String {
@@ -265,13 +280,13 @@ fn seconds(field: &'static str, x: f64) -> Result<(), ParamError> {
     if !(x.is_finite() && x >= 0.0) {
         Err(err(
             field,
-            x,
+            number(x),
             format!("must be a finite number >= 0 (seconds); allowed range [0, {MAX_DELAY_S:e}]"),
         ))
     } else if x > MAX_DELAY_S {
         Err(err(
             field,
-            x,
+            number(x),
             format!(
                 "is longer than the longest delay a link may have, {MAX_DELAY_S:e} s (about 11.6 \
                  days: arrival times are resolved to 1 ns up to there); allowed range [0, \
@@ -287,7 +302,7 @@ fn probability(field: &'static str, x: f64) -> Result<(), ParamError> {
     if (0.0..=1.0).contains(&x) {
         Ok(())
     } else {
-        Err(err(field, x, "must be a probability; allowed range [0, 1]"))
+        Err(err(field, number(x), "must be a probability; allowed range [0, 1]"))
     }
 }
 
@@ -383,7 +398,7 @@ impl LinkParams {
         {
             return Err(err(
                 "rate_bps",
-                r,
+                number(r),
                 format!(
                     "must be a finite number >= {MIN_RATE_BPS} (bit/s; slower, one datagram would \
                      occupy the link longer than the longest delay, {MAX_DELAY_S:e} s); allowed \

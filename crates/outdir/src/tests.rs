@@ -875,3 +875,79 @@ fn a_file_added_into_an_output_of_ours_makes_it_foreign() {
     );
     assert_eq!(names(&out), [MARKER_FILE, "metrics.json"]);
 }
+
+#[test]
+fn regular_files_only_are_read_and_never_block() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    fs::write(d.join("ok.txt"), b"hello").unwrap();
+    assert_eq!(read_regular(&d.join("ok.txt"), 5).unwrap(), b"hello");
+    let e = read_regular(&d.join("ok.txt"), 4).unwrap_err();
+    assert!(e.to_string().contains("larger than 4 bytes"), "{e}");
+    // A FIFO would block a plain open forever: refused at once.
+    let fifo = d.join("fifo");
+    assert!(
+        std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let e = read_regular(&fifo, 1 << 20).unwrap_err();
+    assert!(e.to_string().contains("FIFO"), "{e}");
+    std::os::unix::fs::symlink(d.join("ok.txt"), d.join("link")).unwrap();
+    let e = read_regular(&d.join("link"), 1 << 20).unwrap_err();
+    assert!(e.to_string().contains("symbolic link"), "{e}");
+    let e = read_regular(d, 1 << 20).unwrap_err();
+    assert!(e.to_string().contains("directory"), "{e}");
+    assert_eq!(
+        read_regular(&d.join("missing"), 1).unwrap_err().kind(),
+        std::io::ErrorKind::NotFound
+    );
+    // A marker that is a FIFO: not an output of ours, at once.
+    let out = d.join("out");
+    fs::create_dir(&out).unwrap();
+    assert!(
+        std::process::Command::new("mkfifo")
+            .arg(out.join(MARKER_FILE))
+            .status()
+            .unwrap()
+            .success()
+    );
+    let e = read_marker(&out).unwrap_err();
+    assert!(e.to_string().contains("FIFO"), "{e}");
+}
+
+#[test]
+fn an_output_where_nothing_can_be_created_is_refused_before_any_work() {
+    // /proc refuses a new directory even to root: the probe finds it, nothing is left.
+    if Path::new("/proc/self").exists() {
+        let e = check_target(
+            Path::new("/proc/ppc-probe-test/out"),
+            Kind::Run,
+            Policy::default(),
+        )
+        .unwrap_err();
+        assert!(matches!(e, OutDirError::NotWritable { .. }), "{e}");
+        assert!(e.to_string().contains("cannot be written"), "{e}");
+        let e = check_file("--stats", Path::new("/proc/stats.json")).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("--stats /proc/stats.json: cannot be written"),
+            "{e}"
+        );
+    }
+    // The probe leaves nothing behind where it succeeds.
+    let tmp = tempfile::tempdir().unwrap();
+    check_target(&tmp.path().join("a/b/out"), Kind::Run, Policy::default()).unwrap();
+    assert!(names(tmp.path()).is_empty());
+    check_file("--stats", &tmp.path().join("stats.json")).unwrap();
+    assert!(names(tmp.path()).is_empty());
+    // A file target: a directory, a missing directory, a special file.
+    let e = check_file("--stats", tmp.path()).unwrap_err();
+    assert!(e.to_string().contains("is a directory"), "{e}");
+    let e = check_file("--stats", &tmp.path().join("no/stats.json")).unwrap_err();
+    assert!(e.to_string().contains("does not exist"), "{e}");
+    let e = check_file("--stats", Path::new("/dev/null")).unwrap_err();
+    assert!(e.to_string().contains("not a regular file"), "{e}");
+}

@@ -138,9 +138,14 @@ fn outdir_error(e: ppc_outdir::OutDirError) -> ReproduceError {
     }
 }
 
+/// The estimate of a reproduction's output \[bytes\], checked against the free space before
+/// anything runs (measured: 6.1 MB with `--quick`, the figures and `report.html` most of it).
+pub const OUTPUT_BYTES: u64 = 32 << 20;
+
 /// Runs the whole reproduction and writes its files (see the crate docs).
 pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
     check_out_dir(&opts.out, opts.force)?;
+    ppc_outdir::check_space(&opts.out, OUTPUT_BYTES).map_err(outdir_error)?;
     let extra: Vec<String> = if opts.quick {
         vec!["sim.t_end=2".to_string()]
     } else {

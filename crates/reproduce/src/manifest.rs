@@ -88,8 +88,9 @@ impl Plan {
     /// for `--quick`) are applied last to every run.
     pub fn load(path: &Path, extra: &[String]) -> Result<Plan, ReproduceError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ReproduceError::Input(format!("cannot read manifest `{name}`: {e}")))?;
+        // Bounded and regular files only (a FIFO would block the reading forever).
+        let text = ppc_sim::load::read_text(path, ppc_sim::config::MAX_SCENARIO_BYTES, "manifest")
+            .map_err(|e| ReproduceError::Input(e.to_string()))?;
         let file: ManifestFile = toml::from_str(&text).map_err(|e| {
             ReproduceError::Input(format!("manifest `{name}`: {}", e.message().trim()))
         })?;

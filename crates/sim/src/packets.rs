@@ -916,7 +916,85 @@ mod tests {
             100,
         )
         .unwrap_err();
-        assert_eq!(e.capacity, 10);
+        assert_eq!(e, LinkSetupError::Overflow(LinkOverflow { capacity: 10 }));
+    }
+
+    #[test]
+    fn the_first_delay_is_bounded_before_any_loop() {
+        // Beyond the longest delay (a Pareto draw can be): refused, at once, whatever its
+        // size; at the longest, the pre-history is found in a few corrections.
+        let first = |delay: f64, rate_bps: Option<f64>| {
+            let params = LinkParams {
+                delay,
+                rate_bps,
+                ..LinkParams::default()
+            };
+            let imp = Impairment::new(&params, 1, Direction::State).unwrap();
+            dry_run(
+                &imp,
+                Direction::State,
+                100,
+                10,
+                Clock::new(1e-4),
+                1000,
+                1 << 20,
+            )
+        };
+        // The longest base delay and the slowest rate: 1e6 s + 800 s for 100 bytes.
+        let e = first(ppc_link::MAX_DELAY_S, Some(ppc_link::MIN_RATE_BPS)).unwrap_err();
+        assert!(
+            matches!(e, LinkSetupError::FirstDelay { limit_s, .. } if limit_s == ppc_link::MAX_DELAY_S),
+            "{e}"
+        );
+        assert!(
+            e.to_string().contains("first packet's delay is 1000800 s"),
+            "{e}"
+        );
+        let dry = first(ppc_link::MAX_DELAY_S, None).unwrap();
+        // Held at t = 0: the pre-history packet sent one delay (rounded up to a period) ago.
+        assert!(
+            (-dry.initial_stamp - ppc_link::MAX_DELAY_S).abs() < 1e-3,
+            "{dry:?}"
+        );
+        assert!(dry.max_age >= ppc_link::MAX_DELAY_S);
+        // A grid so fine that the delay is more than 2^52 steps: refused too.
+        let params = LinkParams {
+            delay: 1.0,
+            ..LinkParams::default()
+        };
+        let imp = Impairment::new(&params, 1, Direction::State).unwrap();
+        let e = dry_run(
+            &imp,
+            Direction::State,
+            100,
+            1,
+            Clock::new(1e-17),
+            10,
+            1 << 20,
+        )
+        .unwrap_err();
+        assert!(matches!(e, LinkSetupError::FirstDelay { .. }), "{e}");
+    }
+
+    #[test]
+    fn a_zero_delay_packet_is_held_at_its_own_tick() {
+        // The stamp the controller sees at t = 0 is packet 0's own (sent and received at tick
+        // 0), and the largest age is a control period less one step: what the history is
+        // sized for, and what the controller's first update meets.
+        let imp = Impairment::new(&LinkParams::default(), 1, Direction::State).unwrap();
+        let dry = dry_run(
+            &imp,
+            Direction::State,
+            100,
+            10,
+            Clock::new(1e-4),
+            1000,
+            1 << 20,
+        )
+        .unwrap();
+        assert_eq!(dry.initial_stamp, 0.0);
+        assert_eq!(dry.max_age_ticks, 9);
+        assert!((dry.max_age - 9e-4).abs() < 1e-15, "{}", dry.max_age);
     }
 
     #[test]

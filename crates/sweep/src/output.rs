@@ -106,7 +106,8 @@ pub struct Report {
     pub counts: Counts,
     /// The files written (`sweep.toml`, `results.csv`, and a shard's `shard.toml`).
     pub files: Vec<PathBuf>,
-    /// Per-run directories that could not be written (`--save-runs`), as messages.
+    /// Per-run directories that could not be written (`--save-runs`), as messages: always
+    /// empty in a published report (such a sweep is an error and publishes nothing).
     pub save_errors: Vec<String>,
     /// What publishing the output repaired or moved aside, one sentence each (to print).
     pub notes: Vec<String>,
@@ -436,6 +437,23 @@ impl Sweep {
             }
             Ok(run.metrics)
         });
+        // A run directory that could not be written (a full disk) is not published half:
+        // nothing is (the staging directory is removed when dropped), the earlier output
+        // stays as it was.
+        let failed = save_errors
+            .lock()
+            .map(|mut v| std::mem::take(&mut *v))
+            .unwrap_or_default();
+        if let Some(first) = failed.iter().min() {
+            return Err(SweepError::Io {
+                path: dir.display().to_string(),
+                message: format!(
+                    "{} run directories could not be written (the first: {first}); nothing was published, {} is as it was",
+                    failed.len(),
+                    dir.display()
+                ),
+            });
+        }
         let counts = Counts::of(&records);
         let summary = match shard {
             Some(s) => {

@@ -575,7 +575,7 @@ fn check_rows(header: &[u8], rows: &[Vec<u8>]) -> Result<(), String> {
             let ok = match i {
                 0 => true, // checked against the shard's runs
                 i if i < seed_at => toml::from_str::<toml::Table>(&format!("v = {cell}"))
-                    .is_ok_and(|t| t.values().all(finite_toml)),
+                    .is_ok_and(|t| t.len() == 1 && t.values().all(finite_toml)),
                 i if i == seed_at => cell.parse::<u64>().is_ok(),
                 i if i == seed_at + 1 => known_status(cell),
                 i if i == seed_at + 2 => number(cell),

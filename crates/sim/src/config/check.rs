@@ -206,15 +206,7 @@ pub fn list(x: &[f64]) -> String {
 /// Shortest round-trip formatting of a number (`0.1`, not `0.10000000000000001`), with an
 /// exponent outside `[1e-3, 1e6)` so that a huge value is never 300 digits long.
 pub fn fmt(x: f64) -> String {
-    if x == 0.0 {
-        "0".to_string()
-    } else if !x.is_finite() {
-        format!("{x}")
-    } else if x.abs() >= 1e-3 && x.abs() < 1e6 {
-        format!("{}", (x * 1e12).round() / 1e12)
-    } else {
-        format!("{x:e}")
-    }
+    ppc_link::number(x)
 }
 
 /// `Some(k)` if `x` is within `1e-9` relative of the whole number `k`.
