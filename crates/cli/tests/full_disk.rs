@@ -139,27 +139,36 @@ fn inner(work: &Path) {
         a
     };
     full_disk(&disk, "sweep", &sweep(false), &sweep(true));
-    // ppc reproduce --quick: the staging directory appears after the simulations.
+    // ppc reproduce --quick (its staging directory appears after the simulations): over a
+    // directory of the user's own with --force (moved aside only when published), so that one
+    // reproduction, not two, is spent.
     let rep = vec![
         "reproduce".to_string(),
         "--quick".into(),
+        "--force".into(),
         "--out".into(),
         "reproduce".into(),
     ];
-    full_disk(&disk, "reproduce", &rep, &rep);
+    full_disk(&disk, "reproduce", &[], &rep);
     println!("full disk: run, sweep and reproduce checked");
 }
 
-/// `earlier` into `disk/name` (it must succeed), then `filling` into the same target with a
-/// filler that fills the disk as soon as the staging directory appears: a clear error, the
-/// earlier output untouched, no staging left.
+/// `earlier` into `disk/name` (it must succeed; empty: a directory of the user's files
+/// instead), then `filling` into the same target with a filler that fills the disk as soon as
+/// the staging directory appears: a clear error, the earlier content untouched, no staging
+/// left.
 fn full_disk(disk: &Path, name: &str, earlier: &[String], filling: &[String]) {
     let t0 = Instant::now();
-    let o = ppc(earlier, disk).wait_with_output().unwrap();
-    assert!(o.status.success(), "{name}: {}", text(&o.stderr));
     let target = disk.join(name);
+    if earlier.is_empty() {
+        std::fs::create_dir(&target).unwrap();
+        std::fs::write(target.join("notes.txt"), "the user's own file\n").unwrap();
+    } else {
+        let o = ppc(earlier, disk).wait_with_output().unwrap();
+        assert!(o.status.success(), "{name}: {}", text(&o.stderr));
+        assert!(target.join(".ppc-output").is_file());
+    }
     let before = snapshot(&target);
-    assert!(target.join(".ppc-output").is_file());
     let mut child = ppc(filling, disk);
     let filled = fill_when_staging_appears(disk, name, &mut child);
     let o = child.wait_with_output().unwrap();
@@ -178,6 +187,9 @@ fn full_disk(disk: &Path, name: &str, earlier: &[String], filling: &[String]) {
         "{name}: the message must say the disk is full:\n{err}"
     );
     assert!(err.len() < 4000, "{name}: {} bytes", err.len());
+    for debug in ["{ ", "Custom", "IoError"] {
+        assert!(!err.contains(debug), "{name}: a Rust debug value in\n{err}");
+    }
     assert_eq!(
         snapshot(&target),
         before,
@@ -193,6 +205,14 @@ fn full_disk(disk: &Path, name: &str, earlier: &[String], filling: &[String]) {
         left.is_empty(),
         "{name}: left in the staging area: {left:?}"
     );
+    // Nothing else either (a foreign directory is moved aside only when a run is published).
+    let all: Vec<String> = std::fs::read_dir(disk)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(name))
+        .collect();
+    assert_eq!(all, [name], "{name}");
 }
 
 fn ppc(args: &[String], cwd: &Path) -> std::process::Child {

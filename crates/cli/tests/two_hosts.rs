@@ -21,12 +21,7 @@ use common::{paper, text};
 use serde_json::Value;
 
 /// The run: 1 s of the paper's Delay-1 scenario at a 1 kHz control rate.
-const SET: [&str; 4] = [
-    "--set",
-    "sim.t_end=1",
-    "--set",
-    "sim.control_period=0.001",
-];
+const SET: [&str; 4] = ["--set", "sim.t_end=1", "--set", "sim.control_period=0.001"];
 
 /// Two namespaces (robot, controller) and their veth pair; deleted when dropped.
 struct Hosts {

@@ -302,7 +302,11 @@ fn probability(field: &'static str, x: f64) -> Result<(), ParamError> {
     if (0.0..=1.0).contains(&x) {
         Ok(())
     } else {
-        Err(err(field, number(x), "must be a probability; allowed range [0, 1]"))
+        Err(err(
+            field,
+            number(x),
+            "must be a probability; allowed range [0, 1]",
+        ))
     }
 }
 

@@ -666,10 +666,26 @@ fn format_number(format: NumberFormat, v: f64) -> String {
 // ---------------------------------------------------------------------------
 // Drawing
 
+/// A drawing failure. plotters' bitmap backend shows the I/O error of its encoder only
+/// through a Rust debug value (`ImageError(IoError(Custom { .. }))`): an OS error in the
+/// message (`(os error N)`, the standard library's form) becomes that I/O error, said in
+/// words (a full disk is "No space left on device (os error 28)"), as [`PlotError::Io`].
 fn draw_error(path: &Path, e: impl std::fmt::Display) -> PlotError {
-    PlotError::Draw {
-        path: path.to_path_buf(),
-        message: e.to_string(),
+    let message = e.to_string();
+    let os = message
+        .split("(os error ")
+        .nth(1)
+        .and_then(|rest| rest.split(')').next())
+        .and_then(|n| n.parse::<i32>().ok());
+    match os {
+        Some(code) => PlotError::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::from_raw_os_error(code),
+        },
+        None => PlotError::Draw {
+            path: path.to_path_buf(),
+            message,
+        },
     }
 }
 
