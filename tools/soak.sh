@@ -140,15 +140,18 @@ for d, src, dst in (("state", robot, ctl), ("input", ctl, robot)):
     if proxy:
         p = proxy[d]
         dropped = sum(p["dropped"].values())
-        check(f"{d}: sent by its end = received by the proxy", src["datagrams_sent"] - src["send_errors"], p["received"])
+        check(f"{d}: sent by its end = received by the proxy + dropped by the kernel there",
+              src["datagrams_sent"] - src["send_errors"], p["received"] + p.get("kernel_drops", 0))
         check(f"{d}: proxy received = foreign + no_peer + lost + delivered",
               p["received"], p["decided"] + p["dropped"]["foreign"] + p["dropped"]["no_peer"])
         check(f"{d}: proxy decided - lost + duplicated = forwarded + queue_full + send_error + pending",
               p["decided"] - p["lost"] + p["duplicated"],
               p["forwarded"] + p["dropped"]["queue_full"] + p["dropped"]["send_error"] + p["pending_at_exit"])
-        check(f"{d}: forwarded by the proxy = arrived at its end", p["forwarded"], dst["inbound"]["datagrams"])
+        check(f"{d}: forwarded by the proxy = arrived at its end + dropped by the kernel there",
+              p["forwarded"], dst["inbound"]["datagrams"] + dst["inbound"].get("kernel_drops", 0))
     else:
-        check(f"{d}: sent = arrived", src["datagrams_sent"] - src["send_errors"], dst["inbound"]["datagrams"])
+        check(f"{d}: sent = arrived + dropped by the kernel there", src["datagrams_sent"] - src["send_errors"],
+              dst["inbound"]["datagrams"] + dst["inbound"].get("kernel_drops", 0))
     i = dst["inbound"]
     check(f"{d}: arrived = accepted + session + rejects + foreign + unexpected", i["datagrams"], inbound_total(i))
 lines = open(f"{out}/udp.txt").read().split("\n")

@@ -356,7 +356,7 @@ impl Trace {
                         });
                     }
                     let d = a - sent_v;
-                    if !(d <= MAX_DELAY_S) {
+                    if d > MAX_DELAY_S {
                         return Err(TraceError::Field {
                             path: path.to_path_buf(),
                             line: n,

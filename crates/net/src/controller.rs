@@ -584,6 +584,7 @@ impl Controller {
     pub fn finish(self) -> ControllerReport {
         let mut r = self.core.report;
         r.inbound.receive_errors = self.port.errors;
+        r.inbound.kernel_drops = crate::port::kernel_drops(&self.port.sock).unwrap_or(0);
         r
     }
 

@@ -27,6 +27,9 @@ pub struct Inbound {
     pub unexpected: u64,
     /// Socket receive errors (not datagrams; e.g. "connection refused" after the peer left).
     pub receive_errors: u64,
+    /// Datagrams the kernel dropped before this end read them (its receive buffer was full:
+    /// the end was starved), from `/proc/net/udp`; not in `datagrams`. 0 where not known.
+    pub kernel_drops: u64,
 }
 
 impl Inbound {

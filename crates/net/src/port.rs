@@ -36,11 +36,44 @@ pub(crate) struct Port {
     pub(crate) errors: u64,
 }
 
+/// The receive buffer asked for every socket of the runtimes and the proxy \[bytes\]: about
+/// 4,000 datagrams of ours, 0.4 s of states at 10 kHz, so that a thread starved for a few
+/// tens of milliseconds loses none (the kernel caps it at `net.core.rmem_max`).
+pub(crate) const RECEIVE_BUFFER: usize = 4 << 20;
+
+/// Asks for [`RECEIVE_BUFFER`] on `sock` (best effort: the kernel may give less).
+pub(crate) fn enlarge_receive_buffer(sock: &UdpSocket) {
+    let _ = rustix::net::sockopt::set_socket_recv_buffer_size(sock, RECEIVE_BUFFER);
+}
+
+/// The datagrams the kernel dropped for `sock` before they could be read (its receive
+/// buffer was full: the reader was starved), from the `drops` column of `/proc/net/udp` or
+/// `/proc/net/udp6` at the socket's inode. `None` where that is not known (not Linux, no
+/// `/proc`). These never reach the reader's counters; with this count every datagram sent to
+/// it is accounted for.
+pub(crate) fn kernel_drops(sock: &UdpSocket) -> Option<u64> {
+    let inode = rustix::fs::fstat(sock).ok()?.st_ino.to_string();
+    for table in ["/proc/net/udp", "/proc/net/udp6"] {
+        let Ok(text) = std::fs::read_to_string(table) else {
+            continue;
+        };
+        for line in text.lines().skip(1) {
+            let f: Vec<&str> = line.split_whitespace().collect();
+            // sl local rem st tx:rx tr:when retrnsmt uid timeout inode ref pointer drops
+            if f.get(9) == Some(&inode.as_str()) {
+                return f.get(12).and_then(|d| d.parse().ok());
+            }
+        }
+    }
+    None
+}
+
 impl Port {
-    /// Binds `addr`, non-blocking.
+    /// Binds `addr`, non-blocking, with a large receive buffer.
     pub(crate) fn bind(addr: SocketAddr) -> io::Result<Port> {
         let sock = UdpSocket::bind(addr)?;
         sock.set_nonblocking(true)?;
+        enlarge_receive_buffer(&sock);
         Ok(Port {
             sock,
             buf: vec![0; MAX_DATAGRAM + 1],
@@ -132,5 +165,38 @@ impl Port {
                 std::hint::spin_loop();
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Conservation: every datagram sent to a socket that does not read is either queued
+    /// (read afterwards) or counted by [`kernel_drops`].
+    #[test]
+    fn every_datagram_is_queued_or_counted_as_a_kernel_drop() {
+        let rx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        rx.set_nonblocking(true).unwrap();
+        let Some(before) = kernel_drops(&rx) else {
+            println!("SKIPPED: no /proc/net/udp here");
+            return;
+        };
+        assert_eq!(before, 0);
+        let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let to = rx.local_addr().unwrap();
+        // The default receive buffer (not enlarged) holds a few hundred: 5,000 overflow it.
+        let sent = 5_000u64;
+        for _ in 0..sent {
+            tx.send_to(&[0u8; 100], to).unwrap();
+        }
+        let mut queued = 0u64;
+        let mut buf = [0u8; 256];
+        while rx.recv(&mut buf).is_ok() {
+            queued += 1;
+        }
+        let dropped = kernel_drops(&rx).unwrap();
+        assert!(dropped > 0, "nothing dropped: {queued} queued");
+        assert_eq!(queued + dropped, sent);
     }
 }

@@ -163,6 +163,9 @@ pub struct DirectionStats {
     pub pending_at_exit: u64,
     /// Receive errors (e.g. ICMP port unreachable reported on the robot-side socket).
     pub receive_errors: u64,
+    /// Datagrams of this direction the kernel dropped before the proxy read them (its
+    /// receive buffer was full), from `/proc/net/udp`; not in `received`. 0 where not known.
+    pub kernel_drops: u64,
     /// Release lateness.
     pub lateness: Lateness,
 }
@@ -192,7 +195,7 @@ type Cell = fn(&DirectionStats) -> String;
 impl ProxyStats {
     /// A plain-text table of both directions.
     pub fn table(&self) -> String {
-        let rows: [(&str, Cell); 17] = [
+        let rows: [(&str, Cell); 18] = [
             ("received", |d| d.received.to_string()),
             ("decided", |d| d.decided.to_string()),
             ("forwarded", |d| d.forwarded.to_string()),
@@ -206,6 +209,7 @@ impl ProxyStats {
             ("dropped: foreign", |d| d.dropped.foreign.to_string()),
             ("pending at exit", |d| d.pending_at_exit.to_string()),
             ("receive errors", |d| d.receive_errors.to_string()),
+            ("dropped by the kernel", |d| d.kernel_drops.to_string()),
             ("lateness mean [us]", |d| {
                 format!("{:.1}", d.lateness.mean_us)
             }),
@@ -279,6 +283,7 @@ impl Proxy {
         for s in [&controller_side, &robot_side] {
             s.set_read_timeout(Some(POLL))
                 .map_err(socket_err("set a read timeout on", config.listen))?;
+            crate::port::enlarge_receive_buffer(s);
         }
         Ok(Proxy {
             config,
@@ -363,32 +368,46 @@ impl Proxy {
             (join(state_thread), join(input_thread), sched)
         });
 
-        let merge = |r: ReceiveCounts, q: &SchedCounts, lateness: Lateness| DirectionStats {
-            received: r.received,
-            decided: r.decided,
-            forwarded: q.forwarded,
-            lost: r.lost,
-            duplicated: r.duplicated,
-            reordered: q.reordered,
-            corrupted: r.corrupted,
-            dropped: Drops {
-                queue_full: q.queue_full,
-                send_error: q.send_error,
-                no_peer: r.no_peer,
-                foreign: r.foreign,
-            },
-            pending_at_exit: q.pending,
-            receive_errors: r.errors,
-            lateness,
-        };
+        let drops = |s: &UdpSocket| crate::port::kernel_drops(s).unwrap_or(0);
+        let (state_drops, input_drops) = (drops(&robot_side), drops(&controller_side));
+        let merge =
+            |r: ReceiveCounts, q: &SchedCounts, lateness: Lateness, kernel_drops| DirectionStats {
+                received: r.received,
+                decided: r.decided,
+                forwarded: q.forwarded,
+                lost: r.lost,
+                duplicated: r.duplicated,
+                reordered: q.reordered,
+                corrupted: r.corrupted,
+                dropped: Drops {
+                    queue_full: q.queue_full,
+                    send_error: q.send_error,
+                    no_peer: r.no_peer,
+                    foreign: r.foreign,
+                },
+                pending_at_exit: q.pending,
+                receive_errors: r.errors,
+                kernel_drops,
+                lateness,
+            };
         Ok(ProxyStats {
             seed: config.seed,
             elapsed_s: t0.elapsed().as_secs_f64(),
             listen: listen.to_string(),
             to: config.to.to_string(),
             controller: controller.get().map(|a| a.to_string()),
-            state: merge(state_rx, &sched.counts[0], sched.lateness[0].summary()),
-            input: merge(input_rx, &sched.counts[1], sched.lateness[1].summary()),
+            state: merge(
+                state_rx,
+                &sched.counts[0],
+                sched.lateness[0].summary(),
+                state_drops,
+            ),
+            input: merge(
+                input_rx,
+                &sched.counts[1],
+                sched.lateness[1].summary(),
+                input_drops,
+            ),
         })
     }
 }

@@ -748,6 +748,7 @@ impl Robot {
     pub fn finish(self) -> RobotReport {
         let mut r = self.core.report;
         r.inbound.receive_errors = self.port.errors;
+        r.inbound.kernel_drops = crate::port::kernel_drops(&self.port.sock).unwrap_or(0);
         r
     }
 

@@ -329,7 +329,7 @@ impl PacketLink {
             delay_s: first.delay,
             limit_s,
         };
-        if !(first.delay <= limit_s) {
+        if first.delay.is_nan() || first.delay > limit_s {
             return Err(too_far);
         }
         let seen_by_start = |m: i64| link.arrival_tick(-m * period, first.delay) <= 0;

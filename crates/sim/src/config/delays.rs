@@ -345,14 +345,13 @@ impl Validator<'_> {
         }
         if let Some(x) = d.max_age
             && key == "delay.state"
-        {
-            if self.positive(
+            && self.positive(
                 &format!("{key}.max_age"),
                 x,
                 "the oldest measurement the controller accepts in seconds, e.g. 0.05",
-            ) {
-                self.delay_length(&format!("{key}.max_age"), x);
-            }
+            )
+        {
+            self.delay_length(&format!("{key}.max_age"), x);
         }
         let trace = match &trace_path {
             Some(path) => match Trace::from_file(path, direction) {
