@@ -367,6 +367,27 @@ mod tests {
     }
 
     #[test]
+    fn given_names_every_flag_set() {
+        let values = [
+            "0.01", "0.001", "pareto", "2", "0", "gilbert_elliott", "0.1", "0.5", "0", "1", "0",
+            "0", "0", "1e6", "x.csv",
+        ];
+        let mut argv = Vec::new();
+        for (field, v) in ppc_link::FIELD_NAMES.iter().zip(values) {
+            argv.push(flag(Direction::Input, field));
+            argv.push(v.to_string());
+        }
+        let argv: Vec<&str> = argv.iter().map(String::as_str).collect();
+        let a = parse(&argv).unwrap();
+        let want: Vec<String> = ppc_link::FIELD_NAMES
+            .iter()
+            .map(|f| flag(Direction::Input, f))
+            .collect();
+        assert_eq!(a.input.given(), want);
+        assert!(a.state.given().is_empty());
+    }
+
+    #[test]
     fn flags_build_the_same_params_as_the_scenario_keys() {
         let a = parse(&[
             "--state-delay",
