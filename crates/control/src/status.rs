@@ -341,3 +341,35 @@ pub mod code {
         }
     }
 }
+
+/// In words, for messages (the joint 1-based, as the scenario keys count).
+impl std::fmt::Display for Violation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the {} stage's normalised error of joint {} reached {} (the funnel is |value| < 1)",
+            self.stage.as_str(),
+            self.joint + 1,
+            self.value
+        )
+    }
+}
+
+/// In words, for messages: [`UpdateStatus::describe`] with the controller's own name for
+/// the bound of the state delay (front ends that know the scenario key call `describe`).
+///
+/// [`UpdateStatus::describe`]: crate::component::UpdateStatus::describe
+impl std::fmt::Display for crate::component::UpdateStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.describe("max_state_delay"))
+    }
+}
+
+/// In words, for messages: [`ObserverUpdateStatus::describe`].
+///
+/// [`ObserverUpdateStatus::describe`]: crate::observer::ObserverUpdateStatus::describe
+impl std::fmt::Display for crate::observer::ObserverUpdateStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.describe())
+    }
+}

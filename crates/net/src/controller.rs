@@ -60,7 +60,8 @@ pub struct ControllerOptions {
     /// Plant steps between two states (must match the robot's).
     pub state_every: u64,
     /// The largest `tau_s` the law is given \[s\]: without a fresher state for longer the
-    /// controller stops commanding.
+    /// controller stops commanding (also when no state at all has arrived by `t =
+    /// state_timeout`).
     pub state_timeout: f64,
     /// How long to wait for the robot's handshake reply \[s\].
     pub connect_timeout: f64,
@@ -589,6 +590,7 @@ impl Controller {
     pub fn finish(self) -> ControllerReport {
         let mut r = self.core.report;
         r.inbound.receive_errors = self.port.errors;
+        r.inbound.kernel_drops = crate::port::kernel_drops(&self.port.sock).unwrap_or(0);
         r
     }
 
@@ -799,6 +801,28 @@ impl Core {
             };
         }
         if !self.have_state {
+            // No state at all since the handshake (the lead-in's included): the timeout runs
+            // from t = 0, as if the newest state were measured then, so a robot that answers
+            // the handshake and sends nothing is a lost link, not a completed run.
+            if t > self.state_timeout {
+                self.event(
+                    EventKind::StateTimeout,
+                    t,
+                    0,
+                    format_args!(
+                        "no state at all since the handshake by t = {t:.4} s (timeout {:.1} ms); stopped",
+                        self.state_timeout * 1e3
+                    ),
+                );
+                return self.end(
+                    sock,
+                    ControllerEnd::StateTimeout,
+                    Some(format!(
+                        "no state from the robot: it answered the handshake, but none arrived by t = {t:.4} s (--state-timeout {:.1} ms); is the state direction of the link passing?",
+                        self.state_timeout * 1e3
+                    )),
+                );
+            }
             self.report.skipped_no_state += 1;
             return Step::Continue;
         }

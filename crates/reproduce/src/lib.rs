@@ -138,6 +138,10 @@ fn outdir_error(e: ppc_outdir::OutDirError) -> ReproduceError {
     }
 }
 
+/// The estimate of a reproduction's output \[bytes\], checked against the free space before
+/// anything runs (measured: 6.1 MB with `--quick`, the figures and `report.html` most of it).
+pub const OUTPUT_BYTES: u64 = 32 << 20;
+
 /// Every simulation of a reproduction, before anything is written: the validated plan, the
 /// results of its runs and sweeps, and the margins and refinements computed from them.
 #[derive(Debug, Clone)]
@@ -156,6 +160,7 @@ pub struct Simulated {
 /// [`write()`].
 pub fn reproduce(opts: &Options) -> Result<Summary, ReproduceError> {
     check_out_dir(&opts.out, opts.force)?;
+    ppc_outdir::check_space(&opts.out, OUTPUT_BYTES).map_err(outdir_error)?;
     let sim = simulate(opts)?;
     write(opts, &sim)
 }

@@ -56,6 +56,26 @@ impl<'s> Validator<'s> {
         ok
     }
 
+    /// A delay in seconds no longer than the longest a link may have
+    /// ([`ppc_link::MAX_DELAY_S`]), for every delay key, continuous or packetised.
+    pub(crate) fn delay_length(&mut self, key: &str, x: f64) -> bool {
+        let ok = x <= ppc_link::MAX_DELAY_S;
+        if !ok {
+            self.push(
+                Problem::new(
+                    key,
+                    fmt(x),
+                    format!(
+                        "makes a delay longer than the longest a link may have, {} s (about 11.6 days: the run's times are resolved to 1 ns up to there)",
+                        fmt(ppc_link::MAX_DELAY_S)
+                    ),
+                )
+                .fix("use a delay of seconds, e.g. 0.008"),
+            );
+        }
+        ok
+    }
+
     pub(crate) fn finite(&mut self, key: &str, x: f64) -> bool {
         let ok = x.is_finite();
         if !ok {
@@ -195,15 +215,7 @@ pub fn list(x: &[f64]) -> String {
 /// Shortest round-trip formatting of a number (`0.1`, not `0.10000000000000001`), with an
 /// exponent outside `[1e-3, 1e6)` so that a huge value is never 300 digits long.
 pub fn fmt(x: f64) -> String {
-    if x == 0.0 {
-        "0".to_string()
-    } else if !x.is_finite() {
-        format!("{x}")
-    } else if x.abs() >= 1e-3 && x.abs() < 1e6 {
-        format!("{}", (x * 1e12).round() / 1e12)
-    } else {
-        format!("{x:e}")
-    }
+    ppc_link::number(x)
 }
 
 /// `Some(k)` if `x` is within `1e-9` relative of the whole number `k`.
