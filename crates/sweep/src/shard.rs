@@ -487,8 +487,27 @@ fn finite_toml(v: &toml::Value) -> bool {
     }
 }
 
+/// Whether `name` is one of the metric columns that follow `message` in a sweep's header
+/// ([`crate::Sweep::columns`]): `<metric>_<joint>`, `until_violation_t`, `until_violation_by`
+/// or `<metric>_until_violation_<joint>`.
+fn metric_column(name: &str) -> bool {
+    use crate::output::{JOINT_COLUMNS, UNTIL_COLUMNS};
+    let per_joint = |list: &[&str], suffix: &str| {
+        name.rsplit_once('_').is_some_and(|(base, j)| {
+            j.parse::<usize>().is_ok()
+                && base
+                    .strip_suffix(suffix)
+                    .is_some_and(|metric| list.contains(&metric))
+        })
+    };
+    name == "until_violation_t"
+        || name == "until_violation_by"
+        || per_joint(&JOINT_COLUMNS, "")
+        || per_joint(&UNTIL_COLUMNS, "_until_violation")
+}
+
 /// Checks what a merge copies: the header is a sweep's (`run`, the axes, `seed`, `status`,
-/// the violation's three columns, `message`, then the per-joint columns), and every row holds
+/// the violation's three columns, `message`, then the metric columns of [`metric_column`]), and every row holds
 /// what [`Sweep::row_line`] writes: a TOML value of finite numbers per axis, an integer seed,
 /// a known status, an empty or finite violation time, an empty or integer joint, an empty or
 /// known stage, and empty or finite numbers in every per-joint column. A NaN or a made-up
@@ -522,11 +541,7 @@ fn check_rows(header: &[u8], rows: &[Vec<u8>]) -> Result<(), String> {
                     .iter()
                     .zip(fixed)
                     .all(|(a, b)| a == b)
-                && names[i + fixed.len()..].iter().all(|n| {
-                    n.rsplit_once('_').is_some_and(|(base, j)| {
-                        crate::output::JOINT_COLUMNS.contains(&base) && j.parse::<usize>().is_ok()
-                    })
-                })
+                && names[i + fixed.len()..].iter().all(|n| metric_column(n))
         });
     let Some(seed_at) = seed_at.filter(|_| shape_ok) else {
         return Err(
@@ -566,6 +581,9 @@ fn check_rows(header: &[u8], rows: &[Vec<u8>]) -> Result<(), String> {
                     cell.is_empty() || cell == "position" || cell == "velocity"
                 }
                 i if i == seed_at + 5 => true, // the message: any text
+                _ if name == "until_violation_by" => {
+                    cell.is_empty() || cell == "controller" || cell == "true_error"
+                }
                 _ => number(cell),
             };
             if !ok {
@@ -573,10 +591,11 @@ fn check_rows(header: &[u8], rows: &[Vec<u8>]) -> Result<(), String> {
                     i if i < seed_at => "not a TOML value of finite numbers (an axis value)",
                     i if i == seed_at => "not a seed (an unsigned integer)",
                     i if i == seed_at + 1 => {
-                        "not a status (completed, funnel_violated, diverged, link_lost, interrupted or error)"
+                        "not a status (completed, funnel_violated, diverged, link_lost, interrupted, controller_failed or error)"
                     }
                     i if i == seed_at + 3 => "not a joint number",
                     i if i == seed_at + 4 => "not a stage (position or velocity)",
+                    _ if name == "until_violation_by" => "not controller or true_error (or empty)",
                     _ => "not a finite number (or empty)",
                 };
                 return Err(bad(name, cell, why));
