@@ -175,12 +175,14 @@ int main(int argc, char **argv) {
         if (!check(s, "controller", t)) { status = 3; break; }
         check(ppc_controller_command(controller, u, N), "command", t);
         for (int i = 0; i < N; i++) u_ring[k % RING][i] = u[i];
-        /* 3. The robot: the command of t - tau_u (zero before 0), minus the estimate. */
+        /* 3. The robot: the command of t - tau_u (zero before 0), minus the estimate. One call
+         * keeps the order: the observer learns from the torque applied since its previous
+         * update, then F = u_applied - d_hat (ppc_observer_update + ppc_observer_estimate by
+         * hand must pass the previous F, not the new one). */
         const double *u_applied = k >= delay_u ? u_ring[(k - delay_u) % RING] : zero;
-        s = ppc_observer_update(observer, t, q, N, qd, N, f, N);
+        s = ppc_observer_actuate(observer, t, q, N, qd, N, u_applied, N, f, N);
         if (!check(s, "observer", t)) { status = 3; break; }
         check(ppc_observer_estimate(observer, d_hat, N), "estimate", t);
-        for (int i = 0; i < N; i++) f[i] = u_applied[i] - d_hat[i];
         double d[N] = {0.0 + D_AMPLITUDE * sin(TAU * D_FREQUENCY * t + 0.0), D_OFFSET2};
         if (k % RECORD_EVERY == 0 || k == steps) {
             fprintf(out, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", t,

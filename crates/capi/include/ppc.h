@@ -682,8 +682,9 @@ struct PpcStatusRecord ppc_observer_new(const struct PpcObserverParams *params,
  Creates the observer of a scenario file with overrides, configured from the validated
  scenario exactly as the simulator configures its own: the law over the nominal model, the
  period `sim.dt` (or the control period with `sim.sampled_observer`) and the simulator's
- period tolerance 1e-6 (for a jittery loop, build it with `ppc_observer_new`). Results and
- errors as `ppc_controller_from_scenario`.
+ period tolerance 1e-6 (for a jittery loop, build it with `ppc_observer_new`), and the
+ scenario's `robot.torque_limit` for `ppc_observer_actuate`. Results and errors as
+ `ppc_controller_from_scenario`.
 
  # Safety
 
@@ -725,7 +726,7 @@ struct PpcStatusRecord ppc_observer_activate(struct PpcObserver *observer);
 struct PpcStatusRecord ppc_observer_deactivate(struct PpcObserver *observer);
 
 /*
- Back to the just-configured state (inactive, zero estimate).
+ Back to the just-configured state (inactive, zero estimate, zero applied torque).
 
  # Safety
 
@@ -738,7 +739,8 @@ struct PpcStatusRecord ppc_observer_reset(struct PpcObserver *observer);
  `applied` that was applied since the previous update (`F = u_applied - d_hat`, paper
  eq. 19); every array has the joint count of values. Updates must come every period
  (`PERIOD_MISMATCH` otherwise); on any status but `OK` the state is unchanged.
- Allocates nothing.
+ Allocates nothing. `ppc_observer_actuate` does this update and the torque in the right
+ order; do not mix the two on one handle.
 
  # Safety
 
@@ -773,6 +775,49 @@ struct PpcStatusRecord ppc_observer_estimate(const struct PpcObserver *observer,
  `observer` is NULL or a live handle.
  */
 size_t ppc_observer_dof(const struct PpcObserver *observer);
+
+/*
+ The robot side of one tick in the order it must keep (`ppc_control::Actuation`): the
+ observer updates at `t` with the local `q`, `qd` and the torque this call returned last
+ time (the torque applied since the previous update; zero at the first call), then the torque
+ to apply is `F = u_applied - d_hat(t)` (paper eq. 19), saturated at the scenario's
+ `robot.torque_limit` if it has one, written to `applied_out`. Call it every observer
+ period with the command in force at the drives, `u(t - tau_u)`. Returns the observer's
+ status (`F` is written from the previous estimate when it is not `OK`). Allocates nothing.
+
+ # Safety
+
+ `observer` as `ppc_observer_activate`; the arrays are NULL or hold their counts.
+ */
+struct PpcStatusRecord ppc_observer_actuate(struct PpcObserver *observer,
+                                            double t,
+                                            const double *q,
+                                            size_t n_q,
+                                            const double *qd,
+                                            size_t n_qd,
+                                            const double *u_applied,
+                                            size_t n_u,
+                                            double *applied_out,
+                                            size_t n_out);
+
+/*
+ The robot's safe state through the same order as `ppc_observer_actuate`: the observer
+ updates with the torque applied since its previous update, then `F = -damping qd`
+ (saturated as there) is written to `applied_out`. Allocates nothing.
+
+ # Safety
+
+ As `ppc_observer_actuate`.
+ */
+struct PpcStatusRecord ppc_observer_actuate_safe(struct PpcObserver *observer,
+                                                 double t,
+                                                 const double *q,
+                                                 size_t n_q,
+                                                 const double *qd,
+                                                 size_t n_qd,
+                                                 double damping,
+                                                 double *applied_out,
+                                                 size_t n_out);
 
 #ifdef __cplusplus
 }  // extern "C"

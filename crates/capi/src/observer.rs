@@ -1,10 +1,14 @@
 //! The observer handle: THE `ppc_control::ObserverComponent`, configured from a scenario file
-//! (`Config::observer()`, as `ppc run`) or from plain parameters.
+//! (`Config::observer()`, as `ppc run`) or from plain parameters, inside the robot side's
+//! `ppc_control::Actuation` (the observer's update with the torque applied since the previous
+//! one, then `F = u_applied - d_hat`, then the drives' saturation: `ppc_observer_actuate`).
 
 use std::cell::Cell;
 use std::ffi::c_char;
 
-use ppc_control::{ChenGain, ObserverComponent, ObserverComponentConfig, ObserverLaw, StaGains};
+use ppc_control::{
+    Actuation, ChenGain, Drive, ObserverComponent, ObserverComponentConfig, ObserverLaw, StaGains,
+};
 use ppc_dynamics::Model;
 
 use crate::controller::{Handle, PPC_MAX_DOF, destroy, lifecycle, with_mut, with_ref};
@@ -17,14 +21,19 @@ use crate::{
 /// `ppc_observer_from_scenario` or `ppc_observer_new`, free with `ppc_observer_destroy`).
 #[derive(Debug)]
 pub struct PpcObserver {
-    component: ObserverComponent,
+    actuation: Actuation,
     poisoned: Cell<bool>,
 }
 
 impl PpcObserver {
     /// The component inside (for Rust callers and tests).
     pub fn component(&self) -> &ObserverComponent {
-        &self.component
+        self.actuation.observer()
+    }
+
+    /// The robot side's actuation around it (for Rust callers and tests).
+    pub fn actuation(&self) -> &Actuation {
+        &self.actuation
     }
 }
 
@@ -182,20 +191,30 @@ unsafe fn params_config(p: &PpcObserverParams) -> Result<ObserverComponentConfig
     })
 }
 
-/// Configures the component (every parameter checked once, by the component).
-fn configure(config: ObserverComponentConfig, what: &str) -> Result<PpcObserver, Failure> {
-    ObserverComponent::configure(config)
-        .map(|component| PpcObserver {
-            component,
-            poisoned: Cell::new(false),
-        })
-        .map_err(|e| {
-            let lines: Vec<String> = e.errors().iter().map(|p| format!("  - {p}")).collect();
-            Failure::new(
-                PpcStatus::InvalidConfig,
-                format!("invalid {what}:\n{}", lines.join("\n")),
-            )
-        })
+/// Configures the component (every parameter checked once, by the component), inside an
+/// actuation with the drives' `torque_limit` if any.
+fn configure(
+    config: ObserverComponentConfig,
+    torque_limit: Option<Vec<f64>>,
+    what: &str,
+) -> Result<PpcObserver, Failure> {
+    let component = ObserverComponent::configure(config).map_err(|e| {
+        let lines: Vec<String> = e.errors().iter().map(|p| format!("  - {p}")).collect();
+        Failure::new(
+            PpcStatus::InvalidConfig,
+            format!("invalid {what}:\n{}", lines.join("\n")),
+        )
+    })?;
+    let actuation = Actuation::new(component, torque_limit).map_err(|e| {
+        Failure::new(
+            PpcStatus::InvalidConfig,
+            format!("invalid {what}: the drives: {e}"),
+        )
+    })?;
+    Ok(PpcObserver {
+        actuation,
+        poisoned: Cell::new(false),
+    })
 }
 
 /// Creates an observer from plain parameters; results and errors as `ppc_controller_new`.
@@ -223,7 +242,11 @@ pub unsafe extern "C" fn ppc_observer_new(
         let p = unsafe { &*params };
         // SAFETY: `robot` NULL or NUL-terminated (the caller's contract).
         let config = unsafe { params_config(p) }?;
-        configure(config, "observer parameters (fields of PpcObserverParams)")
+        configure(
+            config,
+            None,
+            "observer parameters (fields of PpcObserverParams)",
+        )
     });
     // SAFETY: the caller's contract on `out` and `error`.
     unsafe { finish_new(result, out, error, error_len) }
@@ -232,8 +255,9 @@ pub unsafe extern "C" fn ppc_observer_new(
 /// Creates the observer of a scenario file with overrides, configured from the validated
 /// scenario exactly as the simulator configures its own: the law over the nominal model, the
 /// period `sim.dt` (or the control period with `sim.sampled_observer`) and the simulator's
-/// period tolerance 1e-6 (for a jittery loop, build it with `ppc_observer_new`). Results and
-/// errors as `ppc_controller_from_scenario`.
+/// period tolerance 1e-6 (for a jittery loop, build it with `ppc_observer_new`), and the
+/// scenario's `robot.torque_limit` for `ppc_observer_actuate`. Results and errors as
+/// `ppc_controller_from_scenario`.
 ///
 /// # Safety
 ///
@@ -250,7 +274,11 @@ pub unsafe extern "C" fn ppc_observer_from_scenario(
     let result = guard(|| {
         // SAFETY: the caller's contract on the arguments.
         let cfg = unsafe { crate::scenario_for(path, overrides, n_overrides, out) }?;
-        configure(cfg.observer().clone(), "observer of the scenario")
+        configure(
+            cfg.observer().clone(),
+            cfg.torque_limit().map(<[f64]>::to_vec),
+            "observer of the scenario",
+        )
     });
     // SAFETY: the caller's contract on `out` and `error`.
     unsafe { finish_new(result, out, error, error_len) }
@@ -276,7 +304,7 @@ pub unsafe extern "C" fn ppc_observer_destroy(observer: *mut PpcObserver) {
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn ppc_observer_activate(observer: *mut PpcObserver) -> PpcStatusRecord {
     // SAFETY: the caller's contract.
-    unsafe { lifecycle(observer, |h| h.component.activate()) }
+    unsafe { lifecycle(observer, |h| h.actuation.observer_mut().activate()) }
 }
 
 /// Stops observing; the estimate stays readable, updates return `NOT_ACTIVE`.
@@ -287,10 +315,10 @@ pub unsafe extern "C" fn ppc_observer_activate(observer: *mut PpcObserver) -> Pp
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn ppc_observer_deactivate(observer: *mut PpcObserver) -> PpcStatusRecord {
     // SAFETY: the caller's contract.
-    unsafe { lifecycle(observer, |h| h.component.deactivate()) }
+    unsafe { lifecycle(observer, |h| h.actuation.observer_mut().deactivate()) }
 }
 
-/// Back to the just-configured state (inactive, zero estimate).
+/// Back to the just-configured state (inactive, zero estimate, zero applied torque).
 ///
 /// # Safety
 ///
@@ -298,14 +326,20 @@ pub unsafe extern "C" fn ppc_observer_deactivate(observer: *mut PpcObserver) -> 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn ppc_observer_reset(observer: *mut PpcObserver) -> PpcStatusRecord {
     // SAFETY: the caller's contract.
-    unsafe { lifecycle(observer, |h| h.component.reset()) }
+    unsafe {
+        lifecycle(observer, |h| {
+            h.actuation.observer_mut().reset();
+            h.actuation.clear_torque();
+        })
+    }
 }
 
 /// One update at the robot's time `t` (s) with the local state `q`, `qd` and the torque
 /// `applied` that was applied since the previous update (`F = u_applied - d_hat`, paper
 /// eq. 19); every array has the joint count of values. Updates must come every period
 /// (`PERIOD_MISMATCH` otherwise); on any status but `OK` the state is unchanged.
-/// Allocates nothing.
+/// Allocates nothing. `ppc_observer_actuate` does this update and the torque in the right
+/// order; do not mix the two on one handle.
 ///
 /// # Safety
 ///
@@ -324,7 +358,7 @@ pub unsafe extern "C" fn ppc_observer_update(
     // SAFETY: the caller's contract on the handle.
     unsafe {
         with_mut(observer, |h| {
-            let n = h.component.dof();
+            let n = h.actuation.dof();
             for len in [n_q, n_qd, n_applied] {
                 if len != n {
                     return wrong_length(len);
@@ -335,7 +369,11 @@ pub unsafe extern "C" fn ppc_observer_update(
                 (Ok(q), Ok(qd), Ok(f)) => (q, qd, f),
                 (Err(r), _, _) | (_, Err(r), _) | (_, _, Err(r)) => return r,
             };
-            h.component.update(t, q, qd, f).record().into()
+            h.actuation
+                .observer_mut()
+                .update(t, q, qd, f)
+                .record()
+                .into()
         })
     }
 }
@@ -355,7 +393,7 @@ pub unsafe extern "C" fn ppc_observer_estimate(
     // SAFETY: the caller's contract on the handle.
     unsafe {
         with_ref(observer, |h| {
-            let d = h.component.estimate();
+            let d = h.actuation.estimate();
             if n_out != d.len() {
                 return wrong_length(n_out);
             }
@@ -383,5 +421,127 @@ pub unsafe extern "C" fn ppc_observer_dof(observer: *const PpcObserver) -> usize
     }
     // SAFETY: a live handle (the caller's contract).
     let h = unsafe { &*observer };
-    guard(|| h.component.dof()).unwrap_or(0)
+    guard(|| h.actuation.dof()).unwrap_or(0)
+}
+
+/// The robot side of one tick in the order it must keep (`ppc_control::Actuation`): the
+/// observer updates at `t` with the local `q`, `qd` and the torque this call returned last
+/// time (the torque applied since the previous update; zero at the first call), then the torque
+/// to apply is `F = u_applied - d_hat(t)` (paper eq. 19), saturated at the scenario's
+/// `robot.torque_limit` if it has one, written to `applied_out`. Call it every observer
+/// period with the command in force at the drives, `u(t - tau_u)`. Returns the observer's
+/// status (`F` is written from the previous estimate when it is not `OK`). Allocates nothing.
+///
+/// # Safety
+///
+/// `observer` as `ppc_observer_activate`; the arrays are NULL or hold their counts.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn ppc_observer_actuate(
+    observer: *mut PpcObserver,
+    t: f64,
+    q: *const f64,
+    n_q: usize,
+    qd: *const f64,
+    n_qd: usize,
+    u_applied: *const f64,
+    n_u: usize,
+    applied_out: *mut f64,
+    n_out: usize,
+) -> PpcStatusRecord {
+    // SAFETY: the caller's contract on the handle.
+    unsafe {
+        with_mut(observer, |h| {
+            if n_u != h.actuation.dof() {
+                return wrong_length(n_u);
+            }
+            // SAFETY: `u_applied` holds `n_u` values (the caller's contract).
+            let u = match slice(u_applied, n_u, 7) {
+                Ok(u) => u,
+                Err(r) => return r,
+            };
+            actuate(
+                h,
+                t,
+                (q, n_q),
+                (qd, n_qd),
+                Drive::Command(u),
+                (applied_out, n_out),
+                9,
+            )
+        })
+    }
+}
+
+/// The robot's safe state through the same order as `ppc_observer_actuate`: the observer
+/// updates with the torque applied since its previous update, then `F = -damping qd`
+/// (saturated as there) is written to `applied_out`. Allocates nothing.
+///
+/// # Safety
+///
+/// As `ppc_observer_actuate`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn ppc_observer_actuate_safe(
+    observer: *mut PpcObserver,
+    t: f64,
+    q: *const f64,
+    n_q: usize,
+    qd: *const f64,
+    n_qd: usize,
+    damping: f64,
+    applied_out: *mut f64,
+    n_out: usize,
+) -> PpcStatusRecord {
+    // SAFETY: the caller's contract on the handle.
+    unsafe {
+        with_mut(observer, |h| {
+            if !(damping.is_finite() && damping >= 0.0) {
+                return PpcStatusRecord::api(PpcStatus::InvalidArgument, damping);
+            }
+            actuate(
+                h,
+                t,
+                (q, n_q),
+                (qd, n_qd),
+                Drive::Safe { damping },
+                (applied_out, n_out),
+                8,
+            )
+        })
+    }
+}
+
+/// The shared body of the two actuate calls (`out_position`: the output's argument number).
+///
+/// # Safety
+///
+/// The arrays hold their counts.
+unsafe fn actuate(
+    h: &mut PpcObserver,
+    t: f64,
+    (q, n_q): (*const f64, usize),
+    (qd, n_qd): (*const f64, usize),
+    drive: Drive<'_>,
+    (out, n_out): (*mut f64, usize),
+    out_position: u32,
+) -> PpcStatusRecord {
+    let n = h.actuation.dof();
+    for len in [n_q, n_qd, n_out] {
+        if len != n {
+            return wrong_length(len);
+        }
+    }
+    // SAFETY: each array holds `n` values (the caller's contract, lengths checked).
+    let (q, qd, out) = unsafe {
+        match (
+            slice(q, n, 3),
+            slice(qd, n, 5),
+            slice_mut(out, n, out_position),
+        ) {
+            (Ok(q), Ok(qd), Ok(o)) => (q, qd, o),
+            (Err(r), _, _) | (_, Err(r), _) | (_, _, Err(r)) => return r,
+        }
+    };
+    let status = h.actuation.actuate(t, q, qd, drive, true);
+    ppc_control::copy_slice(out, h.actuation.applied());
+    status.record().into()
 }

@@ -187,13 +187,25 @@ impl Actuation {
         self.torque_limit.as_deref()
     }
 
+    /// The observer component, for its lifecycle (`activate`, `deactivate`, `reset`). An
+    /// update made through it bypasses the order this type keeps: the next
+    /// [`Actuation::actuate`] still integrates the `F` of its own previous call.
+    pub fn observer_mut(&mut self) -> &mut ObserverComponent {
+        &mut self.observer
+    }
+
+    /// `F = 0` (and no joint saturated), the observer as it is. Allocation-free.
+    pub fn clear_torque(&mut self) {
+        self.f.fill(0.0);
+        self.f_prev.fill(0.0);
+        self.saturated.fill(false);
+    }
+
     /// Back to the start: the observer reset and activated, `F = 0`. Allocation-free.
     pub fn reset(&mut self) {
         self.observer.reset();
         self.observer.activate();
-        self.f.fill(0.0);
-        self.f_prev.fill(0.0);
-        self.saturated.fill(false);
+        self.clear_torque();
     }
 }
 
@@ -205,5 +217,127 @@ pub fn saturate(f: &mut [f64], saturated: &mut [bool], limit: &[f64]) {
         if *s {
             *f = f.clamp(-l, l);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::observer::{ObserverComponentConfig, ObserverLaw, StaGains};
+
+    fn observer() -> ObserverComponent {
+        let mut o = ObserverComponent::configure(ObserverComponentConfig {
+            law: ObserverLaw::SuperTwisting {
+                model: ppc_dynamics::Model::builtin("two_link").unwrap(),
+                gains: StaGains {
+                    alpha1: 3.0,
+                    alpha2: 1.0,
+                    alpha3: 1.0,
+                    alpha4: 1.0,
+                    alpha5: 0.15,
+                    beta: 1.1,
+                },
+            },
+            period: 1e-3,
+            period_tolerance: 1e-6,
+        })
+        .unwrap();
+        o.activate();
+        o
+    }
+
+    /// A few ticks of a made-up motion and command (the values only need to differ).
+    fn tick(k: usize) -> ([f64; 2], [f64; 2], [f64; 2]) {
+        let x = k as f64 * 1e-3;
+        (
+            [0.3 * x.sin(), 0.2 * x.cos()],
+            [0.3 * x.cos(), -0.2 * x.sin()],
+            [5.0 + x, -3.0 + 2.0 * x],
+        )
+    }
+
+    #[test]
+    fn actuate_keeps_the_order_update_with_the_previous_force_then_the_new_force() {
+        let mut a = Actuation::new(observer(), None).unwrap();
+        let mut o = observer();
+        let mut f_prev = [0.0; 2];
+        for k in 0..50 {
+            let t = k as f64 * 1e-3;
+            let (q, qd, u) = tick(k);
+            assert_eq!(
+                a.actuate(t, &q, &qd, Drive::Command(&u), true),
+                ObserverUpdateStatus::Ok
+            );
+            // By hand, the right order: the update integrates the F applied since the last one.
+            assert_eq!(o.update(t, &q, &qd, &f_prev), ObserverUpdateStatus::Ok);
+            let d = o.estimate();
+            let f = [u[0] - d[0], u[1] - d[1]];
+            assert_eq!(a.applied(), &f[..], "tick {k}");
+            assert_eq!(a.estimate(), o.estimate());
+            f_prev = f;
+        }
+    }
+
+    #[test]
+    fn the_wrong_order_gives_another_estimate() {
+        // The mistake the type prevents: the update given the force computed at this tick
+        // (from the previous estimate) instead of the one applied since the last update.
+        let mut a = Actuation::new(observer(), None).unwrap();
+        let mut wrong = observer();
+        let mut differs = false;
+        for k in 0..50 {
+            let t = k as f64 * 1e-3;
+            let (q, qd, u) = tick(k);
+            a.actuate(t, &q, &qd, Drive::Command(&u), true);
+            let d = wrong.estimate().to_vec();
+            let f_now = [u[0] - d[0], u[1] - d[1]];
+            wrong.update(t, &q, &qd, &f_now);
+            differs |= a.estimate() != wrong.estimate();
+        }
+        assert!(differs, "the wrong order went unnoticed");
+    }
+
+    #[test]
+    fn the_drives_saturate_and_the_observer_integrates_the_saturated_force() {
+        let limit = vec![4.0, 10.0];
+        let mut a = Actuation::new(observer(), Some(limit.clone())).unwrap();
+        let (q, qd, u) = tick(0);
+        a.actuate(0.0, &q, &qd, Drive::Command(&u), true);
+        // d_hat = 0 at the first update: F = u = (5, -3), joint 1 saturates at 4.
+        assert_eq!(a.applied(), &[4.0, -3.0][..]);
+        assert_eq!(a.saturated(), Some(&[true, false][..]));
+        let mut o = observer();
+        o.update(0.0, &q, &qd, &[0.0, 0.0]);
+        let (q, qd, u) = tick(1);
+        a.actuate(1e-3, &q, &qd, Drive::Command(&u), true);
+        o.update(1e-3, &q, &qd, &[4.0, -3.0]);
+        assert_eq!(a.estimate(), o.estimate());
+    }
+
+    #[test]
+    fn the_safe_drive_damps_and_bad_limits_are_refused() {
+        let mut a = Actuation::new(observer(), None).unwrap();
+        let (q, qd, _) = tick(3);
+        a.actuate(0.0, &q, &qd, Drive::Safe { damping: 2.0 }, true);
+        assert_eq!(a.applied(), &[-2.0 * qd[0], -2.0 * qd[1]][..]);
+        assert_eq!(
+            Actuation::new(observer(), Some(vec![1.0])).unwrap_err(),
+            ActuationError::Length {
+                got: 1,
+                expected: 2
+            }
+        );
+        assert!(matches!(
+            Actuation::new(observer(), Some(vec![1.0, f64::NAN])),
+            Err(ActuationError::Limit { joint: 2, .. })
+        ));
+        let u = [1.0];
+        assert_eq!(
+            a.actuate(1e-3, &q, &qd, Drive::Command(&u), true),
+            ObserverUpdateStatus::WrongLength {
+                got: 1,
+                expected: 2
+            }
+        );
     }
 }

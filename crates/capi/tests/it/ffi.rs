@@ -688,3 +688,132 @@ fn the_reference_before_the_first_update_is_no_reference() {
     assert_eq!(code(s), PpcStatus::NoReference);
     destroy(c);
 }
+
+/// Keeps every tick's time, true state, applied command and applied torque.
+#[derive(Default)]
+struct Ticks(Vec<(f64, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)>);
+
+impl ppc_sim::Probe for Ticks {
+    fn observe(&mut self, v: &ppc_sim::TickView<'_>) {
+        self.0.push((
+            v.t,
+            v.q.to_vec(),
+            v.qd.to_vec(),
+            v.u_applied.to_vec(),
+            v.f.to_vec(),
+        ));
+    }
+}
+
+/// The robot side in one call: `ppc_observer_actuate`, given at each tick the simulator's
+/// state and the command in force at the drives, returns the torque the simulator applied,
+/// bit for bit (the observer's update with the previous torque, then `u - d_hat`, then the
+/// drives' saturation, here active on joint 2).
+#[test]
+fn actuate_gives_the_simulators_applied_torque_bit_for_bit() {
+    let set = ["sim.t_end=1", "robot.torque_limit=[40.0, 1.0]"];
+    let src = ppc_sim::Source::from_file(std::path::Path::new(DELAY1))
+        .unwrap()
+        .with_overrides(&set.map(String::from));
+    let cfg = ppc_sim::Config::load(&src).unwrap();
+    let mut sim = ppc_sim::Simulator::new(&cfg).unwrap();
+    let mut ticks = Ticks::default();
+    sim.run(&mut [&mut ticks], None).unwrap();
+    let saturated = ticks.0.iter().any(|(.., f)| f[1].abs() == 1.0);
+    assert!(
+        saturated,
+        "the limit never acted: the test would not see the saturation"
+    );
+
+    let path = CString::new(DELAY1).unwrap();
+    let set: Vec<CString> = set.iter().map(|s| CString::new(*s).unwrap()).collect();
+    let ptrs: Vec<*const c_char> = set.iter().map(|s| s.as_ptr()).collect();
+    let mut h = null_mut();
+    let mut err = [0 as c_char; 1024];
+    // SAFETY: NUL-terminated strings, writable out and buffer; then a live handle and arrays
+    // of two values.
+    unsafe {
+        let s = ppc_observer_from_scenario(
+            path.as_ptr(),
+            ptrs.as_ptr(),
+            ptrs.len(),
+            &mut h,
+            err.as_mut_ptr(),
+            1024,
+        );
+        assert_eq!(code(s), PpcStatus::Ok);
+        ppc_observer_activate(h);
+        let mut f = [0.0; 2];
+        for (k, (t, q, qd, u, want)) in ticks.0.iter().enumerate() {
+            let s = ppc_observer_actuate(
+                h,
+                *t,
+                q.as_ptr(),
+                2,
+                qd.as_ptr(),
+                2,
+                u.as_ptr(),
+                2,
+                f.as_mut_ptr(),
+                2,
+            );
+            assert_eq!(code(s), PpcStatus::Ok, "tick {k}");
+            assert!(
+                f.iter().zip(want).all(|(a, b)| a.to_bits() == b.to_bits()),
+                "tick {k}: {f:?} vs {want:?}"
+            );
+        }
+        // The safe state: F = -damping qd; a bad damping and wrong lengths are statuses.
+        let (t, q, qd, ..) = ticks.0.last().unwrap();
+        let t = t + cfg.dt();
+        let s =
+            ppc_observer_actuate_safe(h, t, q.as_ptr(), 2, qd.as_ptr(), 2, 3.0, f.as_mut_ptr(), 2);
+        assert_eq!(code(s), PpcStatus::Ok);
+        assert_eq!(
+            f,
+            [
+                (-3.0 * qd[0]).clamp(-40.0, 40.0),
+                (-3.0 * qd[1]).clamp(-1.0, 1.0)
+            ]
+        );
+        let s = ppc_observer_actuate_safe(
+            h,
+            t,
+            q.as_ptr(),
+            2,
+            qd.as_ptr(),
+            2,
+            f64::NAN,
+            f.as_mut_ptr(),
+            2,
+        );
+        assert_eq!(code(s), PpcStatus::InvalidArgument);
+        let s = ppc_observer_actuate(
+            h,
+            t,
+            q.as_ptr(),
+            2,
+            qd.as_ptr(),
+            2,
+            q.as_ptr(),
+            1,
+            f.as_mut_ptr(),
+            2,
+        );
+        assert_eq!(code(s), PpcStatus::WrongLength);
+        let s = ppc_observer_actuate(
+            h,
+            t,
+            q.as_ptr(),
+            2,
+            qd.as_ptr(),
+            2,
+            null(),
+            2,
+            f.as_mut_ptr(),
+            2,
+        );
+        assert_eq!(code(s), PpcStatus::NullPointer);
+        ppc_observer_destroy(h);
+    }
+}
