@@ -288,10 +288,13 @@ mod tests {
         for k in 0..50 {
             let t = k as f64 * 1e-3;
             let (q, qd, u) = tick(k);
-            a.actuate(t, &q, &qd, Drive::Command(&u), true);
+            assert_eq!(
+                a.actuate(t, &q, &qd, Drive::Command(&u), true),
+                ObserverUpdateStatus::Ok
+            );
             let d = wrong.estimate().to_vec();
             let f_now = [u[0] - d[0], u[1] - d[1]];
-            wrong.update(t, &q, &qd, &f_now);
+            assert_eq!(wrong.update(t, &q, &qd, &f_now), ObserverUpdateStatus::Ok);
             differs |= a.estimate() != wrong.estimate();
         }
         assert!(differs, "the wrong order went unnoticed");
@@ -302,15 +305,27 @@ mod tests {
         let limit = vec![4.0, 10.0];
         let mut a = Actuation::new(observer(), Some(limit.clone())).unwrap();
         let (q, qd, u) = tick(0);
-        a.actuate(0.0, &q, &qd, Drive::Command(&u), true);
+        assert_eq!(
+            a.actuate(0.0, &q, &qd, Drive::Command(&u), true),
+            ObserverUpdateStatus::Ok
+        );
         // d_hat = 0 at the first update: F = u = (5, -3), joint 1 saturates at 4.
         assert_eq!(a.applied(), &[4.0, -3.0][..]);
         assert_eq!(a.saturated(), Some(&[true, false][..]));
         let mut o = observer();
-        o.update(0.0, &q, &qd, &[0.0, 0.0]);
+        assert_eq!(
+            o.update(0.0, &q, &qd, &[0.0, 0.0]),
+            ObserverUpdateStatus::Ok
+        );
         let (q, qd, u) = tick(1);
-        a.actuate(1e-3, &q, &qd, Drive::Command(&u), true);
-        o.update(1e-3, &q, &qd, &[4.0, -3.0]);
+        assert_eq!(
+            a.actuate(1e-3, &q, &qd, Drive::Command(&u), true),
+            ObserverUpdateStatus::Ok
+        );
+        assert_eq!(
+            o.update(1e-3, &q, &qd, &[4.0, -3.0]),
+            ObserverUpdateStatus::Ok
+        );
         assert_eq!(a.estimate(), o.estimate());
     }
 
@@ -318,7 +333,10 @@ mod tests {
     fn the_safe_drive_damps_and_bad_limits_are_refused() {
         let mut a = Actuation::new(observer(), None).unwrap();
         let (q, qd, _) = tick(3);
-        a.actuate(0.0, &q, &qd, Drive::Safe { damping: 2.0 }, true);
+        assert_eq!(
+            a.actuate(0.0, &q, &qd, Drive::Safe { damping: 2.0 }, true),
+            ObserverUpdateStatus::Ok
+        );
         assert_eq!(a.applied(), &[-2.0 * qd[0], -2.0 * qd[1]][..]);
         assert_eq!(
             Actuation::new(observer(), Some(vec![1.0])).unwrap_err(),

@@ -689,9 +689,12 @@ fn the_reference_before_the_first_update_is_no_reference() {
     destroy(c);
 }
 
+/// One tick: (t, q, qd, the applied command, the applied torque).
+type Tick = (f64, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+
 /// Keeps every tick's time, true state, applied command and applied torque.
 #[derive(Default)]
-struct Ticks(Vec<(f64, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)>);
+struct Ticks(Vec<Tick>);
 
 impl ppc_sim::Probe for Ticks {
     fn observe(&mut self, v: &ppc_sim::TickView<'_>) {
