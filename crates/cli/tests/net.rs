@@ -558,3 +558,32 @@ fn bad_network_options_are_refused_by_name_before_anything_runs() {
         "something was written"
     );
 }
+
+/// One input-delay bound for every front end: a PD + gravity scenario (whose law has no
+/// `taubar_u` of its own) reports the scenario's `delay.input.bound` in `ppc net` as in
+/// `ppc run`, and the time above it is short (the link's 8 ms stay under the 15 ms bound).
+/// Before, the robot read the bound from the PPC law's
+/// configuration and reported 0 with 99.99 % of the time above it.
+#[test]
+fn a_pd_gravity_run_has_the_same_input_delay_bound_over_the_link() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = paper("delay1");
+    let pd = ["--set", "controller.kind=pd_gravity"];
+    let mut args = vec!["run", scenario.as_str(), "--out", "sim", "--no-plots"];
+    args.extend_from_slice(&SHORT);
+    args.extend_from_slice(&pd);
+    let o = ppc(&args, tmp.path());
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let sim = json(&tmp.path().join("sim/metrics.json"));
+    let m = net(tmp.path(), "net", &pd);
+    let bound = sim["input_delay"]["bound"].as_f64().unwrap();
+    assert!(bound > 0.0, "{:#}", sim["input_delay"]);
+    assert_eq!(m["input_delay"]["bound"], sim["input_delay"]["bound"]);
+    assert_eq!(sim["input_delay"]["fraction_above_bound"], 0.0);
+    // Over the network a late wake-up ages a command past the bound now and then (a few
+    // percent of the time on a loaded machine, none on a quiet one); the old bound of 0 put
+    // 99.99 % of the time above it.
+    let above = m["input_delay"]["fraction_above_bound"].as_f64().unwrap();
+    assert!(above < 0.5, "{:#}", m["input_delay"]);
+}
