@@ -8,9 +8,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use ppc_control::{
-    ChenGain, ControllerComponent, ControllerComponentConfig, Funnel, LawConfig, Measurement,
-    ObserverComponent, ObserverComponentConfig, ObserverLaw, PpcConfig, Sinusoids, StaGains,
-    StatusRecord, status::code,
+    Actuation, ChenGain, ControllerComponent, ControllerComponentConfig, Drive, Funnel, LawConfig,
+    Measurement, ObserverComponent, ObserverComponentConfig, ObserverLaw, PpcConfig, Sinusoids,
+    StaGains, StatusRecord, status::code,
 };
 
 use crate::convert::{array, read_vec, vec_arg, write_vec};
@@ -433,8 +433,11 @@ impl Controller {
 /// `Observer.chen(model, period)`).
 #[pyclass(module = "ppc._ppc")]
 pub struct Observer {
-    o: ObserverComponent,
+    /// The observer inside the robot side's actuation (`actuate`: the update with the torque
+    /// applied since the previous one, then `F = u_applied - d_hat`).
+    a: Actuation,
     q: Vec<f64>,
+    u: Vec<f64>,
     qd: Vec<f64>,
     f: Vec<f64>,
     ok: Py<Status>,
@@ -444,6 +447,7 @@ impl Observer {
     fn configure(
         py: Python<'_>,
         config: ObserverComponentConfig,
+        torque_limit: Option<Vec<f64>>,
         activate: bool,
     ) -> PyResult<Observer> {
         let mut o = ObserverComponent::configure(config).map_err(|e| config_error(py, &e))?;
@@ -451,9 +455,12 @@ impl Observer {
             o.activate();
         }
         let n = o.dof();
+        let a = Actuation::new(o, torque_limit)
+            .map_err(|e| PyValueError::new_err(format!("the drives: {e}")))?;
         Ok(Observer {
-            o,
+            a,
             q: vec![0.0; n],
+            u: vec![0.0; n],
             qd: vec![0.0; n],
             f: vec![0.0; n],
             ok: Py::new(
@@ -462,13 +469,26 @@ impl Observer {
             )?,
         })
     }
+
+    /// The `Status` of an update (`OK` shared, anything else a new object).
+    fn status(
+        &self,
+        py: Python<'_>,
+        status: ppc_control::ObserverUpdateStatus,
+    ) -> PyResult<Py<Status>> {
+        if status.is_ok() {
+            return Ok(self.ok.clone_ref(py));
+        }
+        Py::new(py, Status::new(status.record()))
+    }
 }
 
 #[pymethods]
 impl Observer {
     /// `Observer(scenario=None, set=None, *, activate=True)`: the observer of a scenario (its
     /// law, nominal model and period: `dt`, or the control period with
-    /// `sim.sampled_observer`), as `ppc run` configures it.
+    /// `sim.sampled_observer`), as `ppc run` configures it, with the scenario's
+    /// `robot.torque_limit` for `actuate`.
     #[new]
     #[pyo3(signature = (scenario=None, set=None, *, activate=true))]
     fn new(
@@ -478,7 +498,12 @@ impl Observer {
         activate: bool,
     ) -> PyResult<Observer> {
         let cfg = load(py, scenario, set)?;
-        Observer::configure(py, cfg.observer().clone(), activate)
+        Observer::configure(
+            py,
+            cfg.observer().clone(),
+            cfg.torque_limit().map(<[f64]>::to_vec),
+            activate,
+        )
     }
 
     /// The paper's super-twisting observer over `model` at sample period `period` [s], with
@@ -515,7 +540,7 @@ impl Observer {
             period,
             period_tolerance,
         };
-        Observer::configure(py, config, activate)
+        Observer::configure(py, config, None, activate)
     }
 
     /// Chen's nonlinear disturbance observer over `model`: `Y = c I` (`y="identity"`) or
@@ -548,12 +573,13 @@ impl Observer {
             period,
             period_tolerance,
         };
-        Observer::configure(py, config, activate)
+        Observer::configure(py, config, None, activate)
     }
 
     /// One update at the robot's time `t` [s] with the local `q`, `qd` and the torque `f`
     /// applied since the previous update (float64 arrays, one per joint). Returns the
-    /// `Status`; anything but `OK` leaves the observer as it was.
+    /// `Status`; anything but `OK` leaves the observer as it was. `actuate` does this update
+    /// and the torque in the right order; do not mix the two on one observer.
     fn update(
         &mut self,
         py: Python<'_>,
@@ -562,81 +588,138 @@ impl Observer {
         qd: &Bound<'_, PyAny>,
         f: &Bound<'_, PyAny>,
     ) -> PyResult<Py<Status>> {
-        let n = self.o.dof();
+        let n = self.a.dof();
         read_vec(q, "q", n, &mut self.q)?;
         read_vec(qd, "qd", n, &mut self.qd)?;
         read_vec(f, "f", n, &mut self.f)?;
-        let status = self.o.update(t, &self.q, &self.qd, &self.f);
-        if status.is_ok() {
-            return Ok(self.ok.clone_ref(py));
+        let status = self.a.observer_mut().update(t, &self.q, &self.qd, &self.f);
+        self.status(py, status)
+    }
+
+    /// The robot side of one tick in the order it must keep (`ppc_control::Actuation`, the
+    /// simulator's own): the observer updates at `t` with the local `q`, `qd` and the torque
+    /// the previous `actuate` applied (zero at the first), then the torque to apply is `F =
+    /// u_applied - d_hat(t)` (paper eq. 19), saturated at the scenario's `robot.torque_limit`:
+    /// read it from `applied` or `applied_into(out)`. `u_applied` is the command in force at
+    /// the drives, `u(t - tau_u)`. Returns the observer's `Status` (`F` is computed from the
+    /// previous estimate when it is not `OK`).
+    fn actuate(
+        &mut self,
+        py: Python<'_>,
+        t: f64,
+        q: &Bound<'_, PyAny>,
+        qd: &Bound<'_, PyAny>,
+        u_applied: &Bound<'_, PyAny>,
+    ) -> PyResult<Py<Status>> {
+        let n = self.a.dof();
+        read_vec(q, "q", n, &mut self.q)?;
+        read_vec(qd, "qd", n, &mut self.qd)?;
+        read_vec(u_applied, "u_applied", n, &mut self.u)?;
+        let status = self
+            .a
+            .actuate(t, &self.q, &self.qd, Drive::Command(&self.u), true);
+        self.status(py, status)
+    }
+
+    /// The safe state through the same order as `actuate`: `F = -damping qd` (saturated).
+    fn actuate_safe(
+        &mut self,
+        py: Python<'_>,
+        t: f64,
+        q: &Bound<'_, PyAny>,
+        qd: &Bound<'_, PyAny>,
+        damping: f64,
+    ) -> PyResult<Py<Status>> {
+        if !(damping.is_finite() && damping >= 0.0) {
+            return Err(PyValueError::new_err(format!(
+                "damping = {damping}: must be finite and >= 0 [N m s/rad]"
+            )));
         }
-        Py::new(py, Status::new(status.record()))
+        let n = self.a.dof();
+        read_vec(q, "q", n, &mut self.q)?;
+        read_vec(qd, "qd", n, &mut self.qd)?;
+        let status = self
+            .a
+            .actuate(t, &self.q, &self.qd, Drive::Safe { damping }, true);
+        self.status(py, status)
+    }
+
+    /// The torque `F` [N m] of the last `actuate` (zero before; a new array).
+    #[getter]
+    fn applied<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        array(py, self.a.applied())
+    }
+
+    /// Writes `applied` into `out` (a writeable float64 array), without allocating.
+    fn applied_into(&self, out: &Bound<'_, PyAny>) -> PyResult<()> {
+        write_vec(out, "out", self.a.applied())
     }
 
     /// `d_hat(t)` of the last successful update [N m] (a new array).
     #[getter]
     fn estimate<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
-        array(py, self.o.estimate())
+        array(py, self.a.estimate())
     }
 
     /// Writes `d_hat(t)` [N m] into `out` (a writeable float64 numpy array of one value per
     /// joint), in place, without allocating (see `Controller.command_into`).
     fn estimate_into(&self, out: &Bound<'_, PyAny>) -> PyResult<()> {
-        write_vec(out, "out", self.o.estimate())
+        write_vec(out, "out", self.a.estimate())
     }
 
     /// Starts (or restarts): the next update initialises the state from its measurement.
     fn activate(&mut self) {
-        self.o.activate();
+        self.a.observer_mut().activate();
     }
 
     /// Stops; the estimate stays readable, updates return `NOT_ACTIVE`.
     fn deactivate(&mut self) {
-        self.o.deactivate();
+        self.a.observer_mut().deactivate();
     }
 
     /// Back to the just-configured state (inactive, `d_hat = 0`).
     fn reset(&mut self) {
-        self.o.reset();
+        self.a.observer_mut().reset();
+        self.a.clear_torque();
     }
 
     /// Whether the component is active.
     #[getter]
     fn active(&self) -> bool {
-        self.o.is_active()
+        self.a.observer().is_active()
     }
 
     /// Whether a real observer runs (`False` for `observer.kind = "none"`: `d_hat = 0`).
     #[getter]
     fn is_observer(&self) -> bool {
-        self.o.is_observer()
+        self.a.observer().is_observer()
     }
 
     /// Number of joints.
     #[getter]
     fn dof(&self) -> usize {
-        self.o.dof()
+        self.a.observer().dof()
     }
 
     /// The sample period `T` [s]: every update advances by exactly `T`.
     #[getter]
     fn period(&self) -> f64 {
-        self.o.period()
+        self.a.observer().period()
     }
 
     /// The time of the last successful update since activation, or `None`.
     #[getter]
     fn last_time(&self) -> Option<f64> {
-        self.o.last_time()
+        self.a.observer().last_time()
     }
 
     fn __repr__(&self) -> String {
         format!(
             "Observer(dof={}, period={}, active={}, is_observer={})",
-            self.o.dof(),
-            self.o.period(),
-            self.o.is_active(),
-            self.o.is_observer()
+            self.a.observer().dof(),
+            self.a.observer().period(),
+            self.a.observer().is_active(),
+            self.a.observer().is_observer()
         )
     }
 }

@@ -215,6 +215,36 @@ def test_observer_reproduces_the_d_hat_column_of_ppc_run(tmp_path):
     assert o.last_time == tr["t"][-1]
 
 
+def test_actuate_is_the_robot_side_of_ppc_run_in_one_call(tmp_path):
+    # With a torque limit that acts: the observer updated with the torque applied since the
+    # previous update, then F = u_applied - d_hat, saturated: the simulator's f column.
+    limited = dict(EVERY_TICK, **{"robot.torque_limit": [40.0, 1.0]})
+    tr = trajectory(tmp_path, limited)
+    o = ppc.Observer(PAPER / "delay1.toml", limited)
+    q = np.stack([tr["q_1"], tr["q_2"]], 1)
+    qd = np.stack([tr["qdot_1"], tr["qdot_2"]], 1)
+    u = np.stack([tr["u_1"], tr["u_2"]], 1)
+    f = np.stack([tr["f_1"], tr["f_2"]], 1)
+    assert np.any(np.abs(f[:, 1]) == 1.0), "the limit never acted"
+    applied = np.zeros_like(f)
+    out = np.zeros(2)
+    for k, t in enumerate(tr["t"]):
+        u_applied = u[k - LAG] if k >= LAG else np.zeros(2)
+        assert o.actuate(t, q[k], qd[k], u_applied).ok
+        o.applied_into(out)
+        applied[k] = out
+    assert np.array_equal(applied, f)
+    assert np.array_equal(o.applied, f[-1])
+    # the safe state: F = -damping qd, saturated
+    t = tr["t"][-1] + 1e-4
+    assert o.actuate_safe(t, q[-1], qd[-1], 2.0).ok
+    assert list(o.applied) == [float(np.clip(-2.0 * v, -lim, lim)) for v, lim in zip(qd[-1], (40.0, 1.0))]
+    with pytest.raises(ValueError, match="damping"):
+        o.actuate_safe(t, q[-1], qd[-1], -1.0)
+    with pytest.raises(ValueError):
+        o.actuate(t, q[-1], qd[-1], [1.0])
+
+
 def test_observer_from_a_model_and_its_statuses():
     model = ppc.Model("two_link")
     a = ppc.Observer.super_twisting(model, 1e-4)
