@@ -338,7 +338,7 @@ fn comparison(stopped: &RunMetrics, clamped: &[Clamped<'_>]) -> String {
     out + "\n" + &sentence(stopped, default) + "\n"
 }
 
-const BEGIN: &str = "<!-- clamp-vs-stop: written by crates/sim/tests/clamp.rs (PPC_BLESS=1 cargo test -p ppc-sim --test clamp) -->\n";
+const BEGIN: &str = "<!-- clamp-vs-stop: written by crates/sim/tests/it/clamp.rs (PPC_BLESS=1 cargo test -p ppc-sim --test it clamp) -->\n";
 const END: &str = "<!-- clamp-vs-stop: end -->";
 
 #[test]
