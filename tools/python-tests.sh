@@ -32,6 +32,10 @@ py="$venv/bin/python"
 pip=("$py" -m pip install --quiet --disable-pip-version-check)
 "${pip[@]}" 'maturin>=1.9.4,<2' 'numpy>=1.21' pytest 'dask[distributed]' pandas
 if ! "${pip[@]}" mypy 2>/dev/null; then
+    if [ "${PPC_REQUIRE_MYPY:-}" = 1 ]; then
+        echo "python-tests: PPC_REQUIRE_MYPY=1 but mypy did not install" >&2
+        exit 1
+    fi
     echo "python-tests: SKIPPED installing mypy (the stub check will be skipped)" >&2
 fi
 

@@ -113,8 +113,11 @@ fn example_robot_data(file: &str) -> Option<String> {
 fn holds_if_present(file: &str, dof: usize) {
     match example_robot_data(file) {
         Some(path) => holds(&path, None, dof),
-        None => eprintln!(
-            "SKIPPED: {file}: set PPC_EXAMPLE_ROBOT_DATA to example-robot-data's robots directory (.ci/run does)"
+        None => ppc_testkit::skip(
+            "PPC_REQUIRE_EXAMPLE_ROBOT_DATA",
+            &format!(
+                "{file}: set PPC_EXAMPLE_ROBOT_DATA to example-robot-data's robots directory (.ci/run does)"
+            ),
         ),
     }
 }

@@ -886,13 +886,7 @@ fn regular_files_only_are_read_and_never_block() {
     assert!(e.to_string().contains("larger than 4 bytes"), "{e}");
     // A FIFO would block a plain open forever: refused at once.
     let fifo = d.join("fifo");
-    assert!(
-        std::process::Command::new("mkfifo")
-            .arg(&fifo)
-            .status()
-            .unwrap()
-            .success()
-    );
+    ppc_testkit::mkfifo(&fifo).unwrap();
     let e = read_regular(&fifo, 1 << 20).unwrap_err();
     assert!(e.to_string().contains("FIFO"), "{e}");
     std::os::unix::fs::symlink(d.join("ok.txt"), d.join("link")).unwrap();
@@ -907,13 +901,7 @@ fn regular_files_only_are_read_and_never_block() {
     // A marker that is a FIFO: not an output of ours, at once.
     let out = d.join("out");
     fs::create_dir(&out).unwrap();
-    assert!(
-        std::process::Command::new("mkfifo")
-            .arg(out.join(MARKER_FILE))
-            .status()
-            .unwrap()
-            .success()
-    );
+    ppc_testkit::mkfifo(&out.join(MARKER_FILE)).unwrap();
     let e = read_marker(&out).unwrap_err();
     assert!(e.to_string().contains("FIFO"), "{e}");
 }

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import inspect
+import os
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 import ppc
 from conftest import skipped
@@ -34,6 +37,8 @@ def test_the_stubs_match_the_native_module(tmp_path):
     try:
         import mypy  # noqa: F401
     except ImportError:
+        if os.environ.get("PPC_REQUIRE_MYPY") == "1":
+            pytest.fail("PPC_REQUIRE_MYPY=1 but mypy is not installed: the stub check cannot run")
         skipped("mypy is not installed: the stub check (mypy.stubtest) did not run")
     r = subprocess.run(
         # (PEP 800's @disjoint_base markers are not written: every class here is @final)

@@ -90,6 +90,32 @@ pub fn is_counting() -> bool {
     allocations_during(|| drop(std::hint::black_box(vec![0u8; 64]))) == 1
 }
 
+/// Whether the environment variable `require` is `1` (CI sets the `PPC_REQUIRE_*` ones).
+pub fn required(require: &str) -> bool {
+    std::env::var_os(require).is_some_and(|v| v == "1")
+}
+
+/// A test that cannot run here: prints `SKIPPED: why` on stderr (CI's log shows it), or
+/// panics when `require` (e.g. `PPC_REQUIRE_CC`) is `1`, so that CI cannot skip it.
+pub fn skip(require: &str, why: &str) {
+    if required(require) {
+        panic!("{require}=1 but {why}");
+    }
+    use std::io::Write as _;
+    let _ = writeln!(std::io::stderr(), "SKIPPED: {why}");
+}
+
+/// Makes a FIFO at `path` (`mkfifoat(AT_FDCWD, path, 0o600)`, the system call, so that no
+/// test depends on a `mkfifo` program and none has a reason to skip its FIFO case).
+pub fn mkfifo(path: &std::path::Path) -> std::io::Result<()> {
+    rustix::fs::mkfifoat(
+        rustix::fs::CWD,
+        path,
+        rustix::fs::Mode::from_raw_mode(0o600),
+    )
+    .map_err(std::io::Error::from)
+}
+
 /// C compilers for tests that build C code (the C ABI's examples, plugin laws).
 pub mod cc {
     use std::path::{Path, PathBuf};
@@ -97,15 +123,12 @@ pub mod cc {
 
     /// Whether `PPC_REQUIRE_CC=1` (CI): a missing compiler is then a failure, not a skip.
     pub fn required() -> bool {
-        std::env::var_os("PPC_REQUIRE_CC").is_some_and(|v| v == "1")
+        crate::required("PPC_REQUIRE_CC")
     }
 
     /// Prints `SKIPPED: why` (or panics when a compiler is required).
     pub fn skip(why: &str) {
-        if required() {
-            panic!("PPC_REQUIRE_CC=1 but {why}");
-        }
-        eprintln!("SKIPPED: {why}");
+        crate::skip("PPC_REQUIRE_CC", why)
     }
 
     /// The C compiler (`$CC` or `cc`), if it runs; otherwise prints SKIPPED (see [`skip`]).

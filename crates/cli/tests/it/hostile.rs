@@ -368,21 +368,10 @@ fn class4_sizes_bound_what_they_claim() {
     // A FIFO would block a reader forever: refused before it is opened.
     let tmp = tempfile::tempdir().unwrap();
     let fifo = tmp.path().join("fifo.toml");
-    let made = std::process::Command::new("mkfifo")
-        .arg(&fifo)
-        .status()
-        .is_ok_and(|s| s.success());
-    if made {
-        let o = ppc(&["check", fifo.to_str().unwrap()], tmp.path());
-        assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
-        assert!(text(&o.stderr).contains("not a regular file"));
-    } else {
-        use std::io::Write as _;
-        let _ = writeln!(
-            std::io::stderr(),
-            "SKIPPED: the FIFO case (mkfifo is not available)"
-        );
-    }
+    ppc_testkit::mkfifo(&fifo).unwrap();
+    let o = ppc(&["check", fifo.to_str().unwrap()], tmp.path());
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(text(&o.stderr).contains("not a regular file"));
     cases.push(case(
         "huge history",
         &[],

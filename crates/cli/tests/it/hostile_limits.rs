@@ -519,13 +519,7 @@ fn a_merge_refuses_fifos_and_rows_it_cannot_trust() {
     // A FIFO for results.csv, and one among the saved runs.
     copy("fifo");
     std::fs::remove_file(d.join("fifo/results.csv")).unwrap();
-    let mk = |p: &Path| {
-        let o = std::process::Command::new("mkfifo")
-            .arg(p)
-            .status()
-            .unwrap();
-        assert!(o.success());
-    };
+    let mk = |p: &Path| ppc_testkit::mkfifo(p).unwrap();
     mk(&d.join("fifo/results.csv"));
     cases.push(("fifo", "results.csv".into(), vec!["FIFO"]));
     copy("fifo-run");

@@ -133,8 +133,8 @@ pub fn locate(urdf: &std::path::Path) -> Option<std::path::PathBuf> {
     None
 }
 
-/// Says on the test log (not captured by the test harness) that a case did not run.
+/// Says on the test log (not captured by the test harness) that a case did not run; a
+/// failure with `PPC_REQUIRE_EXAMPLE_ROBOT_DATA=1` (CI, which fetches the files).
 pub fn skipped(why: &str) {
-    use std::io::Write as _;
-    let _ = writeln!(std::io::stderr(), "SKIPPED: {why}");
+    ppc_testkit::skip("PPC_REQUIRE_EXAMPLE_ROBOT_DATA", why)
 }

@@ -282,21 +282,19 @@ fn directories_devices_and_fifos_are_refused_without_blocking() {
             "{e:?}"
         );
         let fifo = dir.join("pipe.urdf");
-        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
-        if made.is_ok_and(|s| s.success()) {
-            // Opening a FIFO for reading blocks until a writer appears: the check comes first.
-            let e = Model::from_urdf_file(&fifo).unwrap_err();
-            assert!(
-                matches!(
-                    e,
-                    ModelError::NotRegularFile {
-                        kind: "FIFO (named pipe)",
-                        ..
-                    }
-                ),
-                "{e:?}"
-            );
-        }
+        ppc_testkit::mkfifo(&fifo).unwrap();
+        // Opening a FIFO for reading blocks until a writer appears: the check comes first.
+        let e = Model::from_urdf_file(&fifo).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                ModelError::NotRegularFile {
+                    kind: "FIFO (named pipe)",
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }

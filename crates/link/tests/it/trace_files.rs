@@ -104,11 +104,7 @@ fn refuses_devices_directories_and_large_files() {
 fn refuses_a_fifo_without_blocking() {
     let dir = tempfile::tempdir().unwrap();
     let fifo = dir.path().join("pipe.csv");
-    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
-    if !made.is_ok_and(|s| s.success()) {
-        eprintln!("mkfifo unavailable: the FIFO case is covered by the device case only");
-        return;
-    }
+    ppc_testkit::mkfifo(&fifo).unwrap();
     let e = Trace::from_file(&fifo, Direction::State).unwrap_err();
     assert!(
         matches!(e, TraceError::NotRegular { kind: "FIFO", .. }),
