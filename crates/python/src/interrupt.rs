@@ -24,7 +24,38 @@ where
     T: Send,
     F: FnOnce(Arc<AtomicBool>) -> T + Send,
 {
-    let cancel = Arc::new(AtomicBool::new(false));
+    interruptible_with(py, Arc::new(AtomicBool::new(false)), work)
+}
+
+/// [`interruptible`] with a given cancel flag (cleared first), which a Python controller's
+/// `KeyboardInterrupt` also sets ([`crate::law`]): the work then stops as on Ctrl-C, and a
+/// `KeyboardInterrupt` is raised once it has (the flag cleared again, so that the work can
+/// be resumed).
+pub fn interruptible_with<T, F>(py: Python<'_>, cancel: Arc<AtomicBool>, work: F) -> PyResult<T>
+where
+    T: Send,
+    F: FnOnce(Arc<AtomicBool>) -> T + Send,
+{
+    cancel.store(false, Ordering::SeqCst);
+    let out = interruptible_inner(py, cancel.clone(), work);
+    if cancel.swap(false, Ordering::SeqCst) && out.is_ok() {
+        return Err(interrupted_in_controller());
+    }
+    out
+}
+
+/// The `KeyboardInterrupt` raised when a controller's own code was interrupted.
+pub fn interrupted_in_controller() -> PyErr {
+    pyo3::exceptions::PyKeyboardInterrupt::new_err(
+        "interrupted in the controller's code (KeyboardInterrupt): the run was stopped as by Ctrl-C",
+    )
+}
+
+fn interruptible_inner<T, F>(py: Python<'_>, cancel: Arc<AtomicBool>, work: F) -> PyResult<T>
+where
+    T: Send,
+    F: FnOnce(Arc<AtomicBool>) -> T + Send,
+{
     let flag = cancel.clone();
     std::thread::scope(|scope| {
         let (tx, rx) = std::sync::mpsc::sync_channel::<T>(1);

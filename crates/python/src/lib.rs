@@ -11,7 +11,10 @@
 //!   [`ppc_control::ObserverComponent`], configured from a validated scenario's
 //!   configurations (`Config::controller`, `Config::observer`) or from plain parameters;
 //! - `Model`: [`ppc_dynamics::Model`];
-//! - `SweepPlan`: [`ppc_sweep::Sweep`], run in ranges (the Dask tasks of `ppc.sweep`).
+//! - `SweepPlan`: [`ppc_sweep::Sweep`], run in ranges (the Dask tasks of `ppc.sweep`);
+//! - `margin`: [`ppc_tune::margin::MarginSearch`];
+//! - `controller=`: a Python object (or a factory of them) as a [`ppc_control::ControlLaw`]
+//!   ([`law`]), through [`ppc_sim::Config::with_law`] and [`ppc_run`] as a Rust law.
 //!
 //! Long calls release the GIL and stop on Ctrl-C ([`interrupt`]). Errors are the Python
 //! exceptions of `ppc._errors`, with the CLI's messages ([`errors`]).
@@ -22,6 +25,8 @@ pub mod components;
 pub mod convert;
 pub mod errors;
 pub mod interrupt;
+pub mod law;
+pub mod margin;
 pub mod model;
 pub mod run;
 pub mod simulator;
@@ -33,6 +38,7 @@ pub mod sweep;
 fn _ppc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run::run, m)?)?;
     m.add_function(wrap_pyfunction!(run::check, m)?)?;
+    m.add_function(wrap_pyfunction!(margin::margin, m)?)?;
     m.add_function(wrap_pyfunction!(run::check_toml, m)?)?;
     m.add_function(wrap_pyfunction!(run::column_names, m)?)?;
     m.add_function(wrap_pyfunction!(components::code_name, m)?)?;

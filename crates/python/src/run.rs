@@ -2,6 +2,8 @@
 //! recorder and the metrics probe (the probes `ppc run` uses), and the resolved scenario.
 
 use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
@@ -10,8 +12,8 @@ use pyo3::types::{PyDict, PyList};
 use ppc_sim::{Config, MetricsProbe, Recorder, RunMetrics, RunResult, Simulator};
 
 use crate::convert::from_toml;
-use crate::errors::{internal, outdir_error};
-use crate::interrupt::interruptible;
+use crate::errors::{config_error, internal, outdir_error};
+use crate::interrupt::interruptible_with;
 use crate::source::load;
 
 /// The resolved scenario of `cfg` as a Python dict (every default filled in).
@@ -23,7 +25,12 @@ pub fn scenario_dict<'py>(py: Python<'py>, cfg: &Config) -> PyResult<Bound<'py, 
 /// Runs `cfg` to its end without the GIL (Ctrl-C stops it: `KeyboardInterrupt`), keeping the
 /// trajectory as the scenario says (`sim.record_every`) and the metrics.
 pub fn simulate(py: Python<'_>, cfg: &Config) -> PyResult<RunResult> {
-    let done = interruptible(py, |cancel| -> Result<Option<RunResult>, String> {
+    simulate_with(py, cfg, Arc::new(AtomicBool::new(false)))
+}
+
+/// [`simulate`] with the cancel flag a Python controller's `KeyboardInterrupt` sets.
+pub fn simulate_with(py: Python<'_>, cfg: &Config, cancel: Arc<AtomicBool>) -> PyResult<RunResult> {
+    let done = interruptible_with(py, cancel, |cancel| -> Result<Option<RunResult>, String> {
         let mut sim = Simulator::new(cfg).map_err(|e| e.to_string())?;
         let mut recorder = Recorder::new(cfg.dof(), cfg.record_every(), cfg.steps());
         let mut metrics = MetricsProbe::new(cfg.dof());
@@ -47,6 +54,30 @@ pub fn simulate(py: Python<'_>, cfg: &Config) -> PyResult<RunResult> {
     }
 }
 
+/// `cfg` with the Python controller `controller` (an object with `update`) in place of its
+/// law ([`Config::with_law`]); its `KeyboardInterrupt` sets `cancel`.
+pub fn with_controller(
+    py: Python<'_>,
+    cfg: &Config,
+    controller: &Bound<'_, PyAny>,
+    cancel: Arc<AtomicBool>,
+) -> PyResult<Config> {
+    let factory = crate::law::object_factory(controller, cancel)?;
+    cfg.with_law(factory).map_err(|e| config_error(py, &e))
+}
+
+/// A [`ppc_run::RunError`] as a Python exception: `ppc.OutputDirError` / `OSError` for the
+/// output directory, `KeyboardInterrupt` when cancelled, `OSError` for a failing file.
+fn run_error(py: Python<'_>, e: &ppc_run::RunError) -> PyErr {
+    match e {
+        ppc_run::RunError::Output(o) => outdir_error(py, o),
+        ppc_run::RunError::Interrupted(_) => {
+            pyo3::exceptions::PyKeyboardInterrupt::new_err(e.to_string())
+        }
+        ppc_run::RunError::Internal(m) => pyo3::exceptions::PyOSError::new_err(m.clone()),
+    }
+}
+
 /// The recorder's columns as one `(columns, rows)` float64 array (each column contiguous).
 pub fn columns_array<'py>(py: Python<'py>, rec: &Recorder) -> PyResult<Bound<'py, PyAny>> {
     let (w, rows) = (rec.width(), rec.rows());
@@ -66,57 +97,63 @@ pub fn metrics_json(m: &RunMetrics) -> PyResult<String> {
         .map_err(internal)
 }
 
-/// `_ppc.run(scenario=None, set=None, out=None, force=False)`: validates, runs, and with
-/// `out` publishes `trajectory.csv`, `metrics.json` and `scenario.toml` there under the
-/// output-directory policy of `ppc run` (no plots). Returns `(metrics_json, columns,
+/// `_ppc.run(scenario=None, set=None, out=None, force=False, controller=None, plots=False)`:
+/// validates, runs, and with `out` publishes the run there as `ppc run` does
+/// ([`ppc_run`]: `trajectory.csv`, `metrics.json`, `scenario.toml`, and with `plots` the
+/// plots), staged and published whole. `controller`: a Python object with `update(t, stamp,
+/// q, qd)` in place of the scenario's law ([`crate::law`]). Returns `(metrics_json, columns,
 /// data, scenario, out, notes)`; the Python wrapper `ppc.run` makes it a `RunResult`.
 #[pyfunction]
-#[pyo3(signature = (scenario=None, set=None, out=None, force=false))]
+#[pyo3(signature = (scenario=None, set=None, out=None, force=false, controller=None, plots=false))]
+#[allow(clippy::too_many_arguments)]
 pub fn run<'py>(
     py: Python<'py>,
     scenario: Option<&Bound<'py, PyAny>>,
     set: Option<&Bound<'py, PyAny>>,
     out: Option<PathBuf>,
     force: bool,
+    controller: Option<&Bound<'py, PyAny>>,
+    plots: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let cfg = load(py, scenario, set)?;
-    let policy = ppc_outdir::Policy { force };
-    if let Some(out) = &out {
-        // Before anything runs, as `ppc run`: the directory may be used, the run fits.
-        ppc_outdir::check_target(out, ppc_outdir::Kind::Run, policy)
-            .map_err(|e| outdir_error(py, &e))?;
-        ppc_outdir::check_space(out, cfg.trajectory_bytes() as u64 + 64 * 1024)
-            .map_err(|e| outdir_error(py, &e))?;
-    }
-    let run = simulate(py, &cfg)?;
+    let cancel = Arc::new(AtomicBool::new(false));
+    let cfg = match controller {
+        Some(c) if !c.is_none() => with_controller(py, &cfg, c, cancel.clone())?,
+        _ => cfg,
+    };
     let notes = PyList::empty(py);
     let mut published: Option<PathBuf> = None;
-    if let Some(out) = &out {
-        let staging = ppc_outdir::Staging::begin(out, ppc_outdir::Kind::Run, policy)
-            .map_err(|e| outdir_error(py, &e))?;
-        for n in staging.notes() {
-            notes.append(n)?;
+    let (metrics, recorder) = match &out {
+        None => {
+            let run = simulate_with(py, &cfg, cancel)?;
+            (run.metrics, run.recorder)
         }
-        let written = py.detach(|| ppc_sim::write_run(staging.path(), &cfg, &run));
-        written.map_err(|e| pyo3::exceptions::PyOSError::new_err(e.to_string()))?;
-        let committed = staging
-            .commit(&format!("scenario {}", cfg.scenario().name), true)
-            .map_err(|e| outdir_error(py, &e))?;
-        for n in &committed.notes {
-            notes.append(n)?;
+        Some(out) => {
+            let options = ppc_run::RunOptions {
+                out: out.clone(),
+                force,
+                plots,
+            };
+            // Before anything runs, as `ppc run`: the directory may be used, the run fits.
+            ppc_run::check(&cfg, &options).map_err(|e| run_error(py, &e))?;
+            let done = interruptible_with(py, cancel, |cancel| {
+                let mut rec = Recorder::new(cfg.dof(), cfg.record_every(), cfg.steps());
+                let staged =
+                    ppc_run::prepare(&cfg, &options)?.simulate(&mut [&mut rec], Some(&cancel))?;
+                staged.publish().map(|done| (done, rec))
+            })?;
+            let (done, rec) = done.map_err(|e| run_error(py, &e))?;
+            for n in &done.notes {
+                notes.append(n)?;
+            }
+            published = Some(done.out);
+            (done.metrics, rec)
         }
-        if let Some(r) = &committed.replaced {
-            notes.append(format!(
-                "the directory's previous content (not a ppc output) was moved to {}",
-                r.display()
-            ))?;
-        }
-        published = Some(committed.path);
-    }
-    let columns = PyList::new(py, run.recorder.columns())?;
-    let data = columns_array(py, &run.recorder)?;
+    };
+    let columns = PyList::new(py, recorder.columns())?;
+    let data = columns_array(py, &recorder)?;
     let result = PyDict::new(py);
-    result.set_item("metrics_json", metrics_json(&run.metrics)?)?;
+    result.set_item("metrics_json", metrics_json(&metrics)?)?;
     result.set_item("columns", columns)?;
     result.set_item("data", data)?;
     result.set_item("scenario", scenario_dict(py, &cfg)?)?;

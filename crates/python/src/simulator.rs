@@ -1,6 +1,9 @@
 //! `ppc.Simulator`: the closed loop of one scenario ([`ppc_sim::Simulator`]), stepped tick by
 //! tick or run to its end, its last tick readable as numpy arrays.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -8,7 +11,7 @@ use ppc_sim::{Config, MetricsProbe, Outcome, RunMetrics};
 
 use crate::convert::array;
 use crate::errors::internal;
-use crate::interrupt::interruptible;
+use crate::interrupt::interruptible_with;
 use crate::source::load;
 
 /// The closed loop of one scenario: the plant, the delays, the controller and observer
@@ -24,6 +27,8 @@ pub struct Simulator {
     t_end: f64,
     record_every: u64,
     scenario: toml::Value,
+    /// The cancel flag of `run()`, which a Python controller's `KeyboardInterrupt` sets.
+    cancel: Arc<AtomicBool>,
 }
 
 /// An outcome as a dict: `status`, `violation` (`None` or `{t, joint (1-based), stage,
@@ -50,7 +55,7 @@ pub fn outcome_dict<'py>(py: Python<'py>, o: &Outcome) -> PyResult<Bound<'py, Py
 }
 
 impl Simulator {
-    fn from_config(cfg: &Config) -> PyResult<Simulator> {
+    fn from_config(cfg: &Config, cancel: Arc<AtomicBool>) -> PyResult<Simulator> {
         let sim = ppc_sim::Simulator::new(cfg).map_err(internal)?;
         Ok(Simulator {
             sim,
@@ -59,30 +64,43 @@ impl Simulator {
             t_end: cfg.t_end(),
             record_every: cfg.record_every(),
             scenario: toml::Value::try_from(cfg.scenario()).map_err(internal)?,
+            cancel,
         })
     }
 }
 
 #[pymethods]
 impl Simulator {
-    /// `Simulator(scenario=None, set=None)`: the loop of a scenario (`None`: the paper's
-    /// Delay 1; a path; or a dict in the scenario format), validated as `ppc run` does.
+    /// `Simulator(scenario=None, set=None, controller=None)`: the loop of a scenario
+    /// (`None`: the paper's Delay 1; a path; or a dict in the scenario format), validated as
+    /// `ppc run` does. `controller`: an object with `update(t, stamp, q, qd)` (one torque per
+    /// joint) in place of the scenario's law, called at every control instant.
     #[new]
-    #[pyo3(signature = (scenario=None, set=None))]
+    #[pyo3(signature = (scenario=None, set=None, controller=None))]
     fn new(
         py: Python<'_>,
         scenario: Option<&Bound<'_, PyAny>>,
         set: Option<&Bound<'_, PyAny>>,
+        controller: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Simulator> {
         let cfg = load(py, scenario, set)?;
-        Simulator::from_config(&cfg)
+        let cancel = Arc::new(AtomicBool::new(false));
+        let cfg = match controller {
+            Some(c) if !c.is_none() => crate::run::with_controller(py, &cfg, c, cancel.clone())?,
+            _ => cfg,
+        };
+        Simulator::from_config(&cfg, cancel)
     }
 
     /// One tick (one plant step `dt`; the last tick, at `t_end`, does not integrate).
     /// Returns `None` while the run goes on, the outcome dict at the tick that ends it (and
     /// again at every later call, which does nothing).
     fn tick<'py>(&mut self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        match self.sim.tick(&mut [&mut self.metrics]) {
+        let ticked = self.sim.tick(&mut [&mut self.metrics]);
+        if self.cancel.swap(false, Ordering::SeqCst) {
+            return Err(crate::interrupt::interrupted_in_controller());
+        }
+        match ticked {
             Some(o) => Ok(Some(outcome_dict(py, &o)?)),
             None => Ok(None),
         }
@@ -93,7 +111,9 @@ impl Simulator {
     /// where it stopped (`run()` again goes on).
     fn run<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let (sim, metrics) = (&mut self.sim, &mut self.metrics);
-        let done = interruptible(py, |cancel| sim.run(&mut [metrics], Some(&cancel)))?;
+        let done = interruptible_with(py, self.cancel.clone(), |cancel| {
+            sim.run(&mut [metrics], Some(&cancel))
+        })?;
         match done {
             Ok(o) => outcome_dict(py, &o),
             Err(_) => Err(pyo3::exceptions::PyKeyboardInterrupt::new_err(

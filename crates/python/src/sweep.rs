@@ -5,9 +5,12 @@
 //! A range's rows are [`Sweep::results_csv`] over records that hold only that range's runs,
 //! minus the header line: the same function, so the same bytes, as `ppc sweep`'s file.
 
+use std::borrow::Cow;
 use std::collections::hash_map::DefaultHasher;
 use std::hash::{Hash, Hasher};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -18,8 +21,31 @@ use ppc_sweep::{
     execute_map,
 };
 
-use crate::errors::{internal, outdir_error, sweep_error};
-use crate::interrupt::interruptible;
+use crate::errors::{config_error, internal, outdir_error, sweep_error};
+use crate::interrupt::interruptible_with;
+
+/// `configs` with the Python controller factory `controller` (a callable returning a fresh
+/// controller object per run) in place of their law, if given; its `KeyboardInterrupt` sets
+/// `cancel`.
+fn with_controller<'c>(
+    py: Python<'_>,
+    configs: &'c [ppc_sim::Config],
+    controller: Option<&Bound<'_, PyAny>>,
+    cancel: &Arc<AtomicBool>,
+) -> PyResult<Cow<'c, [ppc_sim::Config]>> {
+    let Some(c) = controller.filter(|c| !c.is_none()) else {
+        return Ok(Cow::Borrowed(configs));
+    };
+    let factory = crate::law::callable_factory(c, cancel.clone())?;
+    configs
+        .iter()
+        .map(|cfg| {
+            cfg.with_law(factory.clone())
+                .map_err(|e| config_error(py, &e))
+        })
+        .collect::<PyResult<Vec<_>>>()
+        .map(Cow::Owned)
+}
 
 /// A sweep file loaded and validated in Rust (`ppc_sweep::Sweep::from_text`): every run's
 /// scenario checked before anything runs.
@@ -202,11 +228,13 @@ impl SweepPlan {
     /// Runs `start <= i < stop` here, one after the other, without the GIL (each run as
     /// `ppc sweep` runs it: metrics only, a panic caught as an `error` row); returns their
     /// `results.csv` rows (text, in run order) and their counts (a dict).
+    #[pyo3(signature = (start, stop, controller=None))]
     fn rows<'py>(
         &self,
         py: Python<'py>,
         start: usize,
         stop: usize,
+        controller: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(String, Bound<'py, PyDict>)> {
         let n = self.sweep.runs.len();
         if start > stop || stop > n {
@@ -214,19 +242,20 @@ impl SweepPlan {
                 "runs {start}..{stop}: the sweep has runs 0..{n}"
             )));
         }
-        let configs = &self.sweep.configs[start..stop];
-        let done: Vec<RunRecord> = py.detach(|| {
+        let cancel = Arc::new(AtomicBool::new(false));
+        let configs = with_controller(py, &self.sweep.configs[start..stop], controller, &cancel)?;
+        let done: Vec<RunRecord> = interruptible_with(py, cancel, |cancel| {
             execute_map(
-                configs,
+                &configs,
                 &ExecOptions {
                     jobs: 1,
                     progress: None,
-                    cancel: None,
+                    cancel: Some(cancel),
                 },
                 Trajectory::EndsOnly,
                 |_, _, run| Ok(run.metrics),
             )
-        });
+        })?;
         let counts = Counts::of(&done);
         // Records up to `stop`, only this range's set: results_csv writes rows for them.
         let mut records: Vec<RunRecord> = vec![None; start];
@@ -283,17 +312,28 @@ impl SweepPlan {
     /// `ppc sweep --jobs N` does (`ppc_sweep::Sweep::run`), without the GIL; Ctrl-C stops it,
     /// publishes the finished runs (marked incomplete) and raises `KeyboardInterrupt`.
     /// Returns `(out, counts, notes)`.
-    #[pyo3(signature = (out, jobs=0))]
+    #[pyo3(signature = (out, jobs=0, controller=None))]
     fn run_local<'py>(
         &self,
         py: Python<'py>,
         out: PathBuf,
         jobs: usize,
+        controller: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(PathBuf, Bound<'py, PyDict>, Vec<String>)> {
         self.check_out(py, out.clone())?;
         let force = self.force;
-        let report = interruptible(py, |cancel| {
-            self.sweep.run(
+        let cancel = Arc::new(AtomicBool::new(false));
+        let sweep = match controller {
+            Some(c) if !c.is_none() => {
+                let mut s = self.sweep.clone();
+                s.configs =
+                    with_controller(py, &self.sweep.configs, Some(c), &cancel)?.into_owned();
+                Cow::Owned(s)
+            }
+            _ => Cow::Borrowed(&self.sweep),
+        };
+        let report = interruptible_with(py, cancel, |cancel| {
+            sweep.run(
                 &out,
                 &RunOptions {
                     exec: ExecOptions {

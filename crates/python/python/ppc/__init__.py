@@ -11,7 +11,12 @@ the same Rust components and simulator as the ``ppc`` CLI:
   plant of your own; :class:`Status` the outcome of an update, :class:`Code` its codes;
 - :class:`Model`: a robot's ``M``, ``C``, ``G`` and forward dynamics;
 - :func:`sweep`: a sweep file on a Dask cluster (or in this process), with the same
-  ``results.csv`` as ``ppc sweep``.
+  ``results.csv`` as ``ppc sweep``;
+- :func:`margin`: the largest value of a key for which the run keeps its funnel, as
+  ``ppc margin``;
+- ``controller=``: your own control law, a Python object with ``update(t, stamp, q, qd)``
+  (:func:`run`, :class:`Simulator`) or a factory of them (:func:`sweep`, :func:`margin`), run
+  by the same controller component, delays, certificate and outputs as a built-in law.
 
 Errors are exceptions (:class:`ScenarioError`, :class:`SweepError`, :class:`ModelError`,
 :class:`ConfigError`, :class:`OutputDirError`) with the CLI's messages.
@@ -30,6 +35,7 @@ import numpy as np
 from ._errors import (
     ConfigError,
     ConfigProblem,
+    MarginError,
     ModelError,
     OutputDirError,
     PpcError,
@@ -62,6 +68,8 @@ __all__ = [
     "Model",
     "sweep",
     "SweepResult",
+    "margin",
+    "MarginError",
     "column_names",
     "BUILTIN_ROBOTS",
     "PpcError",
@@ -188,6 +196,8 @@ def run(
     *,
     out: Union[None, str, "os.PathLike[str]"] = None,
     force: bool = False,
+    controller: Any = None,
+    plots: bool = False,
 ) -> RunResult:
     """Validates and simulates a scenario, as ``ppc run`` does.
 
@@ -197,10 +207,21 @@ def run(
             file: the same errors).
         set: overrides on top of it, as ``--set``: ``{"sim.t_end": 2.0}`` or
             ``["sim.t_end=2"]``.
-        out: also publish ``trajectory.csv``, ``metrics.json`` and ``scenario.toml`` into
-            this directory, under ``ppc run``'s output-directory policy (no plots).
+        out: also publish ``trajectory.csv``, ``metrics.json`` and ``scenario.toml`` (and
+            the plots with ``plots=True``) into this directory, as ``ppc run`` does (staged,
+            published whole).
         force: replace an output directory that holds other files (moved aside to
             ``<dir>.replaced-N``), as ``--force``.
+        controller: your own control law in place of the scenario's: an object with
+            ``update(t, stamp, q, qd)`` returning one torque per joint, called at every
+            control instant with the delayed measurement ``q(stamp)``, ``qd(stamp)`` (numpy
+            arrays reused between calls: copy them to keep them); optionally ``reset()``
+            (called when the run starts), ``name`` (a ``str``) and ``reference`` (``"t"`` or
+            ``"stamp"``: ``update(t, stamp, q, qd, q_ref, qd_ref, qdd_ref)`` with the
+            reference at that time). An exception ends the run with status
+            ``controller_failed`` and its traceback in ``metrics["message"]``; a return
+            value that is not one real number per joint, or a NaN or infinite one, too.
+        plots: with ``out``, draw the plots too (PNG and SVG), as ``ppc run``.
 
     Returns:
         a :class:`RunResult`.
@@ -208,11 +229,18 @@ def run(
     Raises:
         ScenarioError: the scenario does not validate (the CLI's message; ``problems``).
         OutputDirError: ``out`` is refused by the policy.
-        KeyboardInterrupt: Ctrl-C (the run stops within 4096 ticks; nothing is published).
+        KeyboardInterrupt: Ctrl-C, or raised in the controller's code (the run stops within
+            4096 ticks; nothing is published).
+        TypeError: ``controller`` has no method ``update``.
+        ConfigError: the controller cannot be used (its ``reference`` is not ``None``,
+            ``"t"`` or ``"stamp"``).
 
-    The simulation runs without the GIL: other Python threads run meanwhile.
+    The simulation runs without the GIL: other Python threads run meanwhile (a Python
+    controller takes the GIL for each of its calls).
     """
-    raw = _ppc.run(scenario, set, None if out is None else os.fspath(out), force)
+    raw = _ppc.run(
+        scenario, set, None if out is None else os.fspath(out), force, controller, plots
+    )
     data = raw["data"]
     trajectory = {name: data[j] for j, name in enumerate(raw["columns"])}
     return RunResult(
@@ -239,3 +267,59 @@ def check_toml(scenario: Scenario = None, set: Overrides = None) -> str:
     """The resolved scenario as TOML text (what ``ppc run`` writes to ``scenario.toml``)."""
     text: str = _ppc.check_toml(scenario, set)
     return text
+
+
+def margin(
+    scenario: Scenario,
+    over: str,
+    set: Overrides = None,
+    *,
+    lo: Optional[float] = None,
+    hi: Optional[float] = None,
+    tol: Union[None, str, float] = None,
+    controller: Any = None,
+    out: Union[None, str, "os.PathLike[str]"] = None,
+    force: bool = False,
+    jobs: int = 0,
+) -> Dict[str, Any]:
+    """The largest value of a scenario key (or of several, ``"a,b"``, set to the same value)
+    for which the run keeps its funnel, by the deterministic bisection of ``ppc margin``.
+
+    Args:
+        scenario: as :func:`run`.
+        over: ``KEY[,KEY...]`` (``"delay.state.delay"``; ``KEY*factor`` as ``--over``).
+        set: overrides, as :func:`run`.
+        lo, hi, tol: as ``--lo``, ``--hi``, ``--tol`` (``tol``: a number in the key's unit or
+            a percentage such as ``"1%"``); defaults as ``ppc margin``.
+        controller: a factory (a callable, e.g. your controller's class) returning a fresh
+            controller object (as :func:`run`'s ``controller``) for each run of the search.
+            It is called from the search's worker threads, each call and each ``update``
+            with the GIL: see the README on parallelism.
+        out: also publish ``margin.json`` and the search's plot there, as ``ppc margin``.
+        force: replace an output directory that holds other files, as ``--force``.
+        jobs: threads (0: one per core).
+
+    Returns:
+        ``margin.json`` as a dict (``margin``, ``first_failing``, ``summary``, ``points``, ...);
+        with ``out``, its key ``"out"`` is the published directory.
+
+    Raises:
+        MarginError: the search cannot start (a key the scenario does not use, bad bounds).
+        KeyboardInterrupt: Ctrl-C, or raised in a controller; nothing is written.
+    """
+    text, published = _ppc.margin(
+        scenario,
+        over,
+        set,
+        lo,
+        hi,
+        None if tol is None else str(tol),
+        controller,
+        None if out is None else os.fspath(out),
+        force,
+        jobs,
+    )
+    report: Dict[str, Any] = json.loads(text)
+    if published is not None:
+        report["out"] = Path(published)
+    return report

@@ -19,6 +19,7 @@ __all__ = [
     "ConfigProblem",
     "ConfigError",
     "OutputDirError",
+    "MarginError",
 ]
 
 
@@ -138,3 +139,8 @@ class ConfigError(PpcError, ValueError):
 class OutputDirError(PpcError, ValueError):
     """An output directory the policy of every ppc command refuses (a directory holding
     other files, without ``force``; the current directory; no room), named with a fix."""
+
+
+class MarginError(PpcError, ValueError):
+    """A margin search that cannot start (the CLI's exit code 2): a key of ``over`` the
+    scenario does not use, a bad ``lo``/``hi``/``tol``, a scenario that fails at ``lo``."""

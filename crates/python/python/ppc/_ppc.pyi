@@ -17,6 +17,7 @@ _F64 = npt.NDArray[np.float64]
 
 __all__ = [
     "run",
+    "margin",
     "check",
     "check_toml",
     "column_names",
@@ -41,7 +42,21 @@ def run(
     set: _Overrides = None,
     out: Optional[str] = None,
     force: bool = False,
+    controller: Any = None,
+    plots: bool = False,
 ) -> Dict[str, Any]: ...
+def margin(
+    scenario: _Scenario,
+    over: str,
+    set: _Overrides = None,
+    lo: Optional[float] = None,
+    hi: Optional[float] = None,
+    tol: Optional[str] = None,
+    controller: Any = None,
+    out: Optional[str] = None,
+    force: bool = False,
+    jobs: int = 0,
+) -> Tuple[str, Optional[Path]]: ...
 def check(scenario: _Scenario = None, set: _Overrides = None) -> Dict[str, Any]: ...
 def check_toml(scenario: _Scenario = None, set: _Overrides = None) -> str: ...
 def column_names(n: int) -> List[str]:
@@ -73,7 +88,9 @@ class Status:
 class Simulator:
     """The closed loop of one scenario, tick by tick (``ppc_sim::Simulator``)."""
 
-    def __new__(cls, scenario: _Scenario = None, set: _Overrides = None) -> "Simulator": ...
+    def __new__(
+        cls, scenario: _Scenario = None, set: _Overrides = None, controller: Any = None
+    ) -> "Simulator": ...
     def tick(self) -> Optional[Dict[str, Any]]: ...
     def run(self) -> Dict[str, Any]: ...
     def row(self) -> _F64: ...
@@ -293,11 +310,13 @@ class SweepPlan:
     @property
     def columns(self) -> List[str]: ...
     def __len__(self) -> int: ...
-    def rows(self, start: int, stop: int) -> Tuple[str, Dict[str, int]]: ...
+    def rows(
+        self, start: int, stop: int, controller: Any = None
+    ) -> Tuple[str, Dict[str, int]]: ...
     def check_out(self, out: Union[str, "os.PathLike[str]"]) -> None: ...
     def publish(
         self, out: Union[str, "os.PathLike[str]"], rows: str, counts: Mapping[str, int]
     ) -> Tuple[Path, List[str]]: ...
     def run_local(
-        self, out: Union[str, "os.PathLike[str]"], jobs: int = 0
+        self, out: Union[str, "os.PathLike[str]"], jobs: int = 0, controller: Any = None
     ) -> Tuple[Path, Dict[str, int], List[str]]: ...

@@ -92,10 +92,13 @@ def _plan(spec: Spec) -> Any:
     return plan
 
 
-def run_range(spec: Spec, start: int, stop: int) -> Tuple[str, Dict[str, int]]:
-    """The Dask task: runs ``start <= i < stop`` of the sweep ``spec`` in this process and
-    returns their ``results.csv`` rows (text) and counts."""
-    rows, counts = _plan(spec).rows(start, stop)
+def run_range(
+    spec: Spec, start: int, stop: int, controller: Any = None
+) -> Tuple[str, Dict[str, int]]:
+    """The Dask task: runs ``start <= i < stop`` of the sweep ``spec`` in this process (with
+    the controller factory ``controller``, if given) and returns their ``results.csv`` rows
+    (text) and counts."""
+    rows, counts = _plan(spec).rows(start, stop, controller)
     return rows, counts
 
 
@@ -128,6 +131,7 @@ def sweep(
     force: bool = False,
     jobs: int = 0,
     batch_size: Optional[int] = None,
+    controller: Any = None,
 ) -> SweepResult:
     """Runs a sweep file and publishes ``results.csv`` (byte for byte ``ppc sweep``'s) and
     ``sweep.toml`` into ``out`` (default ``runs/sweep-<name>``), under the output-directory
@@ -143,6 +147,11 @@ def sweep(
         jobs: threads without a client (0: one per core).
         batch_size: runs per Dask task (default: about four tasks per worker thread; 1: one
             task per run).
+        controller: a factory (a callable, e.g. your controller's class) returning a fresh
+            controller object (see :func:`ppc.run`) for each run, in place of the scenario's
+            law. Its calls take the GIL: on ``jobs`` threads the runs' Python parts take
+            turns; for parallel Python laws use a ``client`` whose workers are processes
+            (``LocalCluster(processes=True)``; the factory is pickled to them). See the README.
 
     Raises:
         SweepError: the sweep does not validate (nothing runs).
@@ -153,7 +162,7 @@ def sweep(
     plan = _ppc.SweepPlan.load(os.fspath(sweep_file), force)
     target = Path(out) if out is not None else Path(plan.default_out)
     if client is None:
-        path, counts, notes = plan.run_local(os.fspath(target), jobs)
+        path, counts, notes = plan.run_local(os.fspath(target), jobs, controller)
         return SweepResult(Path(path), dict(counts), list(notes), list(plan.warnings), 0)
     plan.check_out(os.fspath(target))
     n = len(plan)
@@ -164,6 +173,7 @@ def sweep(
         [spec] * len(ranges),
         [a for a, _ in ranges],
         [b for _, b in ranges],
+        [controller] * len(ranges),
         pure=False,
     )
     try:
