@@ -262,6 +262,41 @@ def test_a_keyboard_interrupt_in_the_law_stops_the_run_as_ctrl_c(tmp_path):
     assert not sim.finished and sim.t < 1.0
 
 
+def test_after_a_keyboard_interrupt_the_simulator_goes_on():
+    class Once:
+        fired = False
+
+        def update(self, t, stamp, q, qd):
+            if t >= 0.3 and not self.fired:
+                self.fired = True
+                raise KeyboardInterrupt
+            return [0.0, 0.0]
+
+    sim = ppc.Simulator(SCENARIO, SHORT, controller=Once())
+    with pytest.raises(KeyboardInterrupt):
+        sim.run()
+    stopped = sim.t
+    assert not sim.finished and 0.3 <= stopped < 1.0
+    assert sim.run()["steps"] == 10_000 and sim.finished
+    # tick by tick: the tick whose update raised raises, the next goes on
+    sim = ppc.Simulator(SCENARIO, SHORT, controller=Once())
+    with pytest.raises(KeyboardInterrupt):
+        while sim.tick() is None:
+            pass
+    assert abs(sim.t - 0.3) < 1e-9
+    assert sim.tick() is None and not sim.finished
+
+
+def test_a_keyboard_interrupt_in_a_sweep_publishes_the_finished_runs_as_ctrl_c(tmp_path):
+    f = tmp_path / "sweep.toml"
+    f.write_text(SWEEP.format(base=SCENARIO.as_posix()))
+    with pytest.raises(KeyboardInterrupt):
+        ppc.sweep(f, out=tmp_path / "out", controller=Interrupts, jobs=1)
+    marker = (tmp_path / "out" / ".ppc-output").read_text()
+    assert "complete = false" in marker
+    assert (tmp_path / "out" / "results.csv").read_text().count("\n") == 1  # the header only
+
+
 def test_a_real_sigint_while_a_python_law_runs_interrupts_the_run(tmp_path):
     class SendsSigint:
         def update(self, t, stamp, q, qd):
@@ -330,3 +365,24 @@ def test_a_factory_that_raises_is_an_error_naming_it():
 
     with pytest.raises(ppc.MarginError, match="no gains given"):
         ppc.margin(SCENARIO, "delay.state.offset", SHORT, controller=broken)
+
+
+def test_a_dask_sweep_with_a_factory_runs_the_python_laws_in_worker_processes(tmp_path):
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        from conftest import skipped
+
+        skipped("dask.distributed is not installed (pip install 'dask[distributed]')")
+    f = tmp_path / "sweep.toml"
+    f.write_text(SWEEP.format(base=SCENARIO.as_posix()))
+    builtin = ppc.sweep(f, out=tmp_path / "builtin", jobs=1)
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+    client = Client(cluster)
+    try:
+        r = ppc.sweep(f, client, tmp_path / "dask", controller=PdGravity, batch_size=1)
+    finally:
+        client.close()
+        cluster.close()
+    assert r.tasks == 3 and r.counts == builtin.counts
+    assert r.results_csv.read_bytes() == builtin.results_csv.read_bytes()

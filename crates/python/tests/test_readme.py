@@ -14,7 +14,7 @@ BLOCKS = re.findall(r"```python\n(.*?)\n```", README.read_text(), re.S)
 
 
 def test_the_readme_has_its_examples():
-    assert len(BLOCKS) == 3
+    assert len(BLOCKS) == 4
 
 
 @pytest.mark.parametrize("index", range(len(BLOCKS)))
