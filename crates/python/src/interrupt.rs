@@ -73,7 +73,9 @@ where
         loop {
             match py.detach(recv_timeout) {
                 Ok(out) => {
-                    let _ = handle.join();
+                    // Without the GIL: the thread's end may need it (a Python law's thread
+                    // state is released then, `crate::law`).
+                    let _ = py.detach(|| handle.join());
                     return Ok(out);
                 }
                 Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
@@ -84,14 +86,14 @@ where
                             if let Ok(rx) = rx.lock() {
                                 let _ = rx.recv();
                             }
+                            let _ = handle.join();
                         });
-                        let _ = handle.join();
                         return Err(e);
                     }
                 }
                 Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
                     // The work panicked: join re-raises it (a PanicException in Python).
-                    if let Err(panic) = handle.join() {
+                    if let Err(panic) = py.detach(|| handle.join()) {
                         std::panic::resume_unwind(panic);
                     }
                     return Err(crate::errors::internal("the work ended without a result"));

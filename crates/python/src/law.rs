@@ -41,6 +41,64 @@ pub const CODE_EXCEPTION: i32 = -1;
 /// numbers (a wrong length, a string, `None`, ...).
 pub const CODE_BAD_RETURN: i32 = -2;
 
+/// A Python thread state kept for a thread that Python did not create (a sweep's worker, the
+/// thread of a run), from its first call of a Python law to its end: without it, every call's
+/// `Python::attach` would create the thread state and destroy it again (`PyGILState_Ensure`
+/// / `PyGILState_Release` with no state: tens of microseconds per call, measured), with it a
+/// call takes and releases the GIL only.
+struct KeptThreadState {
+    tstate: *mut pyo3::ffi::PyThreadState,
+    state: pyo3::ffi::PyGILState_STATE,
+}
+
+impl Drop for KeptThreadState {
+    #[allow(unsafe_code)]
+    fn drop(&mut self) {
+        // SAFETY: at the thread's end (its thread-locals' destructors): the GIL taken back
+        // with the state saved in `keep_thread_state`, then the `PyGILState_Ensure` of it
+        // released, which destroys the state and releases the GIL. Skipped once the
+        // interpreter is gone.
+        unsafe {
+            if pyo3::ffi::Py_IsInitialized() != 0 {
+                pyo3::ffi::PyEval_RestoreThread(self.tstate);
+                pyo3::ffi::PyGILState_Release(self.state);
+            }
+        }
+    }
+}
+
+thread_local! {
+    static KEPT: std::cell::RefCell<Option<KeptThreadState>> =
+        const { std::cell::RefCell::new(None) };
+}
+
+/// Gives this thread a Python thread state that lives until the thread ends, if it has none
+/// (see [`KeptThreadState`]). Called without the GIL before a law's calls into Python.
+#[allow(unsafe_code)]
+fn keep_thread_state() {
+    KEPT.with(|k| {
+        let Ok(mut k) = k.try_borrow_mut() else {
+            return;
+        };
+        if k.is_some() {
+            return;
+        }
+        // SAFETY: a thread without a Python thread state does not hold the GIL: `Ensure`
+        // creates its state and takes the GIL, `SaveThread` releases it, keeping the state
+        // (restored by every later `Python::attach` on this thread, and in `Drop`).
+        unsafe {
+            if pyo3::ffi::Py_IsInitialized() == 0
+                || !pyo3::ffi::PyGILState_GetThisThreadState().is_null()
+            {
+                return;
+            }
+            let state = pyo3::ffi::PyGILState_Ensure();
+            let tstate = pyo3::ffi::PyEval_SaveThread();
+            *k = Some(KeptThreadState { tstate, state });
+        }
+    });
+}
+
 /// Where the law samples the reference, if it asks for it (the object's `reference`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Reference {
@@ -285,6 +343,7 @@ impl ControlLaw for PyLaw {
         let Some(reset) = &self.reset else {
             return;
         };
+        keep_thread_state();
         let failed = Python::attach(|py| match reset.bind(py).call0() {
             Ok(_) => None,
             Err(e) if e.is_instance_of::<PyKeyboardInterrupt>(py) => Some(None),
@@ -312,6 +371,7 @@ impl ControlLaw for PyLaw {
                 code: CODE_EXCEPTION,
             };
         }
+        keep_thread_state();
         Python::attach(|py| self.call(py, input, u))
     }
 
@@ -342,6 +402,7 @@ impl ppc_control::BuildLaw for PyLawFactory {
     }
 
     fn build(&self, setup: &LawSetup<'_>) -> Result<Box<dyn ControlLaw>, String> {
+        keep_thread_state();
         Python::attach(|py| {
             let obj = match &self.origin {
                 Origin::Object(o) => o.clone_ref(py),
