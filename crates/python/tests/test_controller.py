@@ -84,6 +84,33 @@ def test_a_python_pd_gravity_gives_the_built_in_trajectory_bit_for_bit(tmp_path)
         assert np.array_equal(again.trajectory[c], builtin.trajectory[c]), c
 
 
+RANDOM_LINK = {
+    "delay.state": {
+        "kind": "random", "delay": 0.004, "jitter": 0.002, "distribution": "pareto",
+        "loss": 0.05, "reorder": 0.05,
+    },
+    "delay.input": {"kind": "random", "delay": 0.003, "jitter": 0.001, "loss": 0.1, "bound": 0.015},
+    "sim.control_period": 0.001,
+}
+
+
+@pytest.mark.parametrize(
+    "scenario, extra",
+    [(PAPER / "delay3.toml", {}), (PAPER / "delay1.toml", RANDOM_LINK)],
+    ids=["delay3-time-varying", "random-lossy-link"],
+)
+def test_bit_for_bit_under_time_varying_delays_and_a_random_lossy_link(scenario, extra):
+    mine = ppc.run(scenario, {**SHORT, **extra}, controller=PdGravity(scenario))
+    builtin = ppc.run(scenario, {**BUILTIN, **extra})
+    assert mine.status == builtin.status
+    for c in builtin.columns:
+        assert np.array_equal(mine.trajectory[c], builtin.trajectory[c]), c
+    assert mine.metrics.get("link") == builtin.metrics.get("link")
+    assert mine.metrics["input_delay"] == builtin.metrics["input_delay"]
+    if extra:
+        assert builtin.metrics["link"]["state"]["lost"] > 0, builtin.metrics["link"]
+
+
 def test_the_four_argument_update_with_its_own_reference_is_bit_for_bit_too(tmp_path):
     mine = ppc.run(SCENARIO, SHORT, controller=PdGravityOwnReference())
     builtin = ppc.run(SCENARIO, BUILTIN)
