@@ -5,7 +5,7 @@
 //! - `run`, `check`: a scenario (a path, a dict in the scenario format turned into TOML text
 //!   and validated exactly as a file, or the built-in paper scenario) through
 //!   [`ppc_sim::Config::load`] and [`ppc_sim::Simulator::run`] with the recorder and the
-//!   metrics probe;
+//!   metrics probe, or, with an output directory, [`ppc_run`] (what `ppc run` calls);
 //! - `Simulator`: [`ppc_sim::Simulator`] tick by tick;
 //! - `Controller`, `Observer`, `Status`: [`ppc_control::ControllerComponent`] and
 //!   [`ppc_control::ObserverComponent`], configured from a validated scenario's

@@ -1,5 +1,7 @@
 //! `ppc.run` and `ppc.check`: a whole scenario through [`ppc_sim::Simulator::run`] with the
-//! recorder and the metrics probe (the probes `ppc run` uses), and the resolved scenario.
+//! recorder and the metrics probe (the probes `ppc run` uses), or into an output directory
+//! through [`ppc_run`] (`ppc run`'s own path: staged, published whole, plots optional), with
+//! the scenario's law or a Python controller ([`crate::law`]); and the resolved scenario.
 
 use std::path::PathBuf;
 use std::sync::Arc;
