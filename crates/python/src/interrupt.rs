@@ -24,7 +24,38 @@ where
     T: Send,
     F: FnOnce(Arc<AtomicBool>) -> T + Send,
 {
-    let cancel = Arc::new(AtomicBool::new(false));
+    interruptible_with(py, Arc::new(AtomicBool::new(false)), work)
+}
+
+/// [`interruptible`] with a given cancel flag (cleared first), which a Python controller's
+/// `KeyboardInterrupt` also sets ([`crate::law`]): the work then stops as on Ctrl-C, and a
+/// `KeyboardInterrupt` is raised once it has (the flag cleared again, so that the work can
+/// be resumed).
+pub fn interruptible_with<T, F>(py: Python<'_>, cancel: Arc<AtomicBool>, work: F) -> PyResult<T>
+where
+    T: Send,
+    F: FnOnce(Arc<AtomicBool>) -> T + Send,
+{
+    cancel.store(false, Ordering::SeqCst);
+    let out = interruptible_inner(py, cancel.clone(), work);
+    if cancel.swap(false, Ordering::SeqCst) && out.is_ok() {
+        return Err(interrupted_in_controller());
+    }
+    out
+}
+
+/// The `KeyboardInterrupt` raised when a controller's own code was interrupted.
+pub fn interrupted_in_controller() -> PyErr {
+    pyo3::exceptions::PyKeyboardInterrupt::new_err(
+        "interrupted in the controller's code (KeyboardInterrupt): the run was stopped as by Ctrl-C",
+    )
+}
+
+fn interruptible_inner<T, F>(py: Python<'_>, cancel: Arc<AtomicBool>, work: F) -> PyResult<T>
+where
+    T: Send,
+    F: FnOnce(Arc<AtomicBool>) -> T + Send,
+{
     let flag = cancel.clone();
     std::thread::scope(|scope| {
         let (tx, rx) = std::sync::mpsc::sync_channel::<T>(1);
@@ -42,7 +73,9 @@ where
         loop {
             match py.detach(recv_timeout) {
                 Ok(out) => {
-                    let _ = handle.join();
+                    // Without the GIL: the thread's end may need it (a Python law's thread
+                    // state is released then, `crate::law`).
+                    let _ = py.detach(|| handle.join());
                     return Ok(out);
                 }
                 Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
@@ -53,14 +86,14 @@ where
                             if let Ok(rx) = rx.lock() {
                                 let _ = rx.recv();
                             }
+                            let _ = handle.join();
                         });
-                        let _ = handle.join();
                         return Err(e);
                     }
                 }
                 Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
                     // The work panicked: join re-raises it (a PanicException in Python).
-                    if let Err(panic) = handle.join() {
+                    if let Err(panic) = py.detach(|| handle.join()) {
                         std::panic::resume_unwind(panic);
                     }
                     return Err(crate::errors::internal("the work ended without a result"));
