@@ -1,17 +1,20 @@
 //! The byte layout of the link's datagrams: [`encode`] and [`decode`].
 //!
 //! Every datagram is a 56-byte header, a payload that depends on the message type and the
-//! joint count, and a CRC32 (IEEE) of everything before it; all integers and floats are
-//! little-endian. `docs/wire-protocol.md` has the byte tables; the constants here are the
+//! joint count, with a key a 16-byte tag (HMAC-SHA256 of the header and payload under the
+//! session's key, [`crate::auth`]; header flag bit 31 says it is there), and a CRC32 (IEEE) of
+//! everything before it; all integers and floats are little-endian. `docs/wire-protocol.md` has the byte tables; the constants here are the
 //! offsets. [`decode`] never allocates and never panics: any input gives a message or a
 //! [`Reject`] reason.
 
 use serde::Serialize;
 
+use crate::auth::{MacKey, NONCE_LEN, Nonce, TAG_LEN};
+
 /// The first four bytes of every datagram: `PPCW`.
 pub const MAGIC: [u8; 4] = *b"PPCW";
 /// The wire protocol version written in every header and required of every datagram.
-pub const VERSION: u8 = 2;
+pub const VERSION: u8 = 3;
 /// Header length \[bytes\].
 pub const HEADER_LEN: usize = 56;
 /// Trailing CRC32 length \[bytes\].
@@ -20,11 +23,16 @@ pub const CRC_LEN: usize = 4;
 pub const MIN_LEN: usize = HEADER_LEN + CRC_LEN;
 /// The largest joint count.
 pub const MAX_JOINTS: usize = 64;
-/// The largest datagram: a state of [`MAX_JOINTS`] joints (1348 bytes, under a 1400-byte
-/// budget for one Ethernet frame).
-pub const MAX_DATAGRAM: usize = HEADER_LEN + state_payload_len(MAX_JOINTS) + CRC_LEN;
+/// The largest datagram: a tagged state of [`MAX_JOINTS`] joints (1364 bytes, under a
+/// 1400-byte budget for one Ethernet frame).
+pub const MAX_DATAGRAM: usize = HEADER_LEN + state_payload_len(MAX_JOINTS) + TAG_LEN + CRC_LEN;
 /// Payload length of a handshake or a handshake reply \[bytes\].
-pub const HELLO_PAYLOAD_LEN: usize = 40;
+pub const HELLO_PAYLOAD_LEN: usize = 72;
+/// Header flag (all types): a [`TAG_LEN`]-byte tag follows the payload.
+pub const FLAG_TAGGED: u32 = 1 << 31;
+/// The status byte of a robot's challenge (a handshake reply that is not an answer yet: the
+/// controller proves its key by answering it).
+pub const STATUS_CHALLENGE: u8 = 128;
 /// Payload length of a stop \[bytes\].
 pub const STOP_PAYLOAD_LEN: usize = 8;
 
@@ -141,6 +149,12 @@ pub enum RefuseReason {
     Role,
     /// 7: the replier is in a session with another peer.
     Busy,
+    /// 8: the robot requires authenticated datagrams and the handshake had no tag.
+    KeyRequired,
+    /// 9: the handshake's tag does not verify under the robot's key: the keys differ.
+    KeyMismatch,
+    /// 10: the handshake had a tag, but the robot has no key.
+    NoKey,
     /// Any other code (from a newer peer).
     Other(u8),
 }
@@ -156,6 +170,9 @@ impl RefuseReason {
             RefuseReason::ScenarioHash => 5,
             RefuseReason::Role => 6,
             RefuseReason::Busy => 7,
+            RefuseReason::KeyRequired => 8,
+            RefuseReason::KeyMismatch => 9,
+            RefuseReason::NoKey => 10,
             RefuseReason::Other(c) => c,
         }
     }
@@ -170,6 +187,9 @@ impl RefuseReason {
             5 => RefuseReason::ScenarioHash,
             6 => RefuseReason::Role,
             7 => RefuseReason::Busy,
+            8 => RefuseReason::KeyRequired,
+            9 => RefuseReason::KeyMismatch,
+            10 => RefuseReason::NoKey,
             c => RefuseReason::Other(c),
         }
     }
@@ -265,6 +285,11 @@ pub struct Hello {
     /// reply carries it (the controller's `t` is `(clock + offset - origin_ns) 1e-9`); 0 in a
     /// controller's handshake and in a refusal.
     pub origin_ns: u64,
+    /// The controller's nonce (all zero without a key).
+    pub nonce_c: Nonce,
+    /// The robot's nonce: zero in the controller's first handshake, the challenge's in its
+    /// answer and in the robot's challenge and acceptance (all zero without a key).
+    pub nonce_r: Nonce,
 }
 
 /// A handshake's outcome, in the reply.
@@ -272,8 +297,31 @@ pub struct Hello {
 pub enum HandshakeStatus {
     /// Status 0: the session is open.
     Accepted,
-    /// Status 1-255: refused.
+    /// Status 1-127: refused.
     Refused(RefuseReason),
+    /// Status 128: the robot's challenge (its nonce in `nonce_r`): answer it to open the
+    /// session.
+    Challenge,
+}
+
+impl HandshakeStatus {
+    /// The status byte.
+    pub fn code(self) -> u8 {
+        match self {
+            HandshakeStatus::Accepted => 0,
+            HandshakeStatus::Refused(r) => r.code(),
+            HandshakeStatus::Challenge => STATUS_CHALLENGE,
+        }
+    }
+
+    /// The status of a byte.
+    pub fn from_code(c: u8) -> HandshakeStatus {
+        match c {
+            0 => HandshakeStatus::Accepted,
+            STATUS_CHALLENGE => HandshakeStatus::Challenge,
+            c => HandshakeStatus::Refused(RefuseReason::from_code(c)),
+        }
+    }
 }
 
 /// The echo of the newest datagram received from the other side, for the round trip and the
@@ -424,7 +472,28 @@ pub enum Reject {
     /// An older sequence number than the newest accepted (late or reordered: the newest wins).
     #[error("older than the newest datagram")]
     Stale,
+    /// A sequence number more than [`SEQ_WINDOW`] above the newest accepted: it would move the
+    /// newest-wins edge out of the real peer's reach.
+    #[error("a sequence number beyond the window above the newest datagram")]
+    OutOfWindow,
+    /// No tag, at an end that requires one (it has a key).
+    #[error("no tag: this end requires authenticated datagrams")]
+    Unauthenticated,
+    /// The tag does not verify under the key it must have.
+    #[error("the tag does not verify (forged, or another key)")]
+    BadMac,
+    /// A datagram of an earlier session or handshake (its nonces or key are not this one's).
+    #[error("a replay of an earlier session or handshake")]
+    Replay,
+    /// A tag at an end without a key.
+    #[error("a tag, but this end has no key")]
+    UnexpectedMac,
 }
+
+/// The newest-wins window: a datagram is accepted only with `newest < seq <= newest +
+/// SEQ_WINDOW` (once a first one was accepted). 65536 datagrams in a row lost is 6.5 s at
+/// 10 kHz, beyond every watchdog: a real peer never jumps that far.
+pub const SEQ_WINDOW: u64 = 1 << 16;
 
 /// What [`decode`] read: the header and the payload's fixed fields. The arrays (`q`, `qd`,
 /// `tau` of a state, `u` of a command) are in the [`Arrays`] passed to it.
@@ -442,6 +511,9 @@ pub struct Decoded {
     pub stamp_ns: u64,
     /// The echo.
     pub echo: Echo,
+    /// Whether the datagram carries a tag (header flag bit 31; verify it with
+    /// [`verify_tag`]).
+    pub tagged: bool,
     /// The payload's fixed fields.
     pub payload: Payload,
 }
@@ -564,14 +636,28 @@ fn put_hello(p: &mut [u8], h: &Hello, status: u8) {
     put(p, 16, &h.control_period_ns.to_le_bytes());
     put(p, 24, &h.scenario_hash.to_le_bytes());
     put(p, 32, &h.origin_ns.to_le_bytes());
+    put(p, 40, &h.nonce_c);
+    put(p, 40 + NONCE_LEN, &h.nonce_r);
 }
 
-/// Writes `msg` into `buf` and returns the datagram's length. Allocates nothing. Refuses
-/// (before writing anything) non-finite values, joint counts outside 1 to 64 and a buffer
-/// shorter than the datagram ([`MAX_DATAGRAM`] bytes always suffice).
+/// Writes `msg` into `buf`, without a tag, and returns the datagram's length. Allocates
+/// nothing. Refuses (before writing anything) non-finite values, joint counts outside 1 to 64
+/// and a buffer shorter than the datagram ([`MAX_DATAGRAM`] bytes always suffice).
 pub fn encode(msg: &Message<'_>, buf: &mut [u8]) -> Result<usize, EncodeError> {
+    encode_tagged(msg, None, buf)
+}
+
+/// As [`encode`], with a tag under `key` when given: header flag bit 31 set, then
+/// `tag = HMAC-SHA256(key, header || payload)[0..16]` after the payload, then the CRC32 of
+/// everything before it. Allocates nothing (the tag is computed on the stack).
+pub fn encode_tagged(
+    msg: &Message<'_>,
+    key: Option<&MacKey>,
+    buf: &mut [u8],
+) -> Result<usize, EncodeError> {
     let (kind, joints, payload_len) = body_layout(&msg.body)?;
-    let len = HEADER_LEN + payload_len + CRC_LEN;
+    let tag_len = if key.is_some() { TAG_LEN } else { 0 };
+    let len = HEADER_LEN + payload_len + tag_len + CRC_LEN;
     if buf.len() < len {
         return Err(EncodeError::BufferTooSmall {
             needed: len,
@@ -600,6 +686,10 @@ pub fn encode(msg: &Message<'_>, buf: &mut [u8]) -> Result<usize, EncodeError> {
         Body::Command { u, .. } => check_finite("u", u)?,
         _ => {}
     }
+    flags &= !FLAG_TAGGED;
+    if key.is_some() {
+        flags |= FLAG_TAGGED;
+    }
     let buf = &mut buf[..len];
     put(buf, offset::MAGIC, &MAGIC);
     buf[offset::VERSION] = VERSION;
@@ -619,13 +709,7 @@ pub fn encode(msg: &Message<'_>, buf: &mut [u8]) -> Result<usize, EncodeError> {
     let p = &mut buf[HEADER_LEN..HEADER_LEN + payload_len];
     match &msg.body {
         Body::Handshake(h) => put_hello(p, h, 0),
-        Body::HandshakeReply { hello, status } => {
-            let code = match status {
-                HandshakeStatus::Accepted => 0,
-                HandshakeStatus::Refused(r) => r.code(),
-            };
-            put_hello(p, hello, code);
-        }
+        Body::HandshakeReply { hello, status } => put_hello(p, hello, status.code()),
         Body::State {
             q,
             qd,
@@ -657,9 +741,26 @@ pub fn encode(msg: &Message<'_>, buf: &mut [u8]) -> Result<usize, EncodeError> {
             p[0] = r.code();
         }
     }
+    if let Some(k) = key {
+        let end = HEADER_LEN + payload_len;
+        let tag = k.tag(&buf[..end]);
+        put(buf, end, &tag);
+    }
     let crc = crc32fast::hash(&buf[..len - CRC_LEN]);
     put(buf, len - CRC_LEN, &crc.to_le_bytes());
     Ok(len)
+}
+
+/// Whether a tagged datagram's tag (the 16 bytes before the CRC) is
+/// `HMAC-SHA256(key, header || payload)[0..16]`. False for a datagram too short to have one.
+pub fn verify_tag(datagram: &[u8], key: &MacKey) -> bool {
+    match datagram.len().checked_sub(CRC_LEN + TAG_LEN) {
+        Some(end) if end >= HEADER_LEN => match datagram.get(end..end + TAG_LEN) {
+            Some(tag) => key.verify(&datagram[..end], tag),
+            None => false,
+        },
+        _ => false,
+    }
 }
 
 #[inline]
@@ -720,6 +821,8 @@ fn hello_at(p: &[u8], joints: u16) -> Result<(Hello, u8), Reject> {
             control_period_ns: u64_at(p, 16)?,
             scenario_hash: u64_at(p, 24)?,
             origin_ns: u64_at(p, 32)?,
+            nonce_c: bytes::<NONCE_LEN>(p, 40)?,
+            nonce_r: bytes::<NONCE_LEN>(p, 40 + NONCE_LEN)?,
         },
         status,
     ))
@@ -741,8 +844,9 @@ pub fn crc_ok(datagram: &[u8]) -> bool {
 ///
 /// Checks, in order: size (at least a header and a CRC, at most [`MAX_DATAGRAM`]), magic,
 /// version, CRC, type, joint count (states and commands: equal to the expected count;
-/// handshakes: at most 64), payload length against the type and joint count, the payload's
-/// fields (role), finiteness of every array value.
+/// handshakes: at most 64), payload length against the type and joint count (and the tag,
+/// with flag bit 31), the payload's fields (role), finiteness of every array value. The tag
+/// is not verified here (the key depends on the message: [`verify_tag`]).
 pub fn decode(datagram: &[u8], out: &mut Arrays) -> Result<Decoded, Reject> {
     let b = datagram;
     if b.len() < MIN_LEN || b.len() > MAX_DATAGRAM {
@@ -779,8 +883,10 @@ pub fn decode(datagram: &[u8], out: &mut Arrays) -> Result<Decoded, Reject> {
         MessageType::Command => command_payload_len(n),
         MessageType::Stop => STOP_PAYLOAD_LEN,
     };
+    let tagged = u32_at(b, offset::FLAGS)? & FLAG_TAGGED != 0;
+    let tag_len = if tagged { TAG_LEN } else { 0 };
     if u32_at(b, offset::PAYLOAD_LEN)? as usize != payload_len
-        || b.len() != HEADER_LEN + payload_len + CRC_LEN
+        || b.len() != HEADER_LEN + payload_len + tag_len + CRC_LEN
     {
         return Err(Reject::WrongSize);
     }
@@ -791,11 +897,10 @@ pub fn decode(datagram: &[u8], out: &mut Arrays) -> Result<Decoded, Reject> {
         MessageType::Handshake => Payload::Handshake(hello_at(p, joints)?.0),
         MessageType::HandshakeReply => {
             let (hello, code) = hello_at(p, joints)?;
-            let status = match code {
-                0 => HandshakeStatus::Accepted,
-                c => HandshakeStatus::Refused(RefuseReason::from_code(c)),
-            };
-            Payload::HandshakeReply { hello, status }
+            Payload::HandshakeReply {
+                hello,
+                status: HandshakeStatus::from_code(code),
+            }
         }
         MessageType::State => {
             // Validate everything first: `out` is untouched by a rejected datagram.
@@ -814,7 +919,7 @@ pub fn decode(datagram: &[u8], out: &mut Arrays) -> Result<Decoded, Reject> {
                 }
             }
             Payload::State {
-                flags: StateFlags(u32_at(b, offset::FLAGS)?),
+                flags: StateFlags(u32_at(b, offset::FLAGS)? & !FLAG_TAGGED),
                 measured_ns: u64_at(p, 0)?,
             }
         }
@@ -837,7 +942,8 @@ pub fn decode(datagram: &[u8], out: &mut Arrays) -> Result<Decoded, Reject> {
     Ok(Decoded {
         kind,
         joints,
-        flags: u32_at(b, offset::FLAGS)?,
+        flags: u32_at(b, offset::FLAGS)? & !FLAG_TAGGED,
+        tagged,
         seq: u64_at(b, offset::SEQ)?,
         stamp_ns: u64_at(b, offset::STAMP)?,
         echo: Echo {

@@ -30,15 +30,17 @@ use ppc_control::{ControllerComponent, EndCause, Measurement, Stage, UpdateStatu
 use ppc_sim::{Config, RunStatus, ViolationRecord};
 use serde::Serialize;
 
+use crate::auth::{AuthReport, Key, MacKey, NONCE_LEN, SessionKeys, fresh_nonce};
 use crate::clock::{ClockMode, OffsetEstimator, TimeBase, now_ns};
 use crate::codec::{
-    Arrays, Body, Echo, HandshakeStatus, Hello, MAX_DATAGRAM, Message, Payload, Reject, Role,
-    StateFlags, StopReason, VERSION, decode, encode,
+    Arrays, Body, Decoded, Echo, HandshakeStatus, Hello, MAX_DATAGRAM, Message, Payload,
+    RefuseReason, Reject, Role, StateFlags, StopReason, VERSION, decode, encode_tagged, verify_tag,
 };
 use crate::events::{Event, EventKind, EventLog};
 use crate::histogram::Histogram;
 use crate::packets::{Arrival, Inbound, PacketLog};
 use crate::port::{Port, Waited};
+use crate::receiver::in_window;
 use crate::robot::stop_name;
 use crate::runtime::{OptionError, RuntimeError, TimeGrid, check_positive, scenario_hello};
 use crate::session::{RoundTrip, check_hello, describe_refusal};
@@ -49,6 +51,12 @@ const HANDSHAKE_EVERY_NS: u64 = 20_000_000;
 const PROBE_EVERY_NS: u64 = 10_000_000;
 /// Copies of a final stop (each its own datagram, against loss).
 const STOP_COPIES: usize = 3;
+/// Handshakes remembered (sequence number and stamp): an untagged refusal is believed only
+/// when it echoes one of them exactly.
+const HELLOS_KEPT: usize = 8;
+/// With a key, while a challenge is being answered, the first handshake is sent again this
+/// often \[ns\] (a fresh challenge, should the robot have dropped the first).
+const REHELLO_EVERY_NS: u64 = 100_000_000;
 
 /// The controller's options (the scenario gives the rest).
 #[derive(Debug, Clone)]
@@ -73,6 +81,8 @@ pub struct ControllerOptions {
     pub print: bool,
     /// The loop thread's nice value (`None`: leave it).
     pub nice: Option<i32>,
+    /// The key of an authenticated link (`None`: unauthenticated).
+    pub key: Option<Key>,
 }
 
 impl ControllerOptions {
@@ -89,6 +99,7 @@ impl ControllerOptions {
             spin: 0.0,
             print: true,
             nice: None,
+            key: None,
         }
     }
 
@@ -240,6 +251,8 @@ pub struct ControllerReport {
     pub max_abs_command: Vec<f64>,
     /// The events.
     pub events: EventLog,
+    /// The authentication: its mode and the first sources of rejected datagrams.
+    pub auth: AuthReport,
 }
 
 impl ControllerReport {
@@ -302,8 +315,22 @@ struct Core {
     first_handshake_ns: u64,
     first_state_seq: u64,
     last_t: Option<f64>,
+    /// With a key: the long-term key and the session's keys.
+    auth: Option<ControllerAuth>,
+    /// The handshakes sent (sequence number, stamp), the newest [`HELLOS_KEPT`].
+    hellos: [(u64, u64); HELLOS_KEPT],
+    /// A verified challenge arrived: answer it now.
+    challenged: bool,
 
     report: ControllerReport,
+}
+
+/// The controller's side of an authenticated link.
+#[derive(Debug)]
+struct ControllerAuth {
+    key: Key,
+    hello: MacKey,
+    session: Option<SessionKeys>,
 }
 
 impl Controller {
@@ -376,7 +403,12 @@ impl Controller {
             state_delay: Histogram::delays(),
             max_abs_command: vec![0.0; n],
             events: EventLog::new("controller", opts.print),
+            auth: AuthReport::new(opts.key.is_some()),
         };
+        let mut hello = scenario_hello(cfg, Role::Controller, opts.state_every)?;
+        if opts.key.is_some() {
+            hello.nonce_c = fresh_nonce().map_err(|e| RuntimeError::build("handshake nonce", e))?;
+        }
         let core = Core {
             robot: opts.robot,
             grid: TimeGrid::new(cfg.dt()),
@@ -390,7 +422,7 @@ impl Controller {
             min_spacing: cfg.control_period() / 4.0,
             component_config: cc,
             component,
-            hello: scenario_hello(cfg, Role::Controller, opts.state_every)?,
+            hello,
             out: vec![0; MAX_DATAGRAM],
             scratch: Arrays::new(n),
             state_q: vec![0.0; n],
@@ -406,6 +438,13 @@ impl Controller {
             first_handshake_ns: 0,
             first_state_seq: 0,
             last_t: None,
+            auth: opts.key.as_ref().map(|k| ControllerAuth {
+                key: k.clone(),
+                hello: k.mac(),
+                session: None,
+            }),
+            hellos: [(0, 0); HELLOS_KEPT],
+            challenged: false,
             report,
         };
         Ok(Controller { port, core })
@@ -434,17 +473,38 @@ impl Controller {
         let start = now_ns();
         core.first_handshake_ns = start;
         let give_up = start + (core.connect_timeout * 1e9) as u64;
+        if core.auth.is_some() {
+            core.report.events.note(format_args!(
+                "authenticated link: wire protocol {VERSION}, HMAC-SHA256 tags, a challenge-response handshake"
+            ));
+        } else {
+            core.report.events.note(format_args!(
+                "the link is UNAUTHENTICATED (no --key-file): anyone on the path can read and forge its datagrams; use it on a dedicated network only"
+            ));
+        }
         let mut next = start;
+        let mut rehello = start + REHELLO_EVERY_NS;
         loop {
             let now = now_ns();
+            if core.challenged {
+                core.challenged = false;
+                next = now;
+            }
             if now >= next {
-                core.send(&port.sock, Body::Handshake(core.hello), now);
-                core.report.handshakes_sent += 1;
+                if core.hello.nonce_r != [0; NONCE_LEN] && now >= rehello {
+                    let first = Hello {
+                        nonce_r: [0; NONCE_LEN],
+                        ..core.hello
+                    };
+                    core.send_hello(&port.sock, first, now);
+                    rehello = now + REHELLO_EVERY_NS;
+                }
+                core.send_hello(&port.sock, core.hello, now);
                 next = now + HANDSHAKE_EVERY_NS;
             }
             let waited = port.wait_until(next.min(give_up), 0, cancel, &mut |b, from, at, s| {
                 core.ingest(b, from, at, s);
-                core.reply.is_some() || core.version_found.is_some()
+                core.reply.is_some() || core.version_found.is_some() || core.challenged
             });
             if let Some(found) = core.version_found {
                 return Err(RuntimeError::Version {
@@ -504,8 +564,7 @@ impl Controller {
                 if now >= freeze {
                     break;
                 }
-                core.send(&port.sock, Body::Handshake(core.hello), now);
-                core.report.handshakes_sent += 1;
+                core.send_hello(&port.sock, core.hello, now);
                 let until = (now + PROBE_EVERY_NS).min(freeze);
                 if port.wait_until(until, 0, cancel, &mut |b, from, at, s| {
                     core.ingest(b, from, at, s);
@@ -626,15 +685,28 @@ impl Core {
         );
     }
 
+    /// Sends a handshake, remembering its sequence number and stamp.
+    fn send_hello(&mut self, sock: &UdpSocket, hello: Hello, now: u64) {
+        let seq = self.send(sock, Body::Handshake(hello), now);
+        self.hellos[(seq as usize) % HELLOS_KEPT] = (seq, now);
+        self.report.handshakes_sent += 1;
+    }
+
+    /// Sends `body`, tagged with a key: a first handshake (no robot nonce) with the
+    /// long-term key, everything else with the session's.
     fn send(&mut self, sock: &UdpSocket, body: Body<'_>, stamp_ns: u64) -> u64 {
         self.seq_out += 1;
+        let key = self.auth.as_ref().and_then(|a| match body {
+            Body::Handshake(h) if h.nonce_r == [0; NONCE_LEN] => Some(&a.hello),
+            _ => a.session.as_ref().map(|k| &k.controller),
+        });
         let msg = Message {
             seq: self.seq_out,
             stamp_ns,
             echo: self.echo,
             body,
         };
-        match encode(&msg, &mut self.out) {
+        match encode_tagged(&msg, key, &mut self.out) {
             Ok(len) => {
                 self.report.datagrams_sent += 1;
                 if sock.send(&self.out[..len]).is_err() {
@@ -665,16 +737,35 @@ impl Core {
             self.report.inbound.foreign += 1;
             return;
         }
+        if let Err(r) = self.authenticate(&d, bytes) {
+            self.report.inbound.rejects.add(r);
+            self.report.auth.note(from);
+            if self.report.inbound.rejects.get(r) <= 3 {
+                self.event(
+                    EventKind::AuthRejected,
+                    0.0,
+                    0,
+                    format_args!("rejected a datagram from {from}: {r}"),
+                );
+            }
+            return;
+        }
         match d.payload {
             Payload::HandshakeReply { hello, status } => {
                 self.report.inbound.session += 1;
                 if let Some(rt) = RoundTrip::from_echo(&d.echo, d.stamp_ns, at) {
                     self.report.offset.add(rt);
                 }
-                if self.report.time_base.origin_ns != 0 || self.reply.is_some() {
-                    return; // an answer to a retransmission or a probe
+                if self.report.time_base.origin_ns != 0
+                    || self.reply.is_some()
+                    || status == HandshakeStatus::Challenge
+                {
+                    // An answer to a retransmission or a probe, or a challenge (answered
+                    // by the authentication).
+                    return;
                 }
                 self.reply = Some(match status {
+                    HandshakeStatus::Challenge => return,
                     HandshakeStatus::Refused(reason) => Err(RuntimeError::Refused(format!(
                         "the robot at {} refused this controller: {}",
                         self.robot,
@@ -714,6 +805,11 @@ impl Core {
                     self.report.inbound.rejects.add(Reject::Stale);
                     return;
                 }
+                if !in_window(self.echo.seq, d.seq) {
+                    self.report.inbound.rejects.add(Reject::OutOfWindow);
+                    self.report.auth.note(from);
+                    return;
+                }
                 self.report.inbound.accepted += 1;
                 if self.first_state_seq == 0 {
                     self.first_state_seq = d.seq;
@@ -735,6 +831,11 @@ impl Core {
                 self.have_state = true;
             }
             Payload::Stop(reason) => {
+                if !in_window(self.echo.seq, d.seq) {
+                    self.report.inbound.rejects.add(Reject::OutOfWindow);
+                    self.report.auth.note(from);
+                    return;
+                }
                 self.report.inbound.session += 1;
                 if d.seq > self.echo.seq {
                     self.echo = Echo {
@@ -747,6 +848,103 @@ impl Core {
             }
             Payload::Handshake(_) | Payload::Command { .. } => {
                 self.report.inbound.unexpected += 1;
+            }
+        }
+    }
+
+    /// The authentication of a datagram from the robot (see `docs/wire-protocol.md`).
+    /// Without a key only a tag is refused. With one, every datagram must be tagged: the
+    /// challenge under the keys of its nonces (ours and the robot's: it then becomes the
+    /// session's), everything after it under the session's robot key, a refusal of our
+    /// first handshake under the long-term key. An untagged refusal saying the robot could
+    /// not verify us passes only before the session and when it echoes one of our
+    /// handshakes exactly.
+    fn authenticate(&mut self, d: &Decoded, bytes: &[u8]) -> Result<(), Reject> {
+        let connecting = self.report.time_base.origin_ns == 0;
+        let Some(auth) = self.auth.as_mut() else {
+            return if d.tagged {
+                Err(Reject::UnexpectedMac)
+            } else {
+                Ok(())
+            };
+        };
+        if !d.tagged {
+            let told = matches!(
+                d.payload,
+                Payload::HandshakeReply {
+                    status: HandshakeStatus::Refused(
+                        RefuseReason::KeyMismatch | RefuseReason::KeyRequired | RefuseReason::NoKey
+                    ),
+                    ..
+                }
+            );
+            let echoes_ours = d.echo.seq != 0
+                && self.hellos[(d.echo.seq as usize) % HELLOS_KEPT]
+                    == (d.echo.seq, d.echo.stamp_ns);
+            return if told && connecting && echoes_ours {
+                Ok(())
+            } else {
+                Err(Reject::Unauthenticated)
+            };
+        }
+        let session_ok = |auth: &ControllerAuth| {
+            auth.session
+                .as_ref()
+                .is_some_and(|k| verify_tag(bytes, &k.robot))
+        };
+        let Payload::HandshakeReply { hello, status } = d.payload else {
+            return if session_ok(auth) {
+                Ok(())
+            } else {
+                Err(Reject::BadMac)
+            };
+        };
+        if hello.nonce_c != self.hello.nonce_c {
+            return Err(Reject::Replay);
+        }
+        match status {
+            HandshakeStatus::Challenge => {
+                if auth
+                    .session
+                    .as_ref()
+                    .is_some_and(|k| k.nonce_r == hello.nonce_r)
+                {
+                    return if session_ok(auth) {
+                        Ok(())
+                    } else {
+                        Err(Reject::BadMac)
+                    };
+                }
+                let keys = SessionKeys::derive(&auth.key, &self.hello.nonce_c, &hello.nonce_r);
+                if !verify_tag(bytes, &keys.robot) {
+                    return Err(Reject::BadMac);
+                }
+                if connecting && self.reply.is_none() {
+                    // The newest challenge is the one answered.
+                    auth.session = Some(keys);
+                    self.hello.nonce_r = hello.nonce_r;
+                    self.challenged = true;
+                }
+                Ok(())
+            }
+            HandshakeStatus::Accepted => {
+                if auth
+                    .session
+                    .as_ref()
+                    .is_some_and(|k| k.nonce_r == hello.nonce_r)
+                    && session_ok(auth)
+                {
+                    Ok(())
+                } else {
+                    Err(Reject::BadMac)
+                }
+            }
+            HandshakeStatus::Refused(_) => {
+                if session_ok(auth) || verify_tag(bytes, &auth.hello) {
+                    Ok(())
+                } else {
+                    Err(Reject::BadMac)
+                }
             }
         }
     }
@@ -918,7 +1116,12 @@ impl Core {
                         u,
                     },
                 };
-                match encode(&msg, &mut self.out) {
+                let key = self
+                    .auth
+                    .as_ref()
+                    .and_then(|a| a.session.as_ref())
+                    .map(|k| &k.controller);
+                match encode_tagged(&msg, key, &mut self.out) {
                     Ok(len) => {
                         self.report.datagrams_sent += 1;
                         self.report

@@ -46,6 +46,9 @@ pub enum EventKind {
     Finished,
     /// Stopped by the operator (Ctrl-C).
     Interrupted,
+    /// A datagram was rejected by the authentication (code: 1 unauthenticated, 2 bad MAC,
+    /// 3 replay, 4 unexpected MAC, 5 out of the sequence window).
+    AuthRejected,
 }
 
 impl EventKind {
@@ -67,6 +70,7 @@ impl EventKind {
             EventKind::Diverged => "diverged",
             EventKind::Finished => "finished",
             EventKind::Interrupted => "interrupted",
+            EventKind::AuthRejected => "auth_rejected",
         }
     }
 }

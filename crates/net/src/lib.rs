@@ -1,5 +1,7 @@
 //! The robot/controller link: the wire protocol and the impairment proxy.
 //!
+//! - [`auth`]: the key, the handshake's nonces, the session keys and the HMAC-SHA256 tags of
+//!   protocol version 3.
 //! - [`codec`]: the only place that knows the byte layout. [`encode`] a [`Message`] into a
 //!   buffer; [`decode`] a datagram into a [`Decoded`] header and payload plus the state's or
 //!   command's arrays, or a [`Reject`] reason. Neither allocates nor panics.
@@ -33,6 +35,7 @@
 //! assert_eq!(out.q, q);
 //! ```
 
+pub mod auth;
 pub mod clock;
 pub mod codec;
 pub mod controller;
@@ -48,11 +51,12 @@ pub mod robot;
 pub mod runtime;
 pub mod session;
 
+pub use auth::{Key, KeyFileError, MacKey, SessionKeys};
 pub use codec::{
     Arrays, Body, Decoded, Echo, EncodeError, HandshakeStatus, Hello, MAX_DATAGRAM, MAX_JOINTS,
-    Message, MessageType, Payload, RefuseReason, Reject, Role, StateFlags, StopReason, VERSION,
-    crc_ok, decode, encode,
+    Message, MessageType, Payload, RefuseReason, Reject, Role, SEQ_WINDOW, StateFlags, StopReason,
+    VERSION, crc_ok, decode, encode, encode_tagged, verify_tag,
 };
 pub use proxy::{Proxy, ProxyConfig, ProxyError, ProxyStats};
-pub use receiver::{Counters, Receiver, RejectCounts};
+pub use receiver::{Counters, Receiver, RejectCounts, in_window};
 pub use session::{RoundTrip, check_hello, describe_refusal, scenario_hash};

@@ -2,7 +2,7 @@
 
 use serde::Serialize;
 
-use crate::codec::{Arrays, Decoded, Payload, Reject, decode};
+use crate::codec::{Arrays, Decoded, Payload, Reject, SEQ_WINDOW, decode};
 
 /// Rejected datagrams, by reason.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
@@ -27,6 +27,16 @@ pub struct RejectCounts {
     pub duplicate: u64,
     /// [`Reject::Stale`].
     pub stale: u64,
+    /// [`Reject::OutOfWindow`].
+    pub out_of_window: u64,
+    /// [`Reject::Unauthenticated`].
+    pub unauthenticated: u64,
+    /// [`Reject::BadMac`].
+    pub bad_mac: u64,
+    /// [`Reject::Replay`].
+    pub replay: u64,
+    /// [`Reject::UnexpectedMac`].
+    pub unexpected_mac: u64,
 }
 
 impl RejectCounts {
@@ -47,6 +57,11 @@ impl RejectCounts {
             Reject::NonFinite => &mut self.non_finite,
             Reject::Duplicate => &mut self.duplicate,
             Reject::Stale => &mut self.stale,
+            Reject::OutOfWindow => &mut self.out_of_window,
+            Reject::Unauthenticated => &mut self.unauthenticated,
+            Reject::BadMac => &mut self.bad_mac,
+            Reject::Replay => &mut self.replay,
+            Reject::UnexpectedMac => &mut self.unexpected_mac,
         }
     }
 
@@ -68,6 +83,14 @@ impl RejectCounts {
             + self.non_finite
             + self.duplicate
             + self.stale
+            + self.out_of_window
+            + self.authentication()
+    }
+
+    /// The rejects of the authentication: `unauthenticated + bad_mac + replay +
+    /// unexpected_mac`.
+    pub fn authentication(&self) -> u64 {
+        self.unauthenticated + self.bad_mac + self.replay + self.unexpected_mac
     }
 }
 
@@ -85,13 +108,19 @@ pub struct Counters {
     pub lost: u64,
 }
 
+/// Whether `seq` is within the newest-wins window above `newest` ([`SEQ_WINDOW`]; any
+/// sequence number is, before a first one was accepted).
+pub fn in_window(newest: u64, seq: u64) -> bool {
+    newest == 0 || seq <= newest || seq - newest <= SEQ_WINDOW
+}
+
 /// Receives the datagrams of one peer: decodes them, keeps only datagrams newer than the
 /// newest accepted one (libfranka's rule: duplicates and late, reordered datagrams are
 /// dropped), counts everything. Allocation-free after construction.
 ///
 /// A datagram's sequence number `s` against the newest accepted `m` (0 at the start): `s > m`
 /// accepted (and `s - m - 1` counted lost); `s == m` (with `m > 0`) a duplicate; `s < m`, or
-/// `s == 0`, stale.
+/// `s == 0`, stale; `s > m + SEQ_WINDOW` (with `m > 0`) out of the window.
 #[derive(Debug, Clone)]
 pub struct Receiver {
     newest: u64,
@@ -120,6 +149,8 @@ impl Receiver {
                 Err(Reject::Stale)
             } else if d.seq == self.newest {
                 Err(Reject::Duplicate)
+            } else if !in_window(self.newest, d.seq) {
+                Err(Reject::OutOfWindow)
             } else {
                 Ok(d)
             }

@@ -40,15 +40,17 @@ use ppc_control::{Diagnostics, Funnel, Sinusoids};
 use ppc_sim::{Config, Drive, MetricsProbe, Probe, RobotSide, TickView};
 use serde::Serialize;
 
+use crate::auth::{AuthReport, Key, MacKey, NONCE_LEN, Nonce, SessionKeys, fresh_nonce};
 use crate::clock::{ClockMode, OffsetEstimator, now_ns, secs_between};
 use crate::codec::{
     Arrays, Body, Decoded, Echo, HandshakeStatus, Hello, MAX_DATAGRAM, Message, Payload,
-    RefuseReason, Reject, Role, StateFlags, StopReason, VERSION, decode, encode,
+    RefuseReason, Reject, Role, StateFlags, StopReason, VERSION, decode, encode_tagged, verify_tag,
 };
 use crate::events::{Event, EventKind, EventLog};
 use crate::histogram::{Histogram, Summary};
 use crate::packets::{Arrival, Inbound, PacketLog};
 use crate::port::{Port, Waited};
+use crate::receiver::in_window;
 use crate::runtime::{
     MAX_WAIT, OptionError, RuntimeError, TimeGrid, check_positive, scenario_hello,
 };
@@ -59,6 +61,16 @@ const PENDING: usize = 64;
 /// The shortest spacing of two version-mismatch replies \[ns\] (a flood is not answered in
 /// kind).
 const VERSION_REPLY_SPACING_NS: u64 = 10_000_000;
+/// The shortest spacing of two untagged answers to handshakes the authentication refused
+/// (no tag, a tag that does not verify, a tag at a robot without a key) \[ns\].
+const AUTH_REPLY_SPACING_NS: u64 = 10_000_000;
+/// The shortest spacing of two challenges \[ns\] (a controller repeats its handshake every
+/// 20 ms; a flood of replayed handshakes is not answered in kind).
+const CHALLENGE_SPACING_NS: u64 = 1_000_000;
+/// Challenges outstanding at once (the oldest is replaced).
+const CHALLENGE_SLOTS: usize = 4;
+/// Controller nonces of opened sessions remembered (a handshake with one is a replay).
+const USED_NONCES: usize = 16;
 
 /// The robot's options (the scenario gives the rest).
 #[derive(Debug, Clone)]
@@ -89,6 +101,9 @@ pub struct RobotOptions {
     pub print: bool,
     /// The loop thread's nice value (`None`: leave it).
     pub nice: Option<i32>,
+    /// The key of an authenticated link (protocol version 3's tags; `None`: unauthenticated,
+    /// anyone who can reach the port can command the robot).
+    pub key: Option<Key>,
 }
 
 impl RobotOptions {
@@ -108,6 +123,7 @@ impl RobotOptions {
             spin: 0.0,
             print: true,
             nice: None,
+            key: None,
         }
     }
 
@@ -288,6 +304,8 @@ pub struct RobotReport {
     pub clock: ClockMode,
     /// The events.
     pub events: EventLog,
+    /// The authentication: its mode and the first sources of rejected datagrams.
+    pub auth: AuthReport,
 }
 
 /// The per-joint quantities of a robot row, after `t`: true state, reference, funnel,
@@ -321,6 +339,68 @@ enum Link {
     Active,
     /// The peer ended the session (`normal`: it finished).
     Ended { normal: bool },
+}
+
+/// The robot's side of an authenticated link: the long-term key, the session's keys (and
+/// the previous session's, whose datagrams are replays), the challenges outstanding and the
+/// controller nonces of opened sessions.
+#[derive(Debug)]
+struct RobotAuth {
+    key: Key,
+    hello: MacKey,
+    session: Option<SessionKeys>,
+    previous: Option<SessionKeys>,
+    slots: [Option<(SocketAddr, SessionKeys)>; CHALLENGE_SLOTS],
+    next_slot: usize,
+    used: [Nonce; USED_NONCES],
+    used_next: usize,
+    last_challenge_ns: u64,
+}
+
+impl RobotAuth {
+    fn new(key: &Key) -> RobotAuth {
+        RobotAuth {
+            key: key.clone(),
+            hello: key.mac(),
+            session: None,
+            previous: None,
+            slots: std::array::from_fn(|_| None),
+            next_slot: 0,
+            used: [[0; NONCE_LEN]; USED_NONCES],
+            used_next: 0,
+            last_challenge_ns: 0,
+        }
+    }
+}
+
+/// What the authentication decided about a datagram.
+enum Gate {
+    /// On to the session rules (with the keys of an answered challenge).
+    Pass(Option<SessionKeys>),
+    /// Answered here (a challenge, a refusal): counted as a session message.
+    Handled,
+    /// Rejected for this reason.
+    Reject(Reject),
+}
+
+/// How a datagram the robot sends is tagged.
+enum Tx<'a> {
+    /// Not at all.
+    Plain,
+    /// With the long-term key.
+    Hello,
+    /// With the session's key (not at all without one).
+    Session,
+    /// With this key.
+    Key(&'a MacKey),
+}
+
+/// How a refusal is tagged: not at all (the handshake could not be verified), with the
+/// long-term key (a first handshake), or with a challenge's keys.
+enum RefuseKey<'a> {
+    Plain,
+    Hello,
+    Session(&'a SessionKeys),
 }
 
 /// Commands waiting for their tick: a ring of [`PENDING`] slots.
@@ -452,6 +532,9 @@ struct Core {
     /// The newest datagram from the peer (its seq, stamp, our arrival).
     echo: Echo,
     last_version_reply_ns: u64,
+    last_auth_reply_ns: u64,
+    /// With a key: the session's keys, the challenges outstanding.
+    auth: Option<RobotAuth>,
     /// Added to a session's command sequence numbers in the record (sessions restart at 1).
     seq_base: u64,
     stop_requested: Option<StopReason>,
@@ -564,6 +647,7 @@ impl Robot {
             offset: OffsetEstimator::default(),
             clock: opts.clock,
             events: EventLog::new("robot", opts.print),
+            auth: AuthReport::new(opts.key.is_some()),
         };
         let core = Core {
             n,
@@ -597,6 +681,8 @@ impl Robot {
             seq_out: 0,
             echo: Echo::default(),
             last_version_reply_ns: 0,
+            last_auth_reply_ns: 0,
+            auth: opts.key.as_ref().map(RobotAuth::new),
             seq_base: 0,
             stop_requested: None,
             pending: Pending::new(n),
@@ -661,6 +747,15 @@ impl Robot {
             self.core.hold_ns as f64 / 1e9,
             self.core.timeout_ns as f64 / 1e9,
         ));
+        if self.core.auth.is_some() {
+            self.core.report.events.note(format_args!(
+                "authenticated link: wire protocol {VERSION}, HMAC-SHA256 tags, a challenge-response handshake; datagrams without the key are rejected and counted"
+            ));
+        } else {
+            self.core.report.events.note(format_args!(
+                "the link is UNAUTHENTICATED (no --key-file): anyone who can send a datagram to this port can command the robot; use it on a dedicated network only"
+            ));
+        }
         let started = now_ns();
         let give_up = self.core.wait.map(|w| started + (w * 1e9) as u64);
         let Robot { port, core } = self;
@@ -776,8 +871,20 @@ impl Core {
         );
     }
 
-    /// Sends `body` to the peer (or `to`), counting.
+    /// Sends `body` to the peer (or `to`), counting, tagged with the session's key (if any).
     fn send(&mut self, sock: &UdpSocket, to: SocketAddr, body: Body<'_>, stamp_ns: u64) -> u64 {
+        self.send_tx(sock, to, body, stamp_ns, Tx::Session)
+    }
+
+    /// Sends `body` to `to`, tagged as `tx` says, counting.
+    fn send_tx(
+        &mut self,
+        sock: &UdpSocket,
+        to: SocketAddr,
+        body: Body<'_>,
+        stamp_ns: u64,
+        tx: Tx<'_>,
+    ) -> u64 {
         self.seq_out += 1;
         let msg = Message {
             seq: self.seq_out,
@@ -785,7 +892,17 @@ impl Core {
             echo: self.echo,
             body,
         };
-        match encode(&msg, &mut self.out) {
+        let key = match tx {
+            Tx::Plain => None,
+            Tx::Hello => self.auth.as_ref().map(|a| &a.hello),
+            Tx::Session => self
+                .auth
+                .as_ref()
+                .and_then(|a| a.session.as_ref())
+                .map(|k| &k.robot),
+            Tx::Key(k) => Some(k),
+        };
+        match encode_tagged(&msg, key, &mut self.out) {
             Ok(len) => {
                 self.report.datagrams_sent += 1;
                 if sock.send_to(&self.out[..len], to).is_err() {
@@ -827,11 +944,22 @@ impl Core {
                 return;
             }
         };
-        match d.payload {
-            Payload::Handshake(theirs) => {
+        let fresh = match self.authenticate(&d, bytes, from, at, sock) {
+            Gate::Pass(fresh) => fresh,
+            Gate::Handled => {
                 self.report.inbound.session += 1;
-                self.handshake(&d, theirs, from, at, sock);
+                return;
             }
+            Gate::Reject(r) => {
+                self.auth_reject(r, from);
+                return;
+            }
+        };
+        match d.payload {
+            Payload::Handshake(theirs) => match self.handshake(&d, theirs, from, at, sock, fresh) {
+                Ok(()) => self.report.inbound.session += 1,
+                Err(r) => self.auth_reject(r, from),
+            },
             Payload::Command {
                 state_seq: _,
                 state_stamp_ns,
@@ -839,6 +967,8 @@ impl Core {
             Payload::Stop(reason) => {
                 if self.peer != Some(from) {
                     self.report.inbound.foreign += 1;
+                } else if !in_window(self.echo.seq, d.seq) {
+                    self.auth_reject(Reject::OutOfWindow, from);
                 } else if d.seq <= self.echo.seq || self.link != Link::Active {
                     // A copy, or after the session: nothing to do.
                     self.report.inbound.session += 1;
@@ -862,6 +992,259 @@ impl Core {
         }
     }
 
+    /// Counts a datagram rejected by the authentication or the sequence window, notes its
+    /// source and prints the first three of each reason. Never changes the robot's state.
+    fn auth_reject(&mut self, r: Reject, from: SocketAddr) {
+        self.report.inbound.rejects.add(r);
+        self.report.auth.note(from);
+        let (code, what) = match r {
+            Reject::Unauthenticated => (1, "no tag (this robot requires authenticated datagrams)"),
+            Reject::BadMac => (2, "a tag that does not verify (forged, or another key)"),
+            Reject::Replay => (3, "a replay of an earlier session or handshake"),
+            Reject::UnexpectedMac => (4, "a tag, but this robot has no key"),
+            Reject::OutOfWindow => (5, "a sequence number beyond the window"),
+            _ => (0, "rejected"),
+        };
+        if self.report.inbound.rejects.get(r) <= 3 {
+            self.event(
+                EventKind::AuthRejected,
+                0.0,
+                code,
+                format_args!("rejected a datagram from {from}: {what}"),
+            );
+        }
+    }
+
+    /// The authentication of a decoded datagram (see `docs/wire-protocol.md`, "Authenticated
+    /// sessions"). Without a key only a tag is refused. With one: a first handshake (no
+    /// robot nonce) must verify under the long-term key and is answered by a challenge,
+    /// never opening a session; its answer must verify under the challenge's session key
+    /// and passes with those keys; everything else must verify under the session's key.
+    fn authenticate(
+        &mut self,
+        d: &Decoded,
+        bytes: &[u8],
+        from: SocketAddr,
+        at: u64,
+        sock: &UdpSocket,
+    ) -> Gate {
+        let hello = match d.payload {
+            Payload::Handshake(h) => Some(h),
+            _ => None,
+        };
+        let Some(auth) = self.auth.as_mut() else {
+            if !d.tagged {
+                return Gate::Pass(None);
+            }
+            if let Some(h) = hello {
+                self.auth_refusal(RefuseReason::NoKey, d, &h, from, at, sock);
+            }
+            return Gate::Reject(Reject::UnexpectedMac);
+        };
+        if !d.tagged {
+            if let Some(h) = hello {
+                self.auth_refusal(RefuseReason::KeyRequired, d, &h, from, at, sock);
+            }
+            return Gate::Reject(Reject::Unauthenticated);
+        }
+        let Some(h) = hello else {
+            return match &auth.session {
+                Some(k) if verify_tag(bytes, &k.controller) => Gate::Pass(None),
+                _ if auth
+                    .previous
+                    .as_ref()
+                    .is_some_and(|k| verify_tag(bytes, &k.controller)) =>
+                {
+                    Gate::Reject(Reject::Replay)
+                }
+                _ => Gate::Reject(Reject::BadMac),
+            };
+        };
+        if h.nonce_r == [0; NONCE_LEN] {
+            // The controller's first handshake: its key, then a challenge.
+            if !verify_tag(bytes, &auth.hello) {
+                self.auth_refusal(RefuseReason::KeyMismatch, d, &h, from, at, sock);
+                return Gate::Reject(Reject::BadMac);
+            }
+            if auth.used.contains(&h.nonce_c) {
+                return Gate::Reject(Reject::Replay);
+            }
+            if let Err(reason) = check_hello(&self.hello, &h) {
+                self.refuse(d, &h, from, at, sock, reason, RefuseKey::Hello);
+                return Gate::Handled;
+            }
+            self.challenge(d, &h, from, at, sock);
+            return Gate::Handled;
+        }
+        // An answer to a challenge (or a copy of the session's own answer).
+        if let Some(k) = auth
+            .session
+            .as_ref()
+            .filter(|k| k.is(&h.nonce_c, &h.nonce_r))
+        {
+            return if verify_tag(bytes, &k.controller) {
+                Gate::Pass(None)
+            } else {
+                Gate::Reject(Reject::BadMac)
+            };
+        }
+        let slot = auth.slots.iter().position(|s| {
+            s.as_ref()
+                .is_some_and(|(a, k)| *a == from && k.is(&h.nonce_c, &h.nonce_r))
+        });
+        let Some(i) = slot else {
+            return Gate::Reject(Reject::Replay);
+        };
+        match auth.slots[i].take() {
+            Some((_, k)) if verify_tag(bytes, &k.controller) => Gate::Pass(Some(k)),
+            other => {
+                auth.slots[i] = other;
+                Gate::Reject(Reject::BadMac)
+            }
+        }
+    }
+
+    /// Answers a controller's first handshake with a challenge: a fresh robot nonce, the
+    /// reply tagged with the session key of both nonces. A retransmission (the same address
+    /// and controller nonce) gets the same challenge. At most one per
+    /// [`CHALLENGE_SPACING_NS`].
+    fn challenge(
+        &mut self,
+        d: &Decoded,
+        theirs: &Hello,
+        from: SocketAddr,
+        at: u64,
+        sock: &UdpSocket,
+    ) {
+        let Some(auth) = self.auth.as_mut() else {
+            return;
+        };
+        if auth.last_challenge_ns != 0
+            && at.saturating_sub(auth.last_challenge_ns) < CHALLENGE_SPACING_NS
+        {
+            return;
+        }
+        auth.last_challenge_ns = at;
+        let i = match auth.slots.iter().position(|s| {
+            s.as_ref()
+                .is_some_and(|(a, k)| *a == from && k.nonce_c == theirs.nonce_c)
+        }) {
+            Some(i) => i,
+            None => {
+                let Ok(nonce_r) = fresh_nonce() else {
+                    self.report.send_errors += 1;
+                    return;
+                };
+                let i = auth.next_slot;
+                auth.next_slot = (i + 1) % CHALLENGE_SLOTS;
+                auth.slots[i] = Some((
+                    from,
+                    SessionKeys::derive(&auth.key, &theirs.nonce_c, &nonce_r),
+                ));
+                i
+            }
+        };
+        let Some((_, keys)) = auth.slots[i].clone() else {
+            return;
+        };
+        let hello = Hello {
+            origin_ns: 0,
+            nonce_c: keys.nonce_c,
+            nonce_r: keys.nonce_r,
+            ..self.hello
+        };
+        let echo = self.echo;
+        self.echo = Echo {
+            seq: d.seq,
+            stamp_ns: d.stamp_ns,
+            recv_ns: at,
+        };
+        self.send_tx(
+            sock,
+            from,
+            Body::HandshakeReply {
+                hello,
+                status: HandshakeStatus::Challenge,
+            },
+            now_ns(),
+            Tx::Key(&keys.robot),
+        );
+        self.echo = echo;
+    }
+
+    /// An untagged refusal of a handshake the authentication rejected (the sender learns
+    /// why), at most one per [`AUTH_REPLY_SPACING_NS`].
+    fn auth_refusal(
+        &mut self,
+        reason: RefuseReason,
+        d: &Decoded,
+        theirs: &Hello,
+        from: SocketAddr,
+        at: u64,
+        sock: &UdpSocket,
+    ) {
+        if self.last_auth_reply_ns != 0
+            && at.saturating_sub(self.last_auth_reply_ns) < AUTH_REPLY_SPACING_NS
+        {
+            return;
+        }
+        self.last_auth_reply_ns = at;
+        self.refuse(d, theirs, from, at, sock, reason, RefuseKey::Plain);
+    }
+
+    /// Refuses a handshake for `reason`, echoing it, tagged as `key` says.
+    #[allow(clippy::too_many_arguments)]
+    fn refuse(
+        &mut self,
+        d: &Decoded,
+        theirs: &Hello,
+        from: SocketAddr,
+        at: u64,
+        sock: &UdpSocket,
+        reason: RefuseReason,
+        key: RefuseKey<'_>,
+    ) {
+        let (nonce_r, tx) = match key {
+            RefuseKey::Plain => ([0; NONCE_LEN], Tx::Plain),
+            RefuseKey::Hello => ([0; NONCE_LEN], Tx::Hello),
+            RefuseKey::Session(k) => (k.nonce_r, Tx::Key(&k.robot)),
+        };
+        let hello = Hello {
+            origin_ns: 0,
+            nonce_c: theirs.nonce_c,
+            nonce_r,
+            ..self.hello
+        };
+        let echo = self.echo;
+        self.echo = Echo {
+            seq: d.seq,
+            stamp_ns: d.stamp_ns,
+            recv_ns: at,
+        };
+        self.send_tx(
+            sock,
+            from,
+            Body::HandshakeReply {
+                hello,
+                status: HandshakeStatus::Refused(reason),
+            },
+            now_ns(),
+            tx,
+        );
+        self.echo = echo;
+        self.report.refusals += 1;
+        if self.report.refusals <= 3 || reason == RefuseReason::Busy {
+            let why = describe_refusal(reason, &self.hello, theirs);
+            self.event(
+                EventKind::Refused,
+                0.0,
+                i64::from(reason.code()),
+                format_args!("refused the handshake of {from}: {why}"),
+            );
+            self.report.last_refusal = Some(format!("refused {from}: {why}"));
+        }
+    }
+
     fn version_mismatch(&mut self, found: u8, from: SocketAddr, at: u64, sock: &UdpSocket) {
         // Every sender learns why (a refusal in our version), spaced out against a flood.
         if self.last_version_reply_ns != 0
@@ -876,7 +1259,7 @@ impl Core {
         };
         let echo = self.echo;
         self.echo = Echo::default();
-        self.send(
+        self.send_tx(
             sock,
             from,
             Body::HandshakeReply {
@@ -884,6 +1267,7 @@ impl Core {
                 status: HandshakeStatus::Refused(RefuseReason::ProtocolVersion),
             },
             now_ns(),
+            Tx::Plain,
         );
         self.echo = echo;
         self.report.refusals += 1;
@@ -899,6 +1283,12 @@ impl Core {
         }
     }
 
+    /// A handshake that passed the authentication. Without a key: the rules of
+    /// `docs/wire-protocol.md` (a restarted sequence space from the peer opens a new
+    /// session). With one: `fresh` holds the keys of an answered challenge (a new session,
+    /// unless the robot is in a live session with another peer: busy); `None` is a copy of
+    /// the session's own answer (answered again, never reopening). `Err`: the datagram is
+    /// rejected (a sequence number beyond the window).
     fn handshake(
         &mut self,
         d: &Decoded,
@@ -906,73 +1296,96 @@ impl Core {
         from: SocketAddr,
         at: u64,
         sock: &UdpSocket,
-    ) {
-        let refuse = |core: &mut Core, reason: RefuseReason| {
-            let hello = Hello {
-                origin_ns: 0,
-                ..core.hello
-            };
-            let echo = core.echo;
-            core.echo = Echo {
-                seq: d.seq,
-                stamp_ns: d.stamp_ns,
-                recv_ns: at,
-            };
-            core.send(
-                sock,
-                from,
-                Body::HandshakeReply {
-                    hello,
-                    status: HandshakeStatus::Refused(reason),
-                },
-                now_ns(),
-            );
-            core.echo = echo;
-            core.report.refusals += 1;
-            if core.report.refusals <= 3 || reason == RefuseReason::Busy {
-                let why = describe_refusal(reason, &core.hello, &theirs);
-                core.event(
-                    EventKind::Refused,
-                    0.0,
-                    i64::from(reason.code()),
-                    format_args!("refused the handshake of {from}: {why}"),
-                );
-                core.report.last_refusal = Some(format!("refused {from}: {why}"));
-            }
-        };
+        fresh: Option<SessionKeys>,
+    ) -> Result<(), Reject> {
         if let Err(reason) = check_hello(&self.hello, &theirs) {
-            refuse(self, reason);
-            return;
+            let key = match &fresh {
+                Some(k) => RefuseKey::Session(k),
+                None if self.auth.is_some() => RefuseKey::Hello,
+                None => RefuseKey::Plain,
+            };
+            self.refuse(d, &theirs, from, at, sock, reason, key);
+            return Ok(());
         }
         let same_peer = self.peer == Some(from);
-        let open = match self.link {
-            Link::Waiting => true,
-            Link::Active if same_peer => {
-                if d.stamp_ns <= self.echo.stamp_ns {
-                    // A delayed copy of an older handshake.
-                    return;
+        let open = if self.auth.is_some() {
+            match &fresh {
+                None => {
+                    if self.link != Link::Active || !same_peer || d.stamp_ns <= self.echo.stamp_ns {
+                        // A delayed copy, or of a session that has ended.
+                        return Ok(());
+                    }
+                    false
                 }
-                // A new session restarts its sequence space; a higher seq is a retransmission
-                // (our reply was lost).
-                d.seq <= self.echo.seq
+                Some(k) => {
+                    if self.link == Link::Active && !same_peer && self.mode != Mode::Safe {
+                        self.refuse(
+                            d,
+                            &theirs,
+                            from,
+                            at,
+                            sock,
+                            RefuseReason::Busy,
+                            RefuseKey::Session(k),
+                        );
+                        return Ok(());
+                    }
+                    true
+                }
             }
-            Link::Active if self.mode == Mode::Safe => true,
-            Link::Active => {
-                refuse(self, RefuseReason::Busy);
-                return;
+        } else {
+            match self.link {
+                Link::Waiting => true,
+                Link::Active if same_peer => {
+                    if d.stamp_ns <= self.echo.stamp_ns {
+                        // A delayed copy of an older handshake.
+                        return Ok(());
+                    }
+                    if !in_window(self.echo.seq, d.seq) {
+                        return Err(Reject::OutOfWindow);
+                    }
+                    // A new session restarts its sequence space; a higher seq is a
+                    // retransmission (our reply was lost).
+                    d.seq <= self.echo.seq
+                }
+                Link::Active if self.mode == Mode::Safe => true,
+                Link::Active => {
+                    self.refuse(
+                        d,
+                        &theirs,
+                        from,
+                        at,
+                        sock,
+                        RefuseReason::Busy,
+                        RefuseKey::Plain,
+                    );
+                    return Ok(());
+                }
+                Link::Ended { .. } => !same_peer || d.stamp_ns > self.echo.stamp_ns,
             }
-            Link::Ended { .. } => !same_peer || d.stamp_ns > self.echo.stamp_ns,
         };
         self.echo = Echo {
             seq: d.seq,
             stamp_ns: d.stamp_ns,
             recv_ns: at,
         };
+        if let (Some(auth), Some(k)) = (self.auth.as_mut(), fresh) {
+            auth.used[auth.used_next] = k.nonce_c;
+            auth.used_next = (auth.used_next + 1) % USED_NONCES;
+            auth.previous = auth.session.replace(k);
+        }
         if open {
             self.open_session(from, at);
         }
+        let (nonce_c, nonce_r) = self
+            .auth
+            .as_ref()
+            .and_then(|a| a.session.as_ref())
+            .map_or(([0; NONCE_LEN], [0; NONCE_LEN]), |k| (k.nonce_c, k.nonce_r));
         let hello = Hello {
             origin_ns: self.origin_ns,
+            nonce_c,
+            nonce_r,
             ..self.hello
         };
         self.send(
@@ -984,6 +1397,7 @@ impl Core {
             },
             now_ns(),
         );
+        Ok(())
     }
 
     fn open_session(&mut self, from: SocketAddr, at: u64) {
@@ -1050,6 +1464,10 @@ impl Core {
         }
         if self.link != Link::Active {
             self.report.inbound.unexpected += 1;
+            return;
+        }
+        if !in_window(self.echo.seq, d.seq) {
+            self.auth_reject(Reject::OutOfWindow, from);
             return;
         }
         // A later session's sequence numbers are recorded after the earlier ones'.
@@ -1451,7 +1869,12 @@ impl Core {
                 flags: StateFlags(flags),
             },
         };
-        match encode(&msg, &mut self.out) {
+        let key = self
+            .auth
+            .as_ref()
+            .and_then(|a| a.session.as_ref())
+            .map(|k| &k.robot);
+        match encode_tagged(&msg, key, &mut self.out) {
             Ok(len) => {
                 self.report.datagrams_sent += 1;
                 self.report

@@ -155,6 +155,8 @@ pub fn scenario_hello(cfg: &Config, role: Role, state_every: u64) -> Result<Hell
         control_period_ns: ns(cfg.control_period()),
         scenario_hash: scenario_hash(text.as_bytes()),
         origin_ns: 0,
+        nonce_c: [0; crate::auth::NONCE_LEN],
+        nonce_r: [0; crate::auth::NONCE_LEN],
     })
 }
 

@@ -60,6 +60,15 @@ pub fn describe_refusal(reason: RefuseReason, ours: &Hello, theirs: &Hello) -> S
         ),
         RefuseReason::Role => format!("both ends are a {me}: start one robot and one controller"),
         RefuseReason::Busy => "the peer is in a session with another client".to_string(),
+        RefuseReason::KeyRequired => format!(
+            "the robot requires an authenticated link and the {} has no key: give both ends the same --key-file",
+            if me == "robot" { peer } else { me }
+        ),
+        RefuseReason::KeyMismatch => "the keys differ: the handshake's tag does not verify under the robot's key; give both ends the same --key-file".to_string(),
+        RefuseReason::NoKey => format!(
+            "the {} sent an authenticated handshake but the robot has no key: give both ends the same --key-file, or neither",
+            if me == "robot" { peer } else { me }
+        ),
         RefuseReason::Other(c) => format!("refused with an unknown reason code {c}"),
     }
 }

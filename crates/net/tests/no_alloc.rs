@@ -32,6 +32,8 @@ fn codec_and_receiver_do_not_allocate() {
         control_period_ns: 1,
         scenario_hash: 1,
         origin_ns: 1,
+        nonce_c: [1; 16],
+        nonce_r: [2; 16],
     };
     let mut r = Receiver::new(n);
     let mut out = Arrays::new(n);

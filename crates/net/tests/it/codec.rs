@@ -1,11 +1,13 @@
 //! The wire codec: round trips of every message type, the byte layout against hand-written
 //! bytes, every reject reason, the receiver's sequencing, handshakes, hash and round trip.
 
+use ppc_net::MacKey;
 use ppc_net::codec::{HEADER_LEN, MIN_LEN, offset};
 use ppc_net::{
     Arrays, Body, Decoded, Echo, EncodeError, HandshakeStatus, Hello, MAX_DATAGRAM, MAX_JOINTS,
     Message, MessageType, Payload, Receiver, RefuseReason, Reject, Role, RoundTrip, StateFlags,
-    StopReason, check_hello, crc_ok, decode, describe_refusal, encode, scenario_hash,
+    StopReason, check_hello, crc_ok, decode, describe_refusal, encode, encode_tagged,
+    scenario_hash, verify_tag,
 };
 
 fn hello(role: Role, joints: u16) -> Hello {
@@ -16,6 +18,8 @@ fn hello(role: Role, joints: u16) -> Hello {
         control_period_ns: 2_000_000,
         scenario_hash: 0x0123_4567_89ab_cdef,
         origin_ns: 0x1122_3344_5566_7788,
+        nonce_c: [0xc1; 16],
+        nonce_r: [0x52; 16],
     }
 }
 
@@ -140,7 +144,7 @@ fn round_trip_every_message_type() {
 fn layout_matches_the_documented_table() {
     let mut e = Vec::new();
     e.extend_from_slice(b"PPCW"); // magic
-    e.push(2); // version
+    e.push(3); // version
     e.push(3); // type: state
     e.extend_from_slice(&2u16.to_le_bytes()); // joints
     e.extend_from_slice(&1u32.to_le_bytes()); // flags: safe_state
@@ -185,14 +189,16 @@ fn hello_layout_matches_the_documented_table() {
         control_period_ns: 2_000_000,
         scenario_hash: 0x0123_4567_89ab_cdef,
         origin_ns: 0x1122_3344_5566_7788,
+        nonce_c: std::array::from_fn(|i| i as u8),
+        nonce_r: std::array::from_fn(|i| 0xf0 - i as u8),
     };
     let mut e = Vec::new();
     e.extend_from_slice(b"PPCW");
-    e.push(2); // version
+    e.push(3); // version
     e.push(2); // type: handshake reply
     e.extend_from_slice(&7u16.to_le_bytes()); // joints
     e.extend_from_slice(&0u32.to_le_bytes()); // flags
-    e.extend_from_slice(&40u32.to_le_bytes()); // payload length
+    e.extend_from_slice(&72u32.to_le_bytes()); // payload length
     e.extend_from_slice(&42u64.to_le_bytes()); // seq
     e.extend_from_slice(&5_000_000_007u64.to_le_bytes()); // stamp
     e.extend_from_slice(&41u64.to_le_bytes()); // echo seq
@@ -205,6 +211,8 @@ fn hello_layout_matches_the_documented_table() {
     e.extend_from_slice(&2_000_000u64.to_le_bytes());
     e.extend_from_slice(&0x0123_4567_89ab_cdefu64.to_le_bytes());
     e.extend_from_slice(&0x1122_3344_5566_7788u64.to_le_bytes()); // origin
+    e.extend((0..16).map(|i| i as u8)); // the controller's nonce
+    e.extend((0..16).map(|i| 0xf0 - i as u8)); // the robot's nonce
     let crc = crc32fast::hash(&e);
     e.extend_from_slice(&crc.to_le_bytes());
     let got = bytes_of(&msg(Body::HandshakeReply {
@@ -216,16 +224,87 @@ fn hello_layout_matches_the_documented_table() {
 
 #[test]
 fn the_largest_datagram_fits_an_ethernet_frame() {
-    assert_eq!(MAX_DATAGRAM, 1348);
+    assert_eq!(MAX_DATAGRAM, 1364);
     let z = vec![0.0; MAX_JOINTS];
-    let b = bytes_of(&msg(Body::State {
+    let m = msg(Body::State {
         measured_ns: 4_999_000_000,
         q: &z,
         qd: &z,
         tau: &z,
         flags: StateFlags(0),
-    }));
-    assert_eq!(b.len(), MAX_DATAGRAM);
+    });
+    assert_eq!(bytes_of(&m).len(), 1348);
+    let mut buf = [0u8; MAX_DATAGRAM];
+    let key = MacKey::new(&[9; 32]);
+    assert_eq!(encode_tagged(&m, Some(&key), &mut buf), Ok(MAX_DATAGRAM));
+}
+
+/// A tagged command of 2 joints written byte by byte from docs/wire-protocol.md: flag bit 31,
+/// the tag (HMAC-SHA256 of header and payload, first 16 bytes; the MAC itself is checked
+/// against RFC 4231 in `ppc_net::auth`), then the CRC32 of everything before it.
+#[test]
+fn tagged_layout_matches_the_documented_table() {
+    let key = MacKey::new(&[0x42; 32]);
+    let mut e = Vec::new();
+    e.extend_from_slice(b"PPCW");
+    e.push(3); // version
+    e.push(4); // type: command
+    e.extend_from_slice(&2u16.to_le_bytes()); // joints
+    e.extend_from_slice(&0x8000_0000u32.to_le_bytes()); // flags: tagged
+    e.extend_from_slice(&32u32.to_le_bytes()); // payload length 16 + 8 n
+    e.extend_from_slice(&42u64.to_le_bytes());
+    e.extend_from_slice(&5_000_000_007u64.to_le_bytes());
+    e.extend_from_slice(&41u64.to_le_bytes());
+    e.extend_from_slice(&123_456_789u64.to_le_bytes());
+    e.extend_from_slice(&987_654_321u64.to_le_bytes());
+    e.extend_from_slice(&40u64.to_le_bytes()); // state seq
+    e.extend_from_slice(&77u64.to_le_bytes()); // state stamp
+    for x in [1.5f64, -2.5] {
+        e.extend_from_slice(&x.to_le_bytes());
+    }
+    let tag = key.tag(&e);
+    e.extend_from_slice(&tag);
+    let crc = crc32fast::hash(&e);
+    e.extend_from_slice(&crc.to_le_bytes());
+    let m = msg(Body::Command {
+        state_seq: 40,
+        state_stamp_ns: 77,
+        u: &[1.5, -2.5],
+    });
+    let mut buf = [0u8; MAX_DATAGRAM];
+    let n = encode_tagged(&m, Some(&key), &mut buf).unwrap();
+    assert_eq!(&buf[..n], &e[..]);
+    let mut out = Arrays::new(2);
+    let d = decode(&e, &mut out).unwrap();
+    assert!(d.tagged);
+    assert_eq!(d.flags, 0, "the tag flag is not a message flag");
+    assert!(verify_tag(&e, &key));
+    assert!(!verify_tag(&e, &MacKey::new(&[0x43; 32])));
+    // A change with a recomputed CRC (what a forger can do): the tag fails.
+    let mut f = e.clone();
+    f[HEADER_LEN + 16] ^= 0x40;
+    let end = f.len() - 4;
+    let crc = crc32fast::hash(&f[..end]);
+    f[end..].copy_from_slice(&crc.to_le_bytes());
+    assert!(decode(&f, &mut out).is_ok());
+    assert!(!verify_tag(&f, &key));
+    // Untagged, the same datagram is 16 bytes shorter and has no tag to verify.
+    let plain = bytes_of(&m);
+    assert_eq!(plain.len() + 16, e.len());
+    assert!(!decode(&plain, &mut out).unwrap().tagged);
+    // Flag bit 31 without the 16 bytes (or the bytes without the flag): wrong size.
+    let mut g = plain.clone();
+    g[offset::FLAGS + 3] |= 0x80;
+    let end = g.len() - 4;
+    let crc = crc32fast::hash(&g[..end]);
+    g[end..].copy_from_slice(&crc.to_le_bytes());
+    assert_eq!(decode(&g, &mut out), Err(Reject::WrongSize));
+    // Every single bit flip of a tagged datagram is rejected by the CRC (or magic, version).
+    for bit in 0..e.len() * 8 {
+        let mut h = e.clone();
+        h[bit / 8] ^= 1 << (bit % 8);
+        assert!(decode(&h, &mut out).is_err(), "bit {bit}");
+    }
 }
 
 #[test]

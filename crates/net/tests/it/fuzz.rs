@@ -4,8 +4,8 @@
 
 use ppc_net::codec::{HEADER_LEN, offset};
 use ppc_net::{
-    Arrays, Body, Echo, HandshakeStatus, Hello, MAX_DATAGRAM, Message, Payload, Receiver,
-    RefuseReason, Reject, Role, StateFlags, StopReason, decode, encode,
+    Arrays, Body, Echo, HandshakeStatus, Hello, MAX_DATAGRAM, Message, Payload, Receiver, Reject,
+    Role, StateFlags, StopReason, decode, encode,
 };
 use proptest::prelude::*;
 
@@ -31,6 +31,8 @@ fn valid(kind: u8, seq: u64, stamp: u64, values: &[f64], code: u8) -> Vec<u8> {
         control_period_ns: stamp / 7,
         scenario_hash: seq ^ stamp,
         origin_ns: stamp / 2,
+        nonce_c: (seq as u128 ^ 0x5555).to_le_bytes(),
+        nonce_r: (stamp as u128).to_le_bytes(),
     };
     let body = match kind % 5 {
         0 => Body::State {
@@ -48,11 +50,7 @@ fn valid(kind: u8, seq: u64, stamp: u64, values: &[f64], code: u8) -> Vec<u8> {
         2 => Body::Handshake(hello),
         3 => Body::HandshakeReply {
             hello,
-            status: if code == 0 {
-                HandshakeStatus::Accepted
-            } else {
-                HandshakeStatus::Refused(RefuseReason::from_code(code))
-            },
+            status: HandshakeStatus::from_code(code),
         },
         _ => Body::Stop(StopReason::from_code(code)),
     };
