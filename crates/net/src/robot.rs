@@ -1032,6 +1032,7 @@ impl Core {
             Payload::Handshake(h) => Some(h),
             _ => None,
         };
+        let active = self.link == Link::Active;
         let Some(auth) = self.auth.as_mut() else {
             if !d.tagged {
                 return Gate::Pass(None);
@@ -1076,16 +1077,17 @@ impl Core {
             self.challenge(d, &h, from, at, sock);
             return Gate::Handled;
         }
-        // An answer to a challenge (or a copy of the session's own answer).
+        // An answer to a challenge (or a copy of the session's own answer: a replay once
+        // the session has ended).
         if let Some(k) = auth
             .session
             .as_ref()
             .filter(|k| k.is(&h.nonce_c, &h.nonce_r))
         {
-            return if verify_tag(bytes, &k.controller) {
-                Gate::Pass(None)
-            } else {
-                Gate::Reject(Reject::BadMac)
+            return match verify_tag(bytes, &k.controller) {
+                true if active => Gate::Pass(None),
+                true => Gate::Reject(Reject::Replay),
+                false => Gate::Reject(Reject::BadMac),
             };
         }
         let slot = auth.slots.iter().position(|s| {
@@ -1849,7 +1851,9 @@ impl Core {
         };
         self.robot.measure(&mut self.y_q, &mut self.y_qd);
         let mut flags = 0;
-        if self.mode == Mode::Safe {
+        // A new session re-arms a latched safe state: its first command releases it, so its
+        // controller is not told to stop (the flag means "commands are ignored").
+        if self.mode == Mode::Safe && !self.rearmed {
             flags |= StateFlags::SAFE_STATE;
         }
         if self.mode == Mode::Holding {

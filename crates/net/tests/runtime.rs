@@ -20,6 +20,9 @@ use ppc_net::{
 use ppc_sim::{Config, Source};
 use ppc_testkit::{CountingAllocator, allocations_during};
 
+#[path = "runtime/auth.rs"]
+mod auth;
+
 #[global_allocator]
 static ALLOC: CountingAllocator = CountingAllocator;
 
@@ -226,69 +229,81 @@ fn the_watchdog_holds_latches_and_a_new_handshake_releases() {
 fn a_period_of_either_loop_allocates_nothing() {
     let cfg = config(0.6);
     let cancel = AtomicBool::new(false);
-    // The robot's loop measured, a real controller against it.
-    let mut ro = RobotOptions::new(&cfg, localhost());
-    ro.print = false;
-    ro.lead = 0.05;
-    let mut robot = Robot::bind(&cfg, &ro).unwrap();
-    let mut co = ControllerOptions::new(&cfg, robot.local_addr().unwrap());
-    co.print = false;
-    co.state_timeout = 1.0;
-    let controller = Controller::bind(&cfg, &co).unwrap();
-    let allocs = std::thread::scope(|s| {
-        let h = s.spawn(|| controller.run(&cancel).unwrap());
-        assert!(robot.accept(&cancel).unwrap());
-        // Warm up past the lead-in and the first commands, then count 1000 ticks (0.1 s).
-        for _ in 0..1500 {
-            assert_eq!(robot.step(&cancel), Step::Continue);
-        }
-        let a = allocations_during(|| {
-            for _ in 0..1000 {
-                let _ = robot.step(&cancel);
+    // Without a key and with one (every datagram tagged and verified on the stack).
+    for key in [None, Some(ppc_net::Key::from_bytes([5; 32]))] {
+        // The robot's loop measured, a real controller against it.
+        let mut ro = RobotOptions::new(&cfg, localhost());
+        ro.print = false;
+        ro.lead = 0.05;
+        ro.key = key.clone();
+        let mut robot = Robot::bind(&cfg, &ro).unwrap();
+        let mut co = ControllerOptions::new(&cfg, robot.local_addr().unwrap());
+        co.print = false;
+        co.state_timeout = 1.0;
+        co.key = key.clone();
+        let controller = Controller::bind(&cfg, &co).unwrap();
+        let allocs = std::thread::scope(|s| {
+            let h = s.spawn(|| controller.run(&cancel).unwrap());
+            assert!(robot.accept(&cancel).unwrap());
+            // Warm up past the lead-in and the first commands, then count 1000 ticks (0.1 s).
+            for _ in 0..1500 {
+                assert_eq!(robot.step(&cancel), Step::Continue);
             }
+            let a = allocations_during(|| {
+                for _ in 0..1000 {
+                    let _ = robot.step(&cancel);
+                }
+            });
+            while robot.step(&cancel) == Step::Continue {}
+            let c = h.join().unwrap();
+            assert!(c.updates > 300, "{}", c.updates);
+            a
         });
-        while robot.step(&cancel) == Step::Continue {}
-        let c = h.join().unwrap();
-        assert!(c.updates > 300, "{}", c.updates);
-        a
-    });
-    assert!(ppc_testkit::is_counting());
-    assert_eq!(allocs, 0, "robot ticks allocated");
-    let report = robot.finish();
-    assert!(report.commands_received.received > 300);
+        assert!(ppc_testkit::is_counting());
+        assert_eq!(allocs, 0, "robot ticks allocated (key: {})", key.is_some());
+        let report = robot.finish();
+        assert!(report.commands_received.received > 300);
 
-    // The controller's loop measured, a real robot against it.
-    let mut ro = RobotOptions::new(&cfg, localhost());
-    ro.print = false;
-    ro.lead = 0.05;
-    let robot = Robot::bind(&cfg, &ro).unwrap();
-    let mut co = ControllerOptions::new(&cfg, robot.local_addr().unwrap());
-    co.print = false;
-    co.state_timeout = 1.0;
-    let mut controller = Controller::bind(&cfg, &co).unwrap();
-    let allocs = std::thread::scope(|s| {
-        let h = s.spawn(|| robot.run(&cancel).unwrap());
-        assert!(controller.connect(&cancel).unwrap());
-        for _ in 0..100 {
-            assert_eq!(
-                controller.step(&cancel),
-                ppc_net::controller::Step::Continue
-            );
-        }
-        let a = allocations_during(|| {
+        // The controller's loop measured, a real robot against it.
+        let mut ro = RobotOptions::new(&cfg, localhost());
+        ro.print = false;
+        ro.lead = 0.05;
+        ro.key = key.clone();
+        let robot = Robot::bind(&cfg, &ro).unwrap();
+        let mut co = ControllerOptions::new(&cfg, robot.local_addr().unwrap());
+        co.print = false;
+        co.state_timeout = 1.0;
+        co.key = key.clone();
+        let mut controller = Controller::bind(&cfg, &co).unwrap();
+        let allocs = std::thread::scope(|s| {
+            let h = s.spawn(|| robot.run(&cancel).unwrap());
+            assert!(controller.connect(&cancel).unwrap());
             for _ in 0..100 {
-                let _ = controller.step(&cancel);
+                assert_eq!(
+                    controller.step(&cancel),
+                    ppc_net::controller::Step::Continue
+                );
             }
+            let a = allocations_during(|| {
+                for _ in 0..100 {
+                    let _ = controller.step(&cancel);
+                }
+            });
+            while controller.step(&cancel) == ppc_net::controller::Step::Continue {}
+            let r = h.join().unwrap();
+            assert!(r.commands_received.received > 300);
+            a
         });
-        while controller.step(&cancel) == ppc_net::controller::Step::Continue {}
-        let r = h.join().unwrap();
-        assert!(r.commands_received.received > 300);
-        a
-    });
-    assert_eq!(allocs, 0, "controller periods allocated");
-    let c = controller.finish();
-    assert!(c.updates >= 200, "{}", c.updates);
-    assert!(c.inbound.balanced());
-    // The robot was commanded throughout: no safe state, the run completed.
-    assert_eq!(c.end, ppc_net::controller::ControllerEnd::Completed);
+        assert_eq!(
+            allocs,
+            0,
+            "controller periods allocated (key: {})",
+            key.is_some()
+        );
+        let c = controller.finish();
+        assert!(c.updates >= 200, "{}", c.updates);
+        assert!(c.inbound.balanced());
+        // The robot was commanded throughout: no safe state, the run completed.
+        assert_eq!(c.end, ppc_net::controller::ControllerEnd::Completed);
+    }
 }
