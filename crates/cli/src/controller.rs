@@ -42,6 +42,7 @@ pub(crate) fn controller(args: &Args) -> Result<(), Failure> {
     o.clock = args.common.clock;
     o.spin = args.common.spin_us * 1e-6;
     o.nice = args.common.nice();
+    o.key = args.common.key()?;
     if let Some(s) = args.tuning.state_timeout {
         o.state_timeout = s;
     }
@@ -96,6 +97,18 @@ pub(crate) fn controller(args: &Args) -> Result<(), Failure> {
         report.states_received.received,
         report.sequence_gaps,
         report.states_received.reordered
+    );
+    let rj = &report.inbound.rejects;
+    println!(
+        "auth    {}: {} datagram(s) rejected ({} unauthenticated, {} bad_mac, {} replay, {} unexpected_mac, {} out_of_window) from {}",
+        report.auth.mac,
+        rj.authentication() + rj.out_of_window,
+        rj.unauthenticated,
+        rj.bad_mac,
+        rj.replay,
+        rj.unexpected_mac,
+        rj.out_of_window,
+        report.auth.sources_line()
     );
     crate::net::wrote(files, &out, interrupted, "record")
 }

@@ -13,6 +13,7 @@ use ppc_sim::ScenarioError;
 mod controller;
 mod dynamics;
 mod init;
+mod key;
 mod link;
 mod margin;
 mod net;
@@ -92,6 +93,8 @@ enum Command {
     /// Run robot, link and controller on 127.0.0.1 in real time and write a run directory
     /// (metrics with a link section, trajectory, delays.csv, plots).
     Net(net::Args),
+    /// Make the key of an authenticated link: `ppc key new FILE` (32 random bytes, mode 0600).
+    Key(key::Args),
     /// The largest value of a key (a delay, its bound, the control period, a gain...) for which
     /// the run keeps its funnel, by a deterministic parallel bisection; writes margin.json.
     Margin(margin::Args),
@@ -153,6 +156,7 @@ fn main() -> ExitCode {
         Command::Robot(args) => robot::robot(&args),
         Command::Controller(args) => controller::controller(&args),
         Command::Net(args) => net::net(&args),
+        Command::Key(args) => key::key(&args),
         Command::Margin(args) => margin::margin(&args),
         Command::Tune(args) => tune::tune(&args),
     };

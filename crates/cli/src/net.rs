@@ -64,9 +64,23 @@ pub(crate) struct Common {
     #[arg(long, default_value_t = -10, allow_negative_numbers = true, value_name = "N",
           value_parser = clap::value_parser!(i32).range(-20..=19))]
     pub(crate) nice: i32,
+    /// The key of an authenticated link (`ppc key new FILE`; the same file at both ends, mode
+    /// 0600): every datagram carries an HMAC-SHA256 tag and sessions open by a
+    /// challenge-response. Without it the link is unauthenticated (a dedicated network only).
+    #[arg(long, value_name = "FILE")]
+    pub(crate) key_file: Option<PathBuf>,
 }
 
 impl Common {
+    /// The key of `--key-file` (exit 2 naming the file if it is missing, short, long or
+    /// readable by group or others).
+    pub(crate) fn key(&self) -> Result<Option<ppc_net::Key>, Failure> {
+        self.key_file
+            .as_deref()
+            .map(|p| ppc_net::Key::read_file(p).map_err(Failure::input))
+            .transpose()
+    }
+
     /// The nice value, if one is to be set.
     pub(crate) fn nice(&self) -> Option<i32> {
         (self.nice != 0).then_some(self.nice)
@@ -207,6 +221,11 @@ pub(crate) struct Args {
     /// Skip the plots.
     #[arg(long)]
     no_plots: bool,
+    /// Run the link without a key (no tags, as on a dedicated network). By default `ppc net`
+    /// authenticates with a key generated for the run and kept in memory (never written),
+    /// or the one of --key-file.
+    #[arg(long, conflicts_with = "key_file")]
+    unauthenticated: bool,
     #[command(flatten)]
     robot: RobotTuning,
     #[command(flatten)]
@@ -261,13 +280,20 @@ pub(crate) fn net(args: &Args) -> Result<(), Failure> {
     let cfg = args.common.config()?;
     let state_every = args.common.state_every(&cfg)?;
     let localhost = std::net::SocketAddr::from(([127, 0, 0, 1], 0));
+    let key = match args.common.key()? {
+        Some(k) => Some(k),
+        None if args.unauthenticated => None,
+        None => Some(ppc_net::Key::generate().map_err(Failure::internal)?),
+    };
     let mut ro = RobotOptions::new(&cfg, localhost);
+    ro.key = key.clone();
     ro.state_every = state_every;
     args.robot.apply(&mut ro);
     ro.clock = args.common.clock;
     ro.spin = args.common.spin_us * 1e-6;
     ro.nice = args.common.nice();
     let mut co = ppc_net::controller::ControllerOptions::new(&cfg, localhost);
+    co.key = key;
     co.state_every = state_every;
     co.clock = args.common.clock;
     co.spin = args.common.spin_us * 1e-6;
@@ -318,8 +344,14 @@ pub(crate) fn net(args: &Args) -> Result<(), Failure> {
             },
             ppc_sim::DelayModel::Continuous(_) => LinkParams::default(),
         };
+        let tag = if ro.key.is_some() {
+            ppc_net::auth::TAG_LEN
+        } else {
+            0
+        };
         let hello = ppc_net::codec::HEADER_LEN
             + ppc_net::codec::HELLO_PAYLOAD_LEN
+            + tag
             + ppc_net::codec::CRC_LEN;
         for (names, p) in [
             (
@@ -696,7 +728,7 @@ pub(crate) fn print_summary(
                 continue;
             }
             println!(
-                "{name:<7} {} sent, {} received, {} lost, {} reordered, {} duplicated, {} corrupt, {} garbage; delay p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms",
+                "{name:<7} {} sent, {} received, {} lost, {} reordered, {} duplicated, {} corrupt, {} garbage, {} forged; delay p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms",
                 d.sent.map_or("?".to_string(), |s| s.to_string()),
                 d.received,
                 d.lost,
@@ -704,6 +736,7 @@ pub(crate) fn print_summary(
                 d.duplicated,
                 d.corrupt,
                 d.garbage,
+                d.forged,
                 ms(d.delay.p50_s),
                 ms(d.delay.p99_s),
                 ms(d.delay.max_s)
@@ -726,6 +759,24 @@ pub(crate) fn print_summary(
             r.taubar_u,
             r.time_above_taubar_u()
         );
+        let rj = &r.inbound.rejects;
+        if r.auth.mac == "none" {
+            println!(
+                "auth    none: the link was unauthenticated; {} datagram(s) rejected by the sequence window",
+                rj.out_of_window
+            );
+        } else {
+            println!(
+                "auth    {}: {} datagram(s) rejected ({} unauthenticated, {} bad_mac, {} replay, {} out_of_window) from {}",
+                r.auth.mac,
+                rj.authentication() + rj.out_of_window,
+                rj.unauthenticated,
+                rj.bad_mac,
+                rj.replay,
+                rj.out_of_window,
+                r.auth.sources_line()
+            );
+        }
         let l = r.lateness.summary();
         let w = &r.watchdog;
         println!(

@@ -42,6 +42,7 @@ pub(crate) fn robot(args: &Args) -> Result<(), Failure> {
     o.clock = args.common.clock;
     o.spin = args.common.spin_us * 1e-6;
     o.nice = args.common.nice();
+    o.key = args.common.key()?;
     o.check(&cfg).map_err(options_failure)?;
     let out = args.common.out(&cfg, "robot");
     let kind = ppc_outdir::Kind::Other("robot");

@@ -1,11 +1,12 @@
-//! Encode and decode cost per message type, for 2 and 7 joints (the paper's arm and a Panda).
+//! Encode and decode cost per message type, for 2 and 7 joints (the paper's arm and a Panda),
+//! and the cost of the authentication per datagram (HMAC-SHA256 tag and verification).
 //!
 //! `cargo bench -p ppc-net --bench codec`
 
 use divan::{Bencher, black_box};
 use ppc_net::{
     Arrays, Body, Echo, HandshakeStatus, Hello, MAX_DATAGRAM, Message, Receiver, Role, StateFlags,
-    StopReason, decode, encode,
+    StopReason, decode, encode, encode_tagged, verify_tag,
 };
 
 fn main() {
@@ -36,6 +37,8 @@ fn message<'a>(kind: &str, n: usize, d: &'a Data) -> Message<'a> {
         control_period_ns: 1_000_000,
         scenario_hash: 42,
         origin_ns: 7,
+        nonce_c: [1; 16],
+        nonce_r: [2; 16],
     };
     let body = match kind {
         "state" => Body::State {
@@ -110,4 +113,24 @@ fn receive_state<const N: usize>(b: Bencher) {
         i += 1;
         r.receive(black_box(&bufs[i - 1])).map(|d| d.seq)
     });
+}
+
+/// `encode_tagged` with a session key: the encoding, the HMAC-SHA256 tag, the CRC32.
+#[divan::bench(consts = [2, 7, 64], args = ["state", "command"])]
+fn encode_tagged_message<const N: usize>(b: Bencher, kind: &str) {
+    let d = data(N);
+    let m = message(kind, N, &d);
+    let key = ppc_net::MacKey::new(&[7; 32]);
+    let mut buf = [0u8; MAX_DATAGRAM];
+    b.bench_local(|| encode_tagged(black_box(&m), Some(&key), black_box(&mut buf)));
+}
+
+/// `verify_tag` of a tagged datagram: the MAC alone, what a receiver adds to `decode`.
+#[divan::bench(consts = [2, 7, 64], args = ["state", "command"])]
+fn verify_tag_of<const N: usize>(b: Bencher, kind: &str) {
+    let d = data(N);
+    let key = ppc_net::MacKey::new(&[7; 32]);
+    let mut buf = [0u8; MAX_DATAGRAM];
+    let len = encode_tagged(&message(kind, N, &d), Some(&key), &mut buf).unwrap();
+    b.bench_local(|| verify_tag(black_box(&buf[..len]), black_box(&key)));
 }

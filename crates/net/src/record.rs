@@ -72,6 +72,9 @@ pub struct DirectionReport {
     pub corrupt: u64,
     /// Datagrams rejected for another decoding reason at the receiver (garbage).
     pub garbage: u64,
+    /// Datagrams the receiver rejected for their authentication (no tag, a tag that does not
+    /// verify, a replay, an unexpected tag) or a sequence number beyond the window.
+    pub forged: u64,
     /// Packets beyond a record's capacity (counted, not recorded; 0 unless the run outgrew
     /// its estimate).
     pub unrecorded: u64,
@@ -117,6 +120,8 @@ pub struct RobotSide {
     pub loop_delay: Summary,
     /// Events not kept (beyond the list's capacity).
     pub events_dropped: u64,
+    /// The authentication: the mode, the first sources of rejected datagrams.
+    pub auth: crate::auth::AuthReport,
 }
 
 /// The controller's side of the run.
@@ -154,6 +159,8 @@ pub struct ControllerSide {
     pub connect_s: f64,
     /// Events not kept.
     pub events_dropped: u64,
+    /// The authentication: the mode, the first sources of rejected datagrams.
+    pub auth: crate::auth::AuthReport,
 }
 
 /// The `link` section of `metrics.json`.
@@ -203,6 +210,7 @@ fn robot_side(r: &RobotReport) -> RobotSide {
         sessions: r.sessions,
         loop_delay: r.loop_delay.summary(),
         events_dropped: r.events.dropped,
+        auth: r.auth.clone(),
     }
 }
 
@@ -224,6 +232,7 @@ fn controller_side(c: &ControllerReport) -> ControllerSide {
         handshakes_sent: c.handshakes_sent,
         connect_s: c.connect_s,
         events_dropped: c.events.dropped,
+        auth: c.auth.clone(),
     }
 }
 
@@ -261,7 +270,13 @@ fn direction(
         reordered: receiver.reordered,
         duplicated: receiver.duplicated,
         corrupt: rj.bad_crc,
-        garbage: rj.total() - rj.bad_crc - rj.duplicate - rj.stale,
+        garbage: rj.total()
+            - rj.bad_crc
+            - rj.duplicate
+            - rj.stale
+            - rj.authentication()
+            - rj.out_of_window,
+        forged: rj.authentication() + rj.out_of_window,
         unrecorded: receiver.unrecorded + sender.map_or(0, |s| s.unrecorded),
         delay,
     }
