@@ -558,3 +558,97 @@ fn bad_network_options_are_refused_by_name_before_anything_runs() {
         "something was written"
     );
 }
+
+/// `ppc key new`: 32 bytes, mode 0600, never over an existing file; a key file readable by
+/// group or others, short or missing is refused with exit 2, naming the file and the fix, and
+/// nothing is written.
+#[test]
+fn key_files_are_made_private_and_bad_ones_are_refused_by_name() {
+    use std::os::unix::fs::PermissionsExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let o = ppc(&["key", "new", "link.key"], tmp.path());
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let k = tmp.path().join("link.key");
+    let meta = std::fs::metadata(&k).unwrap();
+    assert_eq!((meta.len(), meta.permissions().mode() & 0o777), (32, 0o600));
+    let before = std::fs::read(&k).unwrap();
+    let o = ppc(&["key", "new", "link.key"], tmp.path());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("link.key exists"), "{}", text(&o.stderr));
+    assert_eq!(std::fs::read(&k).unwrap(), before, "never overwritten");
+    std::fs::write(tmp.path().join("short.key"), [7u8; 16]).unwrap();
+    std::fs::set_permissions(
+        tmp.path().join("short.key"),
+        std::fs::Permissions::from_mode(0o600),
+    )
+    .unwrap();
+    std::fs::copy(&k, tmp.path().join("open.key")).unwrap();
+    std::fs::set_permissions(
+        tmp.path().join("open.key"),
+        std::fs::Permissions::from_mode(0o644),
+    )
+    .unwrap();
+    for (file, says) in [
+        ("open.key", "readable by group or others (mode 0644)"),
+        ("short.key", "holds 16 bytes, a key is exactly 32"),
+        ("missing.key", "missing.key"),
+    ] {
+        for cmd in [
+            &["robot", "--listen", "127.0.0.1:0", "--wait", "1"][..],
+            &["controller", "--robot", "127.0.0.1:9"][..],
+            &["net"][..],
+        ] {
+            let mut args = cmd.to_vec();
+            args.extend_from_slice(&["--key-file", file, "--out", "out"]);
+            let o = ppc(&args, tmp.path());
+            let err = text(&o.stderr);
+            assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+            assert!(err.contains(says) && err.contains(file), "{args:?}: {err}");
+            assert!(!tmp.path().join("out").exists(), "{args:?} wrote");
+        }
+    }
+}
+
+/// `ppc net` authenticates by default with a key of its own (nothing written outside
+/// `--out`, no key file in it either); `--unauthenticated` runs today's keyless link, and
+/// both ends say so once.
+#[test]
+fn ppc_net_authenticates_by_default_and_says_when_it_does_not() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = paper("delay1");
+    for (out, extra, mac) in [
+        ("keyed", &[][..], "hmac-sha256-128"),
+        ("keyless", &["--unauthenticated"][..], "none"),
+    ] {
+        let mut args = vec!["net", scenario.as_str(), "--out", out, "--no-link", "--no-plots"];
+        args.extend_from_slice(&["--set", "sim.t_end=0.5", "--set", "sim.control_period=0.001"]);
+        args.extend_from_slice(&WIDE);
+        args.extend_from_slice(extra);
+        let o = ppc(&args, tmp.path());
+        let err = text(&o.stderr);
+        assert!(o.status.success(), "{}\n{err}", text(&o.stdout));
+        let m = json(&tmp.path().join(out).join("metrics.json"));
+        for end in ["robot", "controller"] {
+            assert_eq!(m["link"][end]["auth"]["mac"], mac, "{end}");
+            let says = err
+                .lines()
+                .filter(|l| l.starts_with(end) && l.contains("UNAUTHENTICATED"))
+                .count();
+            assert_eq!(says, usize::from(mac == "none"), "{end}: {err}");
+        }
+        let r = &m["link"]["robot"]["inbound"]["rejects"];
+        assert_eq!(r["bad_mac"], 0);
+        assert_eq!(r["unauthenticated"], 0);
+        assert!(text(&o.stdout).contains(&format!("auth    {mac}")), "{}", text(&o.stdout));
+    }
+    let mut entries: Vec<String> = std::fs::read_dir(tmp.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    entries.sort();
+    assert_eq!(entries, ["keyed", "keyless"], "nothing written beside --out");
+    for f in common::snapshot(&tmp.path().join("keyed")).keys() {
+        assert!(!f.contains("key"), "a key file in the run: {f}");
+    }
+}
