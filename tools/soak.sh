@@ -154,6 +154,12 @@ for d, src, dst in (("state", robot, ctl), ("input", ctl, robot)):
               dst["inbound"]["datagrams"] + dst["inbound"].get("kernel_drops", 0))
     i = dst["inbound"]
     check(f"{d}: arrived = accepted + session + rejects + foreign + unexpected", i["datagrams"], inbound_total(i))
+    # The authentication's rejects (wire protocol 3) are in the rejects above; with nobody
+    # forging, none but replays of late handshake copies (the proxy's duplicates) can occur.
+    rj = i["rejects"]
+    forged = sum(rj.get(k, 0) for k in ("unauthenticated", "bad_mac", "unexpected_mac", "out_of_window"))
+    check(f"{d}: unauthenticated + bad_mac + unexpected_mac + out_of_window = 0 (auth {dst.get('auth', {}).get('mac', '?')}, "
+          f"replay {rj.get('replay', 0)}, from {dst.get('auth', {}).get('sources', [])})", forged, 0)
 lines = open(f"{out}/udp.txt").read().split("\n")
 names = lines[0].split()[1:]
 before = dict(zip(names, map(int, lines[1].split()[1:])))

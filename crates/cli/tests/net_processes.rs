@@ -323,7 +323,7 @@ fn a_port_flooded_with_garbage_keeps_working_and_counts_it() {
     let (code, log) = finish(robot, &rx, &mut seen);
     assert_eq!(code, Some(0), "{log}");
     assert!(
-        log.contains("wire protocol version 99, this build speaks 2"),
+        log.contains("wire protocol version 99, this build speaks 3"),
         "{log}"
     );
     let m = json(&tmp.path().join("robot/metrics.json"));
@@ -373,6 +373,8 @@ fn another_protocol_version_is_refused_at_the_robot() {
         control_period_ns: 1_000_000,
         scenario_hash: 1,
         origin_ns: 0,
+        nonce_c: [0; 16],
+        nonce_r: [0; 16],
     };
     let mut b = [0u8; MAX_DATAGRAM];
     let len = encode(
@@ -409,7 +411,7 @@ fn another_protocol_version_is_refused_at_the_robot() {
     assert_eq!(code, Some(2), "{log}");
     assert!(
         log.contains(
-            "wire protocol version 99, this build speaks 2: use the same ppc version on both sides"
+            "wire protocol version 99, this build speaks 3: use the same ppc version on both sides"
         ),
         "{log}"
     );
@@ -467,7 +469,7 @@ fn another_protocol_version_is_refused_at_the_controller() {
     assert_eq!(code, Some(2), "{log}");
     assert!(
         log.contains(&format!(
-            "the robot at {addr} speaks wire protocol version 99, this build speaks 2"
+            "the robot at {addr} speaks wire protocol version 99, this build speaks 3"
         )),
         "{log}"
     );
