@@ -373,7 +373,9 @@ impl RobotAuth {
     }
 }
 
-/// What the authentication decided about a datagram.
+/// What the authentication decided about a datagram. (The keys stay inline: boxing them
+/// would allocate on the receive path.)
+#[allow(clippy::large_enum_variant)]
 enum Gate {
     /// On to the session rules (with the keys of an answered challenge).
     Pass(Option<SessionKeys>),
