@@ -6,6 +6,9 @@
 //! - `controller_period`: a state decoded, the controller component's update, the command
 //!   encoded and sent.
 //!
+//! Each `plain` (no key) and `tagged` (wire protocol 3 with a key: the state tagged at the
+//! robot; its tag verified and the command tagged at the controller, HMAC-SHA256).
+//!
 //! The loops' wake-up lateness and deadline misses are measured by `ppc net` runs (their
 //! `metrics.json`, `link.robot.lateness`, `link.controller.lateness` and
 //! `deadline_misses`): see the README's section "The networked loop".
@@ -18,7 +21,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use divan::{Bencher, black_box};
 use ppc_control::{ControllerComponent, Measurement};
-use ppc_net::{Arrays, Body, Echo, MAX_DATAGRAM, Message, StateFlags, decode, encode};
+use ppc_net::{
+    Arrays, Body, Echo, MAX_DATAGRAM, MacKey, Message, StateFlags, decode, encode_tagged,
+    verify_tag,
+};
 use ppc_sim::{Config, Drive, RobotSide, Source};
 
 fn main() {
@@ -46,8 +52,14 @@ fn sink() -> (UdpSocket, std::net::SocketAddr, Arc<AtomicBool>) {
     (UdpSocket::bind("127.0.0.1:0").unwrap(), addr, stop)
 }
 
-#[divan::bench]
-fn robot_tick(bencher: Bencher) {
+/// The session key of a `tagged` run, none for `plain`.
+fn key(mode: &str) -> Option<MacKey> {
+    (mode == "tagged").then(|| MacKey::new(&[7; 32]))
+}
+
+#[divan::bench(args = ["plain", "tagged"])]
+fn robot_tick(bencher: Bencher, mode: &str) {
+    let key = key(mode);
     let cfg = config();
     let mut robot = RobotSide::new(&cfg).unwrap();
     let (tx, to, stop) = sink();
@@ -59,7 +71,7 @@ fn robot_tick(bencher: Bencher) {
         robot.sense();
         let _ = robot.actuate(k, t, Drive::Command(&u));
         let _ = robot.integrate(dt);
-        let len = encode(
+        let len = encode_tagged(
             &Message {
                 seq: k + 1,
                 stamp_ns: k,
@@ -72,6 +84,7 @@ fn robot_tick(bencher: Bencher) {
                     flags: StateFlags(0),
                 },
             },
+            key.as_ref(),
             &mut out,
         )
         .unwrap();
@@ -81,8 +94,9 @@ fn robot_tick(bencher: Bencher) {
     stop.store(true, Ordering::Relaxed);
 }
 
-#[divan::bench]
-fn controller_period(bencher: Bencher) {
+#[divan::bench(args = ["plain", "tagged"])]
+fn controller_period(bencher: Bencher, mode: &str) {
+    let key = key(mode);
     let cfg = config();
     let mut c = ControllerComponent::configure(cfg.controller().clone()).unwrap();
     c.activate();
@@ -94,7 +108,7 @@ fn controller_period(bencher: Bencher) {
     let period = cfg.control_period();
     bencher.bench_local(|| {
         let t = k as f64 * period;
-        let len = encode(
+        let len = encode_tagged(
             &Message {
                 seq: k + 1,
                 stamp_ns: k,
@@ -107,17 +121,21 @@ fn controller_period(bencher: Bencher) {
                     flags: StateFlags(0),
                 },
             },
+            key.as_ref(),
             &mut state,
         )
         .unwrap();
         let d = decode(black_box(&state[..len]), &mut arrays).unwrap();
+        if let Some(k) = &key {
+            assert!(verify_tag(black_box(&state[..len]), k));
+        }
         let m = Measurement {
             stamp: t - 0.008,
             q: &arrays.q,
             qd: &arrays.qd,
         };
         let _ = c.update(t, &m);
-        let len = encode(
+        let len = encode_tagged(
             &Message {
                 seq: k + 1,
                 stamp_ns: k,
@@ -132,6 +150,7 @@ fn controller_period(bencher: Bencher) {
                     u: c.command(),
                 },
             },
+            key.as_ref(),
             &mut out,
         )
         .unwrap();
