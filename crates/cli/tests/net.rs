@@ -574,7 +574,11 @@ fn key_files_are_made_private_and_bad_ones_are_refused_by_name() {
     let before = std::fs::read(&k).unwrap();
     let o = ppc(&["key", "new", "link.key"], tmp.path());
     assert_eq!(o.status.code(), Some(2));
-    assert!(text(&o.stderr).contains("link.key exists"), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("link.key exists"),
+        "{}",
+        text(&o.stderr)
+    );
     assert_eq!(std::fs::read(&k).unwrap(), before, "never overwritten");
     std::fs::write(tmp.path().join("short.key"), [7u8; 16]).unwrap();
     std::fs::set_permissions(
@@ -621,8 +625,20 @@ fn ppc_net_authenticates_by_default_and_says_when_it_does_not() {
         ("keyed", &[][..], "hmac-sha256-128"),
         ("keyless", &["--unauthenticated"][..], "none"),
     ] {
-        let mut args = vec!["net", scenario.as_str(), "--out", out, "--no-link", "--no-plots"];
-        args.extend_from_slice(&["--set", "sim.t_end=0.5", "--set", "sim.control_period=0.001"]);
+        let mut args = vec![
+            "net",
+            scenario.as_str(),
+            "--out",
+            out,
+            "--no-link",
+            "--no-plots",
+        ];
+        args.extend_from_slice(&[
+            "--set",
+            "sim.t_end=0.5",
+            "--set",
+            "sim.control_period=0.001",
+        ]);
         args.extend_from_slice(&WIDE);
         args.extend_from_slice(extra);
         let o = ppc(&args, tmp.path());
@@ -640,14 +656,22 @@ fn ppc_net_authenticates_by_default_and_says_when_it_does_not() {
         let r = &m["link"]["robot"]["inbound"]["rejects"];
         assert_eq!(r["bad_mac"], 0);
         assert_eq!(r["unauthenticated"], 0);
-        assert!(text(&o.stdout).contains(&format!("auth    {mac}")), "{}", text(&o.stdout));
+        assert!(
+            text(&o.stdout).contains(&format!("auth    {mac}")),
+            "{}",
+            text(&o.stdout)
+        );
     }
     let mut entries: Vec<String> = std::fs::read_dir(tmp.path())
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     entries.sort();
-    assert_eq!(entries, ["keyed", "keyless"], "nothing written beside --out");
+    assert_eq!(
+        entries,
+        ["keyed", "keyless"],
+        "nothing written beside --out"
+    );
     for f in common::snapshot(&tmp.path().join("keyed")).keys() {
         assert!(!f.contains("key"), "a key file in the run: {f}");
     }

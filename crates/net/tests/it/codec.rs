@@ -108,7 +108,9 @@ fn round_trip_every_message_type() {
         for status in [
             HandshakeStatus::Accepted,
             HandshakeStatus::Refused(RefuseReason::ScenarioHash),
+            HandshakeStatus::Refused(RefuseReason::KeyMismatch),
             HandshakeStatus::Refused(RefuseReason::Other(200)),
+            HandshakeStatus::Challenge,
         ] {
             let r = hello(Role::Robot, n as u16);
             let b = bytes_of(&msg(Body::HandshakeReply { hello: r, status }));
@@ -131,6 +133,9 @@ fn round_trip_every_message_type() {
         let d = decode(&b, &mut Arrays::new(3)).unwrap();
         check_header(&d, MessageType::Stop, 0);
         assert_eq!(d.payload, Payload::Stop(reason));
+    }
+    for c in 0..=255u8 {
+        assert_eq!(HandshakeStatus::from_code(c).code(), c);
     }
     for c in 1..=255u8 {
         assert_eq!(RefuseReason::from_code(c).code(), c);
