@@ -124,13 +124,15 @@ pub mod noise;
 pub mod output;
 pub mod packets;
 pub mod plant;
+#[cfg(feature = "mujoco")]
+pub mod plant_mujoco;
 pub mod recorder;
 pub mod robot_side;
 pub mod scenario;
 pub mod signals;
 pub mod simulator;
 
-pub use config::{Config, NoiseConfig, OBSERVER_PERIOD_TOLERANCE, robot_model};
+pub use config::{Config, MujocoRobot, NoiseConfig, OBSERVER_PERIOD_TOLERANCE, robot_model};
 pub use error::{Problem, ScenarioError};
 pub use load::Source;
 pub use metrics::{

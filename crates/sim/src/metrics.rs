@@ -305,6 +305,10 @@ pub struct RunMetrics {
     /// writes the real link's measured section under this key instead).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub link: Option<LinkJson>,
+    /// The engine that integrated the robot when it is not ppc's RK4 plant (MuJoCo: its name,
+    /// version and integrator); absent for ours.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub engine: Option<crate::plant::EngineInfo>,
 }
 
 /// `until_violation` in `metrics.json`: the metrics of the ticks from `t = 0` to the first
@@ -454,6 +458,7 @@ impl RunMetrics {
                         .map(DirectionJson::from_report),
                 }
             }),
+            engine: None,
         };
         m.summary = m.describe();
         m

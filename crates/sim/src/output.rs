@@ -32,7 +32,8 @@ pub fn simulate(cfg: &Config) -> Result<RunResult, BuildError> {
     let outcome = sim
         .run(&mut [&mut recorder, &mut metrics], None)
         .map_err(|e| BuildError(e.to_string()))?;
-    let metrics = RunMetrics::new(&cfg.scenario().name, cfg.t_end(), &outcome, &metrics);
+    let mut metrics = RunMetrics::new(&cfg.scenario().name, cfg.t_end(), &outcome, &metrics);
+    metrics.engine = cfg.engine().cloned();
     Ok(RunResult {
         outcome,
         metrics,
@@ -110,7 +111,8 @@ pub fn run_into(
         .and_then(|w| w.into_inner().map_err(|e| e.into_error()))
         .map_err(io(&csv_path))?;
     file.sync_all().map_err(io(&csv_path))?;
-    let metrics = RunMetrics::new(&cfg.scenario().name, cfg.t_end(), &outcome, &probe);
+    let mut metrics = RunMetrics::new(&cfg.scenario().name, cfg.t_end(), &outcome, &probe);
+    metrics.engine = cfg.engine().cloned();
     write_metadata(dir, cfg, &metrics)?;
     Ok(StreamedRun {
         outcome,

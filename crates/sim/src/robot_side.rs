@@ -116,12 +116,34 @@ impl std::fmt::Debug for RobotSide {
 }
 
 impl RobotSide {
-    /// The robot side of a validated scenario on our plant ([`RigidBodyPlant`] of
-    /// `cfg.robot()` at `q(0)`, `qd(0)`): its observer configured and activated, its noise
+    /// The robot side of a validated scenario on its plant ([`RigidBodyPlant`] of
+    /// `cfg.robot()`, or MuJoCo's for `robot.kind = "mujoco"`, at `q(0)`, `qd(0)`): its observer configured and activated, its noise
     /// streams seeded.
     pub fn new(cfg: &Config) -> Result<RobotSide, BuildError> {
+        if cfg.mujoco().is_some() {
+            return RobotSide::mujoco(cfg);
+        }
         let plant = RigidBodyPlant::new(cfg.robot().clone(), cfg.q0(), cfg.qd0());
         RobotSide::build(cfg, AnyPlant::RigidBody(plant))
+    }
+
+    /// The MuJoCo plant of a scenario with `robot.kind = "mujoco"`.
+    #[cfg(feature = "mujoco")]
+    fn mujoco(cfg: &Config) -> Result<RobotSide, BuildError> {
+        match crate::plant_mujoco::mujoco_plant(cfg)? {
+            Some(plant) => RobotSide::with_plant(cfg, Box::new(plant)),
+            None => Err(BuildError("the scenario has no MuJoCo robot".into())),
+        }
+    }
+
+    /// Without the `mujoco` feature a MuJoCo scenario does not validate; a config made by
+    /// another build cannot reach here.
+    #[cfg(not(feature = "mujoco"))]
+    fn mujoco(_cfg: &Config) -> Result<RobotSide, BuildError> {
+        Err(BuildError(format!(
+            "robot.kind = \"mujoco\" needs the `mujoco` feature: {}",
+            crate::config::ENABLE_MUJOCO
+        )))
     }
 
     /// The robot side of a validated scenario on another plant (at the scenario's initial

@@ -66,8 +66,10 @@ fn default_name() -> String {
 /// (`kind = "two_link"`, SPEC section 6, with its `inertia`, `mass`, `length` and
 /// `link_inertia` keys), a built-in URDF robot (`kind = "two_link_urdf"`, `"planar3"`, `"ur5"`,
 /// `"panda"`; `robots/`), or any URDF serial chain (`kind = "urdf"`, `urdf = "path"`, the path
-/// relative to the scenario file's directory). The two-link keys are rejected for URDF robots
-/// and `urdf` for the others.
+/// relative to the scenario file's directory), or a MuJoCo model (`kind = "mujoco"`,
+/// `model = "file.xml"`: MuJoCo steps the robot; needs the `mujoco` feature and a `[nominal]`
+/// model). The two-link keys are rejected for URDF and MuJoCo robots, `urdf` for the others,
+/// `model` but for `kind = "mujoco"`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RobotSpec {
@@ -79,6 +81,11 @@ pub struct RobotSpec {
     /// scenario holds it as an absolute path, so that it reruns from any directory.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub urdf: Option<String>,
+    /// (`kind = "mujoco"`) The MJCF file MuJoCo loads, relative to the scenario file's
+    /// directory (absolute in the resolved scenario). Its gravity, damping, friction loss,
+    /// armature, limits and contacts act as the file says; `g` and `mass_scale` are not used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
     /// (URDF robots) The link the serial chain ends at, for a branching tree (e.g. the real
     /// Franka `panda.urdf`: `"panda_hand"`, its fingers locked). Omitted: inferred when the
     /// tree has one moving branch. The resolved scenario names it.
@@ -129,6 +136,7 @@ impl Default for RobotSpec {
         RobotSpec {
             kind: None,
             urdf: None,
+            model: None,
             tip: None,
             lock: None,
             g: default_g(),

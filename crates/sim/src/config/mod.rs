@@ -27,6 +27,7 @@ mod grid;
 mod initial;
 pub mod limits;
 mod models;
+mod mujoco;
 mod noise;
 mod observer;
 mod signals;
@@ -34,6 +35,7 @@ mod sizes;
 
 pub use check::{MAX_ECHO, bounded, fmt, list};
 pub use limits::*;
+pub use mujoco::{ENABLE as ENABLE_MUJOCO, MujocoRobot};
 pub use sizes::{trajectory_bytes, trajectory_rows};
 
 use check::Validator;
@@ -69,6 +71,7 @@ pub struct Config {
     scenario: Scenario,
     robot: Model,
     nominal: Model,
+    mujoco: Option<MujocoRobot>,
     q0: Vec<f64>,
     qd0: Vec<f64>,
     disturbance: Sinusoids,
@@ -114,9 +117,23 @@ impl Config {
         &self.scenario.name
     }
 
-    /// The true robot.
+    /// The true robot: the model our plant integrates. For a MuJoCo robot
+    /// (`robot.kind = "mujoco"`), whose plant is the MJCF file ([`Config::mujoco`]), it is
+    /// the nominal model.
     pub fn robot(&self) -> &Model {
         &self.robot
+    }
+
+    /// The MuJoCo robot (`robot.kind = "mujoco"`): the checked MJCF file and its engine;
+    /// `None` for our own plant.
+    pub fn mujoco(&self) -> Option<&MujocoRobot> {
+        self.mujoco.as_ref()
+    }
+
+    /// The engine of a plant other than ours (MuJoCo's name, version and integrator), for
+    /// `metrics.json`'s `engine`; `None` for ppc's RK4 plant.
+    pub fn engine(&self) -> Option<&crate::plant::EngineInfo> {
+        self.mujoco.as_ref().map(|m| &m.engine)
     }
 
     /// The nominal model (the observer's and the model-based controllers').
@@ -310,6 +327,9 @@ impl Config {
         };
 
         let grid = v.grid(&s.sim, n);
+        if let (Some(robot), Some(g)) = (&models.mujoco, &grid) {
+            v.mujoco_timestep(robot, g.dt);
+        }
         let (q0, qd0) = v.initial(&s.initial, n);
         let shapes = v.count();
         let reference = v.sinusoids("reference", &s.reference, n, grid.as_ref(), false);
@@ -479,6 +499,7 @@ impl Config {
             scenario,
             robot,
             nominal,
+            mujoco: models.mujoco,
             q0,
             qd0,
             disturbance,

@@ -20,13 +20,21 @@ impl Validator<'_> {
             None if urdf.is_some() => RobotKind::Urdf,
             None | Some("two_link") => RobotKind::TwoLink,
             Some("urdf") => RobotKind::Urdf,
+            Some("mujoco") if table == "robot" => RobotKind::Mujoco,
+            Some("mujoco") => {
+                self.push(
+                    Problem::new(format!("{table}.kind"), "\"mujoco\"", "cannot be a nominal model: the observer and the model-based controllers evaluate one of ppc's own models (in real time, without allocation)")
+                        .fix("name the MuJoCo robot's model as ppc knows it: nominal.kind = \"two_link\", a built-in robot, or nominal.urdf = \"robot.urdf\""),
+                );
+                return None;
+            }
             Some(name) => match builtin_names().into_iter().find(|b| *b == name) {
                 Some(b) => RobotKind::Builtin(b),
                 None => {
                     self.push(
                         Problem::new(format!("{table}.kind"), format!("\"{name}\""), "is not a known robot")
                             .fix(format!(
-                                "use one of: {} (built in; two_link is the paper's arm in closed form), or kind = \"urdf\" with urdf = \"path/to/robot.urdf\"",
+                                "use one of: {} (built in; two_link is the paper's arm in closed form), kind = \"urdf\" with urdf = \"path/to/robot.urdf\", or kind = \"mujoco\" with model = \"path/to/robot.xml\"",
                                 builtin_names().join(", ")
                             )),
                     );
@@ -247,7 +255,28 @@ impl Validator<'_> {
             return out;
         };
         out.robot_kind = Some(kind);
-        let robot_base = if kind == RobotKind::TwoLink {
+        if kind != RobotKind::Mujoco
+            && let Some(model) = &r.model
+        {
+            self.push(
+                Problem::new(
+                    "robot.model",
+                    format!("\"{model}\""),
+                    format!(
+                        "is only used with kind = \"mujoco\" (kind is \"{}\")",
+                        kind.name()
+                    ),
+                )
+                .fix("remove it, or set robot.kind = \"mujoco\""),
+            );
+            return out;
+        }
+        let robot_base = if kind == RobotKind::Mujoco {
+            self.no_mujoco_keys(r);
+            out.mujoco = self.mujoco_robot(r.model.as_deref(), base);
+            out.dof = out.mujoco.as_ref().map(|m| m.dof);
+            None
+        } else if kind == RobotKind::TwoLink {
             out.dof = Some(2);
             self.no_urdf_keys("robot", r.tip.is_some(), r.lock.is_some());
             self.two_link(
@@ -286,6 +315,17 @@ impl Validator<'_> {
 
         // The nominal model: another one if nominal.kind / nominal.urdf say so, else the robot's.
         let other = n.kind.is_some() || n.urdf.is_some();
+        if kind == RobotKind::Mujoco && !other {
+            self.push(
+                Problem::new(
+                    "nominal.kind",
+                    "",
+                    "is missing: with robot.kind = \"mujoco\" the observer's and the controllers' nominal model must be named (ppc evaluates its own models in the real-time loop, not MuJoCo's)",
+                )
+                .fix("add [nominal] with kind = \"two_link\" (the paper's arm), a built-in robot, or urdf = \"robot.urdf\": the robot of the MJCF file as ppc models it"),
+            );
+            return out;
+        }
         let nominal_kind = if other {
             match self.kind("nominal", n.kind.as_deref(), n.urdf.as_deref()) {
                 Some(k) => k,
@@ -364,6 +404,34 @@ impl Validator<'_> {
         out.nominal = nominal_base
             .and_then(|m| self.gravity("nominal", m, g, n.g.is_some()))
             .and_then(|m| self.mass_scale("nominal", m, scale, origin));
+        if kind == RobotKind::Mujoco {
+            // Our plant is not used: the robot's model is the nominal one (Config::robot).
+            match (&out.mujoco, &out.nominal) {
+                (Some(mj), Some(nominal)) if mj.dof != nominal.dof() => {
+                    let (key, value) = match &n.urdf {
+                        Some(u) => ("nominal.urdf", format!("\"{u}\"")),
+                        None => ("nominal.kind", format!("\"{}\"", nominal_kind.name())),
+                    };
+                    self.push(
+                        Problem::new(
+                            key,
+                            value,
+                            format!(
+                                "the nominal model `{}` has {} joints but the MuJoCo model {} has {}",
+                                nominal.name(),
+                                nominal.dof(),
+                                mj.path.display(),
+                                mj.dof
+                            ),
+                        )
+                        .fix("name a model of the robot in the MJCF file"),
+                    );
+                    out.nominal = None;
+                }
+                _ => out.robot = out.nominal.clone(),
+            }
+            return out;
+        }
         if let (Some(robot), Some(nominal)) = (&out.robot, &out.nominal)
             && robot.dof() != nominal.dof()
         {
@@ -518,6 +586,8 @@ pub(crate) enum RobotKind {
     Builtin(&'static str),
     /// A URDF file.
     Urdf,
+    /// An MJCF file stepped by MuJoCo (`robot.model`).
+    Mujoco,
 }
 
 impl RobotKind {
@@ -526,6 +596,7 @@ impl RobotKind {
             RobotKind::TwoLink => "two_link",
             RobotKind::Builtin(name) => name,
             RobotKind::Urdf => "urdf",
+            RobotKind::Mujoco => "mujoco",
         }
     }
 }
@@ -555,6 +626,8 @@ pub(crate) struct Models {
     /// Absolute paths of the URDF files loaded.
     pub(crate) robot_urdf: Option<String>,
     pub(crate) nominal_urdf: Option<String>,
+    /// The MuJoCo robot, checked.
+    pub(crate) mujoco: Option<super::mujoco::MujocoRobot>,
 }
 
 /// Writes the models' resolved keys into the scenario: the robot's kind, absolute URDF paths
@@ -575,8 +648,12 @@ pub(crate) fn resolve_models(scenario: &mut Scenario, models: &Models) {
     if models.robot_urdf.is_some() {
         r.urdf.clone_from(&models.robot_urdf);
     }
+    if let Some(mj) = &models.mujoco {
+        r.model = Some(mj.path.display().to_string());
+    }
     if let Some(robot) = &models.robot
         && robot.two_link_params().is_none()
+        && models.mujoco.is_none()
     {
         r.tip = robot.tip_link().map(str::to_string);
         r.lock = resolved_lock(robot);
