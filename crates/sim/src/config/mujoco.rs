@@ -120,6 +120,10 @@ fn load(path: &Path) -> Result<MujocoRobot, (String, Option<String>)> {
             timestep: plant.timestep(),
             engine: crate::plant_mujoco::engine_info(&plant),
         }),
+        Err(e @ MujocoError::Load { .. }) if path.is_file() => Err((
+            format!("cannot be loaded: {e}"),
+            Some("fix the MJCF file where MuJoCo's message says".to_string()),
+        )),
         Err(e @ MujocoError::Load { .. }) => Err((format!("cannot be loaded: {e}"), None)),
         Err(e @ MujocoError::Unsupported { .. }) => Err((
             e.to_string(),
@@ -127,7 +131,13 @@ fn load(path: &Path) -> Result<MujocoRobot, (String, Option<String>)> {
                 "give a fixed-base robot with hinge and slide joints and no actuators".to_string(),
             ),
         )),
-        Err(e) => Err((format!("cannot be loaded: {e}"), Some(ENABLE.to_string()))),
+        Err(e) => Err((
+            format!("cannot be loaded: {e}"),
+            Some(format!(
+                "run tools/fetch-mujoco.sh (it unpacks libmujoco.so under target/mujoco), or point PPC_MUJOCO_LIB at a libmujoco.so of MuJoCo {}",
+                ppc_mujoco::PINNED_VERSION
+            )),
+        )),
     }
 }
 
