@@ -7,7 +7,8 @@
 #   target/mujoco/include/mujoco/*.h   read by crates/mujoco's build script (the field shim)
 #   target/mujoco/lib/libmujoco.so     opened at run time by ppc-mujoco (dlopen)
 #
-# Idempotent: does nothing when that version is already unpacked. Then build with
+# Idempotent: does nothing when that version is already unpacked (else it touches
+# crates/mujoco/build.rs, so that the next cargo build compiles the shim). Then build with
 # `cargo build --release -p ppc-cli --features mujoco`. PPC_MUJOCO_DIR=<dir> points the build
 # at another unpacked copy with the same layout.
 set -euo pipefail
@@ -52,4 +53,7 @@ ln -s "libmujoco.so.$version" "$dest.partial/lib/libmujoco.so"
 echo "$version" >"$dest.partial/VERSION"
 rm -rf "$dest"
 mv "$dest.partial" "$dest"
+# The build script of crates/mujoco watches target/mujoco only once it exists: a newer
+# timestamp on the script makes cargo run it again and find the headers.
+touch "$root/crates/mujoco/build.rs"
 echo "fetch-mujoco: MuJoCo $version in $dest"

@@ -17,10 +17,10 @@ fn main() {
             .join("mujoco"),
     };
     let header = dir.join("include/mujoco/mujoco.h");
-    // A missing file makes cargo rerun this script on every build (cheap), so a later
-    // tools/fetch-mujoco.sh is picked up without a clean.
-    println!("cargo::rerun-if-changed={}", header.display());
-    println!("cargo::rerun-if-changed={}", dir.join("VERSION").display());
+    // Watch the unpacked copy only when it exists (cargo reruns a script that watches a
+    // missing file on every build, which would rebuild this crate each time on a machine
+    // without MuJoCo); tools/fetch-mujoco.sh touches this build script after unpacking, so
+    // that a later fetch is picked up without a clean.
     if !header.is_file() {
         println!(
             "cargo::rustc-env=PPC_MUJOCO_BUILD_NOTE=no MuJoCo headers at {} when ppc-mujoco was built",
@@ -28,6 +28,8 @@ fn main() {
         );
         return;
     }
+    println!("cargo::rerun-if-changed={}", header.display());
+    println!("cargo::rerun-if-changed={}", dir.join("VERSION").display());
     cc::Build::new()
         .file("csrc/shim.c")
         .include(dir.join("include"))
