@@ -147,3 +147,28 @@ fn scenario_problems_of_a_mujoco_robot() {
     assert!(PathBuf::from(&model).is_absolute(), "{model}");
     assert_eq!(cfg.mujoco().unwrap().dof, 2);
 }
+
+#[cfg(feature = "mujoco")]
+#[test]
+fn joint_friction_in_the_file_acts_on_the_run() {
+    // 5 s: past the first second's transient, the observer's estimate carries the friction
+    // (measured: its RMSE against d alone 0.456 / 0.267 N m with friction, 0.039 / 0.049 without).
+    if !ppc_mujoco::available_or_skip("joint_friction_in_the_file_acts_on_the_run") {
+        return;
+    }
+    let friction = Source::from_file(&mujoco_scenario("delay1-friction.toml"))
+        .unwrap()
+        .with_overrides(&["sim.t_end=5".to_string()]);
+    let with = ppc_sim::simulate(&Config::load(&friction).unwrap()).unwrap();
+    let without = ppc_sim::simulate(&load(&["sim.t_end=5"]).unwrap()).unwrap();
+    assert_eq!(with.outcome.status, ppc_sim::RunStatus::Completed);
+    // The observer picks the friction up: its error against d alone grows.
+    for (a, b) in with.metrics.joints.iter().zip(&without.metrics.joints) {
+        eprintln!(
+            "observer rmse with friction {:?}, without {:?}",
+            a.observer_rmse, b.observer_rmse
+        );
+        assert!(a.observer_rmse.unwrap() > 2.0 * b.observer_rmse.unwrap());
+        assert_ne!(a.rmse, b.rmse);
+    }
+}
