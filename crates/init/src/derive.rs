@@ -211,7 +211,7 @@ fn mass(model: &Model, data: &mut ppc_dynamics::Data, q: &[f64]) -> Option<DMatr
     (0..n).all(|i| m[(i, i)] >= MIN_INERTIA).then_some(m)
 }
 
-/// Iterations of [`shaved_damping`].
+/// Iterations of `shaved_damping`.
 pub const SHAVE_STEPS: usize = 100;
 
 /// The velocity loop's damping per joint, `K_d,i`: every joint's own rate `K_d,i / max M_ii`

@@ -8,7 +8,7 @@
 //! Delay 1 (`tau_s = tau_u = 8 ms`, `taubar_u = 15 ms`), with a 1 kHz control period `T_c`
 //! over a `dt = 1e-4 s` plant step for `t_end = 10 s` (one period of the reference), and no
 //! disturbance (the paper's form, scaled to the robot, is written commented out). The
-//! constants are in [`derive`]; per joint `i`:
+//! constants are in [`mod@derive`]; per joint `i`:
 //!
 //! - **Refusals.** A revolute or prismatic joint without position limits, or with an empty
 //!   range; a chain whose mass matrix is not positive definite at any candidate pose (a joint
