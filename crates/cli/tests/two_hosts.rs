@@ -10,11 +10,10 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
-use std::sync::mpsc::{Receiver, channel};
+use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
 use common::{paper, text};
@@ -79,25 +78,14 @@ impl Hosts {
 
     /// `ppc ARGS` inside namespace `i` (0 robot, 1 controller), its stderr lines on a channel.
     fn spawn(&self, i: usize, args: &[&str], cwd: &Path) -> (Child, Receiver<String>) {
-        let mut child = Command::new("ip")
-            .args(["netns", "exec", &self.names[i], env!("CARGO_BIN_EXE_ppc")])
-            .args(args)
-            .current_dir(cwd)
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let (tx, rx) = channel();
-        let err = child.stderr.take().unwrap();
-        std::thread::spawn(move || {
-            for line in BufReader::new(err).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-        (child, rx)
+        common::spawn_lines(
+            Command::new("ip")
+                .args(["netns", "exec", &self.names[i], env!("CARGO_BIN_EXE_ppc")])
+                .args(args)
+                .current_dir(cwd)
+                .stdin(Stdio::null())
+                .stdout(Stdio::null()),
+        )
     }
 }
 
@@ -177,26 +165,13 @@ fn run(
     };
     let spawn = |i: usize, args: &[&str]| match place {
         Place::Netns => hosts.spawn(i, args, cwd),
-        Place::Loopback => {
-            let mut child = Command::new(env!("CARGO_BIN_EXE_ppc"))
+        Place::Loopback => common::spawn_lines(
+            Command::new(env!("CARGO_BIN_EXE_ppc"))
                 .args(args)
                 .current_dir(cwd)
                 .stdin(Stdio::null())
-                .stdout(Stdio::null())
-                .stderr(Stdio::piped())
-                .spawn()
-                .unwrap();
-            let (tx, rx) = channel();
-            let err = child.stderr.take().unwrap();
-            std::thread::spawn(move || {
-                for line in BufReader::new(err).lines().map_while(Result::ok) {
-                    if tx.send(line).is_err() {
-                        break;
-                    }
-                }
-            });
-            (child, rx)
-        }
+                .stdout(Stdio::null()),
+        ),
     };
     let (robot_out, ctl_out) = (format!("{tag}-robot"), format!("{tag}-controller"));
     let listen = format!("{robot_ip}:0");

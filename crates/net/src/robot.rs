@@ -878,6 +878,28 @@ impl Core {
         self.send_tx(sock, to, body, stamp_ns, Tx::Session)
     }
 
+    /// Sends a handshake reply whose echo field is `echo` (the handshake it answers, or none),
+    /// the session's own echo left as it was.
+    fn send_reply(
+        &mut self,
+        sock: &UdpSocket,
+        from: SocketAddr,
+        hello: Hello,
+        status: HandshakeStatus,
+        echo: Echo,
+        tx: Tx<'_>,
+    ) {
+        let kept = std::mem::replace(&mut self.echo, echo);
+        self.send_tx(
+            sock,
+            from,
+            Body::HandshakeReply { hello, status },
+            now_ns(),
+            tx,
+        );
+        self.echo = kept;
+    }
+
     /// Sends `body` to `to`, tagged as `tx` says, counting.
     fn send_tx(
         &mut self,
@@ -1157,23 +1179,18 @@ impl Core {
             nonce_r: keys.nonce_r,
             ..self.hello
         };
-        let echo = self.echo;
-        self.echo = Echo {
-            seq: d.seq,
-            stamp_ns: d.stamp_ns,
-            recv_ns: at,
-        };
-        self.send_tx(
+        self.send_reply(
             sock,
             from,
-            Body::HandshakeReply {
-                hello,
-                status: HandshakeStatus::Challenge,
+            hello,
+            HandshakeStatus::Challenge,
+            Echo {
+                seq: d.seq,
+                stamp_ns: d.stamp_ns,
+                recv_ns: at,
             },
-            now_ns(),
             Tx::Key(&keys.robot),
         );
-        self.echo = echo;
     }
 
     /// An untagged refusal of a handshake the authentication rejected (the sender learns
@@ -1219,23 +1236,18 @@ impl Core {
             nonce_r,
             ..self.hello
         };
-        let echo = self.echo;
-        self.echo = Echo {
-            seq: d.seq,
-            stamp_ns: d.stamp_ns,
-            recv_ns: at,
-        };
-        self.send_tx(
+        self.send_reply(
             sock,
             from,
-            Body::HandshakeReply {
-                hello,
-                status: HandshakeStatus::Refused(reason),
+            hello,
+            HandshakeStatus::Refused(reason),
+            Echo {
+                seq: d.seq,
+                stamp_ns: d.stamp_ns,
+                recv_ns: at,
             },
-            now_ns(),
             tx,
         );
-        self.echo = echo;
         self.report.refusals += 1;
         if self.report.refusals <= 3 || reason == RefuseReason::Busy {
             let why = describe_refusal(reason, &self.hello, theirs);
@@ -1261,19 +1273,14 @@ impl Core {
             origin_ns: 0,
             ..self.hello
         };
-        let echo = self.echo;
-        self.echo = Echo::default();
-        self.send_tx(
+        self.send_reply(
             sock,
             from,
-            Body::HandshakeReply {
-                hello,
-                status: HandshakeStatus::Refused(RefuseReason::ProtocolVersion),
-            },
-            now_ns(),
+            hello,
+            HandshakeStatus::Refused(RefuseReason::ProtocolVersion),
+            Echo::default(),
             Tx::Plain,
         );
-        self.echo = echo;
         self.report.refusals += 1;
         if self.report.refusals <= 3 {
             let r = Reject::BadVersion { found };

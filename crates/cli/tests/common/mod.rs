@@ -106,3 +106,20 @@ pub fn ppc_within(args: &[&str], cwd: &Path, limit: std::time::Duration) -> Outp
         stderr: t_err.join().unwrap_or_default(),
     }
 }
+
+/// Spawns `cmd` with its stderr piped, each line of it sent on the returned channel by a
+/// reader thread (which ends with the process); stdout is the caller's choice.
+pub fn spawn_lines(cmd: &mut Command) -> (std::process::Child, std::sync::mpsc::Receiver<String>) {
+    use std::io::BufRead as _;
+    let mut child = cmd.stderr(std::process::Stdio::piped()).spawn().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let err = child.stderr.take().unwrap();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(err).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    (child, rx)
+}
